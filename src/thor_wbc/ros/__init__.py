@@ -1,0 +1,1 @@
+"""Thin rclpy layer: environment defaults, node runner, bag tools, and the nodes."""
