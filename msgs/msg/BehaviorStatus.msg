@@ -1,0 +1,8 @@
+# State of the behaviour state machine (Sec. 4.1-4.2, Fig. 4), published by the behaviour node.
+
+std_msgs/Header header        # stamp: sim time
+string behavior               # active behaviour, e.g. "stand", "step"
+string state                  # state inside it, e.g. "double_support", "single_support_left", "safe"
+float64 time_in_state         # [s] since the state was entered
+bool ok                       # false when the behaviour has faulted into a safe mode
+string message                # human-readable detail: last transition, last rejected request and why

@@ -1,0 +1,14 @@
+# Active support contacts of the whole-body controller (the 4-corner foot model, Fig. 2).
+# Published by the behaviour node (requested set) and echoed inside RobotState (estimated set).
+
+uint8 PHASE_DOUBLE_SUPPORT = 0
+uint8 PHASE_LEFT_SUPPORT = 1     # standing on the left foot, right foot swinging
+uint8 PHASE_RIGHT_SUPPORT = 2    # standing on the right foot, left foot swinging
+uint8 PHASE_FLIGHT = 3           # no contact (fault / lifted robot)
+
+std_msgs/Header header           # stamp: sim time; frame_id: "world"
+uint8 phase                      # one of PHASE_*
+string[] names                   # contact-point site names, e.g. "l_toe_outer"
+bool[] active                    # same length as names: used as a QP contact this tick
+geometry_msgs/Point[] positions  # same length: latched contact-point positions, world frame [m]
+float64 friction_coefficient     # Coulomb mu used for the friction pyramid (eq. 11) [-]

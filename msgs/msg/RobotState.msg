@@ -1,0 +1,17 @@
+# Estimated floating-base and joint state (Sec. 5.2, eqs. 28-30), published by the state estimator.
+# Everything here is an estimate from sensors only: never ground truth.
+
+std_msgs/Header header                   # stamp: sim time of the sensor sample; frame_id: "world"
+builtin_interfaces/Time sensor_stamp     # stamp of the newest sensor message used (for latency)
+geometry_msgs/Pose pelvis_pose           # pelvis (floating-base) frame in world [m, unit quaternion]
+geometry_msgs/Twist pelvis_twist         # pelvis velocity, world-aligned axes at the pelvis origin [m/s, rad/s]
+string[] joint_names                     # actuated joints in stack order (30)
+float64[] position                       # joint positions q [rad]
+float64[] velocity                       # filtered joint velocities (Kalman, eq. 29) [rad/s]
+geometry_msgs/Point com                  # centre of mass x, world frame [m]
+geometry_msgs/Vector3 com_velocity       # CoM velocity, world frame [m/s]
+geometry_msgs/Point dcm                  # time-varying DCM xi = x + xdot/omega (eq. 4), world frame [m]
+float64 omega                            # DCM natural frequency omega used for dcm [1/s]
+geometry_msgs/Vector3 linear_momentum    # l, world frame [kg m/s]
+geometry_msgs/Vector3 angular_momentum   # k about the CoM, world frame [kg m^2/s]
+ContactState contacts                    # contacts assumed by the estimator (latched positions)

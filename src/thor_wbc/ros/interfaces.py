@@ -1,0 +1,123 @@
+"""The topic contract of the stack: every node's topics, types, rates and QoS, in one table.
+
+This module is the single source of truth. ``docs/interfaces.md`` is generated from it
+(``scripts/gen_interface_doc.py``; a test fails when the two differ) and the topic-level
+tests check running nodes against it. A replacement for any node (``run_stack.py --swap``)
+must publish and subscribe exactly what its row says.
+
+QoS names: ``stream`` = reliable, keep-last 10, volatile (lossless in lockstep);
+``latched`` = reliable, keep-last 1, transient-local (late joiners get the last message);
+``status`` = reliable, keep-last 10, volatile, low rate.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of a node's contract.
+
+    Attributes:
+        name: absolute topic name.
+        type: ROS interface type, e.g. ``"sensor_msgs/msg/JointState"``.
+        qos: one of ``"stream"``, ``"latched"``, ``"status"``.
+        rate: human-readable rate, e.g. ``"control rate (500 Hz)"``.
+        description: what it carries.
+    """
+
+    name: str
+    type: str
+    qos: str
+    rate: str
+    description: str
+
+
+@dataclass(frozen=True)
+class Service:
+    name: str
+    type: str
+    description: str
+
+
+@dataclass(frozen=True)
+class NodeInterface:
+    """A node's row of the contract.
+
+    Attributes:
+        name: ROS node name (also its section in the params files).
+        module: Python module started with ``python -m``.
+        publishes / subscribes / services: its part of the contract.
+        ready_topic: a published topic whose first message means the node is up.
+    """
+
+    name: str
+    module: str
+    summary: str
+    publishes: tuple[Topic, ...] = ()
+    subscribes: tuple[Topic, ...] = ()
+    services: tuple[Service, ...] = ()
+    ready_topic: str | None = None
+
+
+CONTROL_RATE = "control rate (params: sim_bridge control_rate_hz, 500 Hz)"
+
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "stream", CONTROL_RATE, "simulation time")
+JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState", "stream", CONTROL_RATE,
+                     "encoder positions [rad] (quantised, noisy), velocities [rad/s], load-cell joint torques [Nm]")
+IMU = Topic("/imu", "sensor_msgs/msg/Imu", "stream", CONTROL_RATE,
+            "pelvis AHRS: orientation, angular velocity [rad/s], linear acceleration [m/s^2], frame imu")
+FT_LEFT = Topic("/ft/left", "geometry_msgs/msg/WrenchStamped", "stream", CONTROL_RATE,
+                "left sole F/T sensor wrench on the sole, frame l_ft [N, Nm]")
+FT_RIGHT = Topic("/ft/right", "geometry_msgs/msg/WrenchStamped", "stream", CONTROL_RATE,
+                 "right sole F/T sensor wrench, frame r_ft [N, Nm]")
+TRUTH_ODOM = Topic("/ground_truth/odom", "nav_msgs/msg/Odometry", "stream", CONTROL_RATE,
+                   "true pelvis pose and twist (evaluation only: no controller reads it)")
+TRUTH_COM = Topic("/ground_truth/com", "geometry_msgs/msg/PointStamped", "stream", CONTROL_RATE,
+                  "true centre of mass, world frame (evaluation only)")
+DRIVE_DIAG = Topic("/drives/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", "10 Hz",
+                   "drive states, faults, CAN bus load and latency")
+JOINT_COMMAND = Topic("/joint_command", "thor_msgs/msg/JointCommand", "stream", CONTROL_RATE,
+                      "torque/velocity setpoints for the drives, keyed by the sensor stamp they answer")
+ROBOT_STATE = Topic("/state/robot", "thor_msgs/msg/RobotState", "stream", CONTROL_RATE,
+                    "estimated base/joint state, CoM, DCM, momentum (eqs. 28-30)")
+STATE_ODOM = Topic("/state/odom", "nav_msgs/msg/Odometry", "stream", CONTROL_RATE,
+                   "estimated pelvis pose and twist")
+GOAL_POSE = Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", "status", "on demand",
+                  "operator waypoint: goal pelvis pose, world frame")
+FOOTSTEPS = Topic("/planner/footsteps", "thor_msgs/msg/FootstepPlan", "latched", "on (re)plan",
+                  "footholds and step timing")
+DCM_TRAJECTORY = Topic("/planner/dcm_trajectory", "thor_msgs/msg/DCMTrajectory", "latched", "on (re)plan",
+                       "time-varying DCM/VRP/CoP reference")
+CONTACTS = Topic("/behavior/contacts", "thor_msgs/msg/ContactState", "latched", "on change",
+                 "support phase and active contact points requested by the behaviour")
+BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "status", "10 Hz",
+                        "behaviour state machine state and last request outcome")
+WBC_DIAG = Topic("/wbc/diagnostics", "thor_msgs/msg/ControllerDiagnostics", "stream", CONTROL_RATE,
+                 "QP status, timing, admissible accelerations/forces, DCM/VRP/CoP")
+
+SIM_BRIDGE = NodeInterface(
+    name="sim_bridge",
+    module="sim_bridge.node",
+    summary="MuJoCo physics, emulated CAN bus and SEA drives; lockstep or real-time",
+    publishes=(CLOCK, JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, TRUTH_ODOM, TRUTH_COM, DRIVE_DIAG),
+    subscribes=(JOINT_COMMAND,),
+    services=(
+        Service("/sim/push", "thor_msgs/srv/Push", "apply a force for a duration at a point of a body"),
+        Service("/sim/set_terrain", "thor_msgs/srv/SetTerrain", "choose the terrain"),
+        Service("/sim/reset", "std_srvs/srv/Trigger", "reset to the standing keyframe"),
+    ),
+    ready_topic="/clock",
+)
+
+GRAVITY_COMP = NodeInterface(
+    name="gravity_comp",
+    module="thor_wbc.nodes.gravity_comp",
+    summary="bring-up controller: fixed-base gravity compensation plus joint damping",
+    publishes=(JOINT_COMMAND,),
+    subscribes=(JOINT_STATES, IMU),
+    ready_topic="/joint_command",
+)
+
+NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP)}
+"""Every node of the stack by name (the runner's ``--nodes`` choices)."""

@@ -1,0 +1,96 @@
+"""OSQP adapter (the design's solver): set up once per sparsity pattern, updated in place.
+
+``setup`` builds CSC matrices from the structural patterns of ``P`` (upper triangle) and
+``G`` and remembers, for every stored entry, its flat index in the dense arrays; each
+``solve`` gathers the current values with :func:`numpy.take` into preallocated buffers,
+pushes them with ``OSQP.update(Px=..., Ax=..., q=..., l=..., u=...)`` (which refactors
+the KKT matrix) and solves warm-started from the previous solution.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from thor_wbc.wbc.backends.base import BackendSolution, BackendStatus, QPProblem
+
+_STATUS = {
+    osqp.SolverStatus.OSQP_SOLVED: BackendStatus.SOLVED,
+    osqp.SolverStatus.OSQP_SOLVED_INACCURATE: BackendStatus.INACCURATE,
+    osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE: BackendStatus.INFEASIBLE,
+    osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE: BackendStatus.INFEASIBLE,
+    osqp.SolverStatus.OSQP_MAX_ITER_REACHED: BackendStatus.MAX_ITER,
+}
+_POLISH_SUCCESS = 1
+
+
+def _csc_from_pattern(pattern: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
+    """CSC matrix (zeros, explicit) of ``pattern`` and the flat dense index of each entry."""
+    rows, cols = np.nonzero(pattern.T)[::-1]  # column-major order: sort by column, then row
+    ncols = pattern.shape[1]
+    indptr = np.concatenate(([0], np.cumsum(np.bincount(cols, minlength=ncols))))
+    mat = sp.csc_matrix((np.zeros(rows.size), rows.astype(np.int64), indptr), shape=pattern.shape)
+    return mat, (rows * pattern.shape[1] + cols).astype(np.intp)
+
+
+class OsqpBackend:
+    """OSQP 1.x with a fixed sparsity pattern, in-place updates and warm start.
+
+    Args:
+        settings: OSQP settings (``eps_abs``, ``eps_rel``, ``polishing``, ``max_iter``, ...),
+            from ``params/wbc_controller.yaml`` (``qp.osqp``).
+    """
+
+    name = "osqp"
+
+    def __init__(self, settings: dict[str, Any]) -> None:
+        self._settings = dict(settings)
+        self._settings["verbose"] = False
+        self._solver: osqp.OSQP | None = None
+
+    def setup(self, problem: QPProblem) -> None:
+        P_upper = np.triu(problem.P_pattern | problem.P_pattern.T)
+        np.fill_diagonal(P_upper, True)  # OSQP wants the diagonal stored
+        P_csc, self._P_idx = _csc_from_pattern(P_upper)
+        G_csc, self._G_idx = _csc_from_pattern(problem.G_pattern)
+        self._Px = np.empty(self._P_idx.size)
+        self._Gx = np.empty(self._G_idx.size)
+        self._P_flat = problem.P.reshape(-1)
+        self._G_flat = problem.G.reshape(-1)
+        np.take(self._P_flat, self._P_idx, out=self._Px)
+        np.take(self._G_flat, self._G_idx, out=self._Gx)
+        P_csc.data[:] = self._Px
+        G_csc.data[:] = self._Gx
+        self._solver = osqp.OSQP()
+        self._solver.setup(P_csc, problem.q, G_csc, problem.l, problem.u, **self._settings)
+        self._x = np.zeros(problem.nx)
+        self._y = np.zeros(problem.m)
+        self._fresh = True
+
+    def solve(self, problem: QPProblem) -> BackendSolution:
+        if self._solver is None:
+            raise RuntimeError("OsqpBackend.solve() before setup()")
+        if self._fresh:
+            self._fresh = False  # setup() already holds these values
+        else:
+            np.take(self._P_flat, self._P_idx, out=self._Px)
+            np.take(self._G_flat, self._G_idx, out=self._Gx)
+            self._solver.update(Px=self._Px, Ax=self._Gx, q=problem.q, l=problem.l, u=problem.u)
+        res = self._solver.solve(raise_error=False)
+        info = res.info
+        status = _STATUS.get(info.status_val, BackendStatus.FAILED)
+        if status in (BackendStatus.SOLVED, BackendStatus.INACCURATE, BackendStatus.MAX_ITER):
+            self._x[:] = res.x
+            self._y[:] = res.y
+        return BackendSolution(
+            x=self._x, y=self._y, status=status, iterations=int(info.iter),
+            polished=info.status_polish == _POLISH_SUCCESS, detail=str(info.status),
+        )
+
+    def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
+        """Start the next solve from ``x`` and ``y`` (e.g. after a contact switch)."""
+        if self._solver is None:
+            raise RuntimeError("OsqpBackend.warm_start() before setup()")
+        self._solver.warm_start(x=x, y=y)
