@@ -63,3 +63,27 @@ class Contact:
     @property
     def key(self) -> tuple:
         return (self.frame, float(self.mu), tuple(float(c) for c in self.normal))
+
+
+class ContactKinematics:
+    """Per-tick kinematics of an ordered contact set, fetched once and shared by tasks/constraints.
+
+    Attributes (preallocated, overwritten by :meth:`update`):
+        J: (3N, nv) stacked world-aligned point Jacobians J_c (Eq. 1).
+        jdot_v: (3N,) stacked classical accelerations J̇_c q̇ (Eq. 10).
+        r: (N, 3) contact positions r_c, world frame.
+    """
+
+    def __init__(self, contacts: tuple[Contact, ...], nv: int) -> None:
+        self.contacts = contacts
+        self.frames = tuple(c.frame for c in contacts)
+        n = len(contacts)
+        self.J = np.zeros((3 * n, nv))
+        self.jdot_v = np.zeros(3 * n)
+        self.r = np.zeros((n, 3))
+
+    def update(self, dyn) -> None:
+        for i, frame in enumerate(self.frames):
+            self.J[3 * i: 3 * i + 3] = dyn.point_jacobian(frame)
+            self.jdot_v[3 * i: 3 * i + 3] = dyn.point_jdot_v(frame)
+            self.r[i] = dyn.position(frame)

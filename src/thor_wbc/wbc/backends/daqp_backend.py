@@ -2,7 +2,7 @@
 
 The problem is passed dense every tick (DAQP has no persistent workspace in its Python
 API); the equality rows get ``sense = 5`` and the previous active set is passed back as
-``sense = 1`` to warm-start.
+``sense = 1`` (upper) or ``3`` (lower) to warm-start.
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from thor_wbc.wbc.backends.base import BackendSolution, BackendStatus, QPProblem
 
-_EQUALITY, _ACTIVE, _INEQUALITY = 5, 1, 0
+_EQUALITY, _ACTIVE, _LOWER, _INEQUALITY = 5, 1, 2, 0
 _EXIT = {1: BackendStatus.SOLVED, 2: BackendStatus.SOLVED, -1: BackendStatus.INFEASIBLE,
          -4: BackendStatus.MAX_ITER}
 
@@ -50,8 +50,11 @@ class DaqpBackend:
             self._x[:] = x
             self._y[:] = info["lam"]
             if self._warm:
-                self._sense[problem.n_eq:] = np.where(self._y[problem.n_eq:] != 0.0,
-                                                      _ACTIVE, _INEQUALITY)
+                lam = self._y[problem.n_eq:]
+                sense = self._sense[problem.n_eq:]
+                sense[:] = _INEQUALITY
+                sense[lam > 0.0] = _ACTIVE
+                sense[lam < 0.0] = _ACTIVE | _LOWER
         return BackendSolution(x=self._x, y=self._y, status=status,
                                iterations=int(info["iterations"]), polished=False,
                                detail=f"exitflag {int(exitflag)}")

@@ -1,0 +1,101 @@
+#!/usr/bin/env python3
+"""Start the stack's nodes as separate processes (the stack's ``ros2 launch``).
+
+Examples:
+    scripts/run_stack.py                                   # the default node set, until Ctrl-C
+    scripts/run_stack.py --nodes sim_bridge,gravity_comp --duration 10
+    scripts/run_stack.py --swap gravity_comp="python3 my_controller.py"
+
+Every node gets ``--ros-args -r __node:=NAME --params-file ... -p use_sim_time:=true``
+(sim_bridge, the clock source, gets ``use_sim_time:=false``), runs on this run's
+ROS_DOMAIN_ID with localhost-only discovery, and logs to ``<log-dir>/NAME.log``. A swapped
+command receives the same arguments and must honour the node's row of the topic contract
+(docs/interfaces.md); the runner checks it on the graph. Exit codes: 0 clean stop,
+1 startup failed, 3 a node died (named, with the tail of its log).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import shlex
+import signal
+import sys
+import time
+from pathlib import Path
+
+from thor_wbc.params import PARAMS_DIR, REPO_ROOT
+from thor_wbc.ros.env import apply_local_ros_defaults
+from thor_wbc.ros.interfaces import NODES
+from thor_wbc.ros.runner import (EXIT_NODE_DIED, EXIT_OK, EXIT_STARTUP_FAILED, NodeDied, ProcessSpec,
+                                 RunnerError, StackRunner, default_command)
+
+DEFAULT_NODES = ("sim_bridge", "gravity_comp")
+
+
+def parse_swaps(items: list[str]) -> dict[str, list[str]]:
+    swaps = {}
+    for item in items:
+        name, sep, command = item.partition("=")
+        if not sep or not command.strip():
+            raise RunnerError(f"--swap expects NAME=COMMAND, got '{item}'")
+        if name not in NODES:
+            raise RunnerError(f"--swap {name}: unknown node; known: {sorted(NODES)}")
+        swaps[name] = shlex.split(command)
+    return swaps
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    parser.add_argument("--nodes", default=",".join(DEFAULT_NODES),
+                        help=f"comma-separated node names (known: {', '.join(NODES)})")
+    parser.add_argument("--params", action="append", type=Path,
+                        help="params file (repeatable); default: every params/*.yaml")
+    parser.add_argument("--swap", action="append", default=[], metavar="NAME=COMMAND",
+                        help="replace node NAME by COMMAND (same ROS args appended)")
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help="ROS_DOMAIN_ID of this run (default: $ROS_DOMAIN_ID, else a random one in 1..100)")
+    parser.add_argument("--log-dir", type=Path, default=None, help="default: out/runs/<time>")
+    parser.add_argument("--duration", type=float, default=None, help="stop after this many wall seconds")
+    parser.add_argument("--ready-timeout", type=float, default=60.0)
+    args = parser.parse_args(argv)
+
+    domain = args.domain_id if args.domain_id is not None else int(
+        os.environ.get("ROS_DOMAIN_ID") or random.randint(1, 100))
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    apply_local_ros_defaults()
+    log_dir = args.log_dir or REPO_ROOT / "out" / "runs" / time.strftime("%Y%m%d-%H%M%S")
+    try:
+        swaps = parse_swaps(args.swap)
+        names = [n.strip() for n in args.nodes.split(",") if n.strip()]
+        missing = [n for n in swaps if n not in names]
+        if missing:
+            raise RunnerError(f"--swap names nodes not in --nodes: {missing}")
+        specs = [ProcessSpec(n, swaps.get(n, default_command(n)), swapped=n in swaps) for n in names]
+        params = args.params or sorted(PARAMS_DIR.glob("*.yaml"))
+        runner = StackRunner(specs, params, log_dir, domain, ready_timeout=args.ready_timeout)
+    except RunnerError as exc:
+        print(f"[runner] error: {exc}", file=sys.stderr)
+        return EXIT_STARTUP_FAILED
+
+    signal.signal(signal.SIGINT, runner.request_stop)
+    signal.signal(signal.SIGTERM, runner.request_stop)
+    code = EXIT_OK
+    try:
+        runner.start()
+        runner.wait_ready()
+        print("[runner] running" + (f" for {args.duration:.0f} s" if args.duration else "; Ctrl-C to stop"),
+              flush=True)
+        runner.supervise(args.duration)
+    except RunnerError as exc:
+        print(f"[runner] error: {exc}", file=sys.stderr, flush=True)
+        code = EXIT_NODE_DIED if isinstance(exc, NodeDied) else EXIT_STARTUP_FAILED
+    finally:
+        runner.stop()
+        print(f"[runner] stopped all nodes (exit {code})", flush=True)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""Graph introspection used by the runner and the tests: readiness and contract checks."""
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass
+
+from thor_wbc.ros.interfaces import NodeInterface
+from thor_wbc.ros.qos import qos
+
+
+def message_class(type_name: str) -> type:
+    """Import a ROS interface class from its name, e.g. ``"sensor_msgs/msg/Imu"``."""
+    try:
+        package, kind, name = type_name.split("/")
+        return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError) as exc:
+        raise ValueError(f"cannot import ROS type '{type_name}': {exc}") from exc
+
+
+@dataclass
+class ContractViolation:
+    node: str
+    problem: str
+
+    def __str__(self) -> str:
+        return f"{self.node}: {self.problem}"
+
+
+def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[ContractViolation]:  # noqa: F821
+    """Compare what node ``iface.name`` advertises on the graph with its row of the contract.
+
+    Every topic it must publish has to be published by it with the contract's type, and
+    every topic it must subscribe to has to be subscribed by it with that type.
+    """
+    found = dict((n, ns) for n, ns in probe.get_node_names_and_namespaces())
+    if iface.name not in found:
+        return [ContractViolation(iface.name, "node not on the ROS graph")]
+    ns = found[iface.name]
+    pubs = dict(probe.get_publisher_names_and_types_by_node(iface.name, ns))
+    subs = dict(probe.get_subscriber_names_and_types_by_node(iface.name, ns))
+    problems: list[ContractViolation] = []
+    for kind, table, topics in (("publish", pubs, iface.publishes), ("subscribe to", subs, iface.subscribes)):
+        for topic in topics:
+            types = table.get(topic.name)
+            if types is None:
+                problems.append(ContractViolation(iface.name, f"does not {kind} {topic.name} ({topic.type})"))
+            elif topic.type not in types:
+                problems.append(ContractViolation(
+                    iface.name, f"{kind}s {topic.name} as {types}, contract says {topic.type}"))
+    return problems
+
+
+class TopicWatch:
+    """Counts messages on a set of topics (raw, no deserialisation)."""
+
+    def __init__(self, probe: "rclpy.node.Node", topics: dict[str, tuple[str, str]]) -> None:  # noqa: F821
+        """``topics`` maps name → (type name, QoS profile name)."""
+        self.counts = {name: 0 for name in topics}
+        self._subs = [
+            probe.create_subscription(message_class(t), name, self._counter(name), qos(q), raw=True)
+            for name, (t, q) in topics.items()
+        ]
+
+    def _counter(self, name: str):
+        def cb(_msg: bytes) -> None:
+            self.counts[name] += 1
+        return cb
+
+
+def spin_until(executor, predicate, timeout: float, step: float = 0.05) -> bool:
+    """Spin ``executor`` until ``predicate()`` is true or ``timeout`` seconds of wall time pass."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return predicate()

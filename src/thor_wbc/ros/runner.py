@@ -1,0 +1,220 @@
+"""Start a set of nodes as separate processes, check they are up, supervise, shut down cleanly.
+
+This is the stack's replacement for ``ros2 launch`` (not available from pip). One
+:class:`StackRunner` owns the child processes of one run:
+
+* each child runs in its own session (process group), with one log file, on the run's
+  ``ROS_DOMAIN_ID`` with localhost-only discovery and sim time;
+* :meth:`StackRunner.wait_ready` waits until every node is on the graph, has sent one
+  message on its ``ready_topic`` and advertises its row of the topic contract;
+* :meth:`StackRunner.supervise` returns as soon as a node dies (naming it, with the tail
+  of its log) or the run is asked to stop;
+* :meth:`StackRunner.stop` sends SIGINT to every process group, then SIGKILL to what is
+  left after a grace period, and reaps everything: no orphans.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from thor_wbc.ros.interfaces import NODES, NodeInterface
+
+EXIT_OK = 0
+EXIT_STARTUP_FAILED = 1
+EXIT_NODE_DIED = 3
+
+
+class RunnerError(RuntimeError):
+    """The run could not be started or a node failed; the message says which and why."""
+
+
+class NodeDied(RunnerError):
+    """A node's process exited while the run was up."""
+
+
+@dataclass
+class ProcessSpec:
+    """One child process of a run.
+
+    Attributes:
+        name: node name (the contract row it must honour).
+        argv: command; the runner appends the ROS arguments (node name, params, sim time).
+        swapped: True when ``argv`` came from ``--swap`` instead of the registry.
+    """
+
+    name: str
+    argv: list[str]
+    swapped: bool = False
+    process: subprocess.Popen | None = field(default=None, repr=False)
+    log_path: Path | None = None
+
+    @property
+    def interface(self) -> NodeInterface:
+        return NODES[self.name]
+
+
+def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool) -> list[str]:
+    """The ``--ros-args`` every node receives: its name, the params files and sim time."""
+    args = ["--ros-args", "-r", f"__node:={name}"]
+    for file in params_files:
+        args += ["--params-file", str(file)]
+    args += ["-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
+    return args
+
+
+def default_command(name: str) -> list[str]:
+    """``python -m <module>`` of a registered node, with this interpreter."""
+    return [sys.executable, "-u", "-m", NODES[name].module]
+
+
+def tail(path: Path | None, lines: int = 20) -> str:
+    if path is None or not path.exists():
+        return "(no log)"
+    text = path.read_text(errors="replace").splitlines()
+    return "\n".join("    " + line for line in text[-lines:]) or "    (log is empty)"
+
+
+class StackRunner:
+    """Supervisor of one run. See the module docstring."""
+
+    def __init__(self, specs: Sequence[ProcessSpec], params_files: Sequence[Path], log_dir: Path,
+                 domain_id: int, ready_timeout: float = 30.0, stop_timeout: float = 5.0,
+                 say=print) -> None:
+        unknown = [s.name for s in specs if s.name not in NODES]
+        if unknown:
+            raise RunnerError(f"unknown node(s) {unknown}; known: {sorted(NODES)}")
+        self.specs = list(specs)
+        self.params_files = [Path(p) for p in params_files]
+        for p in self.params_files:
+            if not p.is_file():
+                raise RunnerError(f"params file not found: {p}")
+        self.log_dir = Path(log_dir)
+        self.domain_id = domain_id
+        self.ready_timeout = ready_timeout
+        self.stop_timeout = stop_timeout
+        self.say = say
+        self.env = dict(os.environ)
+        self.env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=self.env.get(
+            "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"), PYTHONUNBUFFERED="1")
+        self._stopping = False
+
+    # -- start ---------------------------------------------------------------------------------
+    def start(self) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for spec in self.specs:
+            argv = spec.argv + ros_args(spec.name, self.params_files, use_sim_time=spec.name != "sim_bridge")
+            spec.log_path = self.log_dir / f"{spec.name}.log"
+            log = open(spec.log_path, "wb")
+            try:
+                spec.process = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                                env=self.env, start_new_session=True)
+            except OSError as exc:
+                raise RunnerError(f"cannot start node '{spec.name}' ({argv[0]}): {exc}") from exc
+            finally:
+                log.close()
+            self.say(f"[runner] started {spec.name:<16} pid {spec.process.pid}"
+                     f"{'  (swapped: ' + ' '.join(spec.argv) + ')' if spec.swapped else ''}")
+        (self.log_dir / "pids.json").write_text(json.dumps(
+            {"runner": os.getpid(), "domain_id": self.domain_id,
+             "nodes": {s.name: s.process.pid for s in self.specs}}, indent=1))
+
+    # -- readiness -------------------------------------------------------------------------------
+    def wait_ready(self) -> None:
+        """Block until every node is up, publishing and honouring its contract.
+
+        Raises:
+            RunnerError: a node died, or was not ready within ``ready_timeout`` (with reason).
+        """
+        os.environ["ROS_DOMAIN_ID"] = str(self.domain_id)
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from thor_wbc.ros.graph import TopicWatch, check_contract, spin_until
+
+        context = rclpy.Context()
+        rclpy.init(context=context, args=[])
+        try:
+            probe = rclpy.create_node("stack_runner_probe", context=context, start_parameter_services=False)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(probe)
+            watched = {}
+            for spec in self.specs:
+                iface = spec.interface
+                if iface.ready_topic:
+                    topic = next(t for t in iface.publishes if t.name == iface.ready_topic)
+                    watched[topic.name] = (topic.type, topic.qos)
+            watch = TopicWatch(probe, watched)
+
+            def all_ready() -> bool:
+                self._raise_if_dead()
+                if self._stopping:
+                    raise RunnerError("interrupted while waiting for the nodes")
+                return all(n > 0 for n in watch.counts.values())
+
+            if not spin_until(executor, all_ready, self.ready_timeout):
+                silent = [t for t, n in watch.counts.items() if n == 0]
+                raise RunnerError(f"not ready after {self.ready_timeout:.0f} s: no message yet on {silent}")
+            problems = []
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline:
+                problems = [p for s in self.specs for p in check_contract(probe, s.interface)]
+                if not problems:
+                    break
+                spin_until(executor, lambda: False, 0.2)
+            if problems:
+                raise RunnerError("topic contract not honoured:\n  " + "\n  ".join(map(str, problems)))
+            executor.shutdown()
+            probe.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+        self.say(f"[runner] all {len(self.specs)} nodes up and publishing on ROS_DOMAIN_ID={self.domain_id}; "
+                 f"logs in {self.log_dir}")
+
+    # -- supervision -----------------------------------------------------------------------------
+    def _raise_if_dead(self) -> None:
+        for spec in self.specs:
+            code = spec.process.poll() if spec.process else None
+            if code is not None:
+                how = f"signal {signal.Signals(-code).name}" if code < 0 else f"code {code}"
+                raise NodeDied(f"node '{spec.name}' (pid {spec.process.pid}) exited with {how}; "
+                                  f"last lines of {spec.log_path}:\n{tail(spec.log_path)}")
+
+    def supervise(self, duration: float | None = None, poll: float = 0.1) -> None:
+        """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies."""
+        deadline = None if duration is None else time.monotonic() + duration
+        while not self._stopping and (deadline is None or time.monotonic() < deadline):
+            self._raise_if_dead()
+            time.sleep(poll)
+
+    def request_stop(self, *_: object) -> None:
+        self._stopping = True
+
+    def stop(self) -> None:
+        """SIGINT every process group, SIGKILL what is left after ``stop_timeout``, reap all."""
+        alive = [s for s in self.specs if s.process and s.process.poll() is None]
+        for spec in alive:
+            _signal_group(spec.process.pid, signal.SIGINT)
+        deadline = time.monotonic() + self.stop_timeout
+        for spec in alive:
+            try:
+                spec.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                self.say(f"[runner] {spec.name} ignored SIGINT for {self.stop_timeout:.0f} s: killing it")
+        for spec in self.specs:
+            if spec.process:
+                _signal_group(spec.process.pid, signal.SIGKILL)  # also any grandchildren left behind
+                spec.process.wait()
+
+
+def _signal_group(pgid: int, sig: int) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except ProcessLookupError:
+        pass
