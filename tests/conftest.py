@@ -1,5 +1,56 @@
-"""Shared pytest setup: every test run stays on this machine's loopback."""
-import os
+"""Shared pytest setup.
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+Every test run stays on this machine's loopback (localhost-only discovery) and each
+topic-level test gets its own ROS_DOMAIN_ID, so tests never see each other's traffic nor
+anybody else's. Fixtures:
+
+* ``domain_id``: a fresh domain id for the test, exported into ``os.environ``.
+* ``stack``: starts ``scripts/run_stack.py`` (each node its own process) and always tears
+  it down, also when the test fails; see :class:`harness.StackProcess`.
+* ``probe``: an rclpy node in the test process on the test's domain for pub/sub.
+"""
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", "1")
+sys.path.insert(0, str(Path(__file__).parent))
+
+from harness import Probe, StackProcess  # noqa: E402
+
+_DOMAIN_IDS = itertools.cycle(range(1 + os.getpid() % 50, 101))
+
+
+@pytest.fixture
+def domain_id() -> int:
+    value = next(_DOMAIN_IDS)
+    os.environ["ROS_DOMAIN_ID"] = str(value)
+    return value
+
+
+@pytest.fixture
+def stack(domain_id: int, tmp_path: Path):
+    started: list[StackProcess] = []
+
+    def start(*args: str, **kwargs) -> StackProcess:
+        proc = StackProcess(domain_id, tmp_path / f"run{len(started)}", list(args), **kwargs)
+        started.append(proc)
+        proc.start()
+        return proc
+
+    yield start
+    for proc in started:
+        proc.stop()
+
+
+@pytest.fixture
+def probe(domain_id: int):
+    p = Probe(domain_id)
+    yield p
+    p.close()

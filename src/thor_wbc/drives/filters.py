@@ -84,13 +84,19 @@ class Biquad:
         """Gain at z = 1 per channel."""
         return (self.b0 + self.b1 + self.b2) / (1.0 + self.a1 + self.a2)
 
-    def reset(self, x0: ArrayLike | float = 0.0) -> None:
-        """Set the state to the steady state reached for a constant input ``x0``."""
+    def reset(self, x0: ArrayLike | float = 0.0, mask: NDArray | None = None) -> None:
+        """Set the state to the steady state reached for a constant input ``x0``.
+
+        Args:
+            x0: constant input, scalar or (n,).
+            mask: (n,) bool; only these channels are reset (all if ``None``).
+        """
         x = np.broadcast_to(np.asarray(x0, dtype=float), (self.n,))
         y = self.dc_gain * x
-        self._z2[:] = self.b2 * x - self.a2 * y
-        self._z1[:] = self.b1 * x - self.a1 * y + self._z2
-        self._y[:] = y
+        z2 = self.b2 * x - self.a2 * y
+        z1 = self.b1 * x - self.a1 * y + z2
+        sel = slice(None) if mask is None else mask
+        self._z2[sel], self._z1[sel], self._y[sel] = z2[sel], z1[sel], y[sel]
 
     def step(self, x: NDArray) -> NDArray:
         """Filter one sample ``x`` (n,) and return the output (a view reused next call)."""

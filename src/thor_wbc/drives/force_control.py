@@ -103,13 +103,21 @@ class ForceController:
         self.current = np.zeros(m)       # last commanded (saturated) current (A)
         self.disturbance = np.zeros(m)   # last DOB estimate d̂ (A)
 
-    def reset(self) -> None:
-        """Clear all filter and integrator states (e.g. after a disable)."""
-        for f in (self._q_inv_plant, self._q_current, self._deriv, self._notch):
-            f.reset(0.0)
-        self._integral[:] = 0.0
-        self.current[:] = 0.0
-        self.disturbance[:] = 0.0
+    def reset(self, mask: NDArray | None = None, force: NDArray | float = 0.0) -> None:
+        """Clear filter and integrator states (all, or the (m,) bool ``mask`` channels).
+
+        The DOB filters start in the steady state of a constant measured ``force`` (N)
+        held by the matching current ``force/γ_n``, so that ``d̂ = 0`` at the restart.
+        """
+        sel = slice(None) if mask is None else mask
+        force = np.broadcast_to(np.asarray(force, dtype=float), (self.m,))
+        self._q_inv_plant.reset(force, mask)
+        self._q_current.reset(force / self.plant.dc_gain, mask)
+        self._deriv.reset(0.0, mask)
+        self._notch.reset(0.0, mask)
+        self._integral[sel] = 0.0
+        self.current[sel] = 0.0
+        self.disturbance[sel] = 0.0
 
     def step(self, f_ref: NDArray, f_meas: NDArray, applied_current: NDArray | None = None) -> NDArray:
         """One sample of the force loop.

@@ -1,0 +1,397 @@
+"""Discrete-time, time-varying DCM trajectory planner (paper Sec. 4.2, ref. 36).
+
+Pipeline of :meth:`DCMPlanner.plan`, on a uniform grid of step ``dt`` from ``t0``:
+
+1. Nominal CoP (= eCMP, zero angular momentum) from the foothold poses and phase
+   durations: in double support it moves from where it is (the trailing foot) onto the
+   leading foot, in single support heel-to-toe over the stance foot (``heel_toe_offset``).
+2. Nominal CoM height z(t) = support height + ``com_height``; the support height moves
+   with a minimum-jerk polynomial during each double support (stepping up/down).
+3. Natural frequency from ω² − ω̇ = (z̈ + g)/(z − z_ecmp) (Eqs. 7-8), integrated backward
+   in time from ω = √(g/Δz) at the end of the horizon.
+4. VRP = eCMP + g ẑ/(ω² − ω̇) (Eq. 8).
+5. Reverse-time integration of Eq. (6) from ξ_T = r_vrp(T): above the final support
+   centre when the horizon covers the whole plan. Exact for a VRP that is linear between
+   samples and ω constant over a sample (first-order hold).
+6. Preview MPC over ``mpc.preview`` seconds from the measured DCM: VRP deviations δr (with
+   the same first-order hold, δr = 0 at the end of the window) minimise
+   Σ q|δξ|² + w|δr|² + w_d|Δδr|² subject to δξ = 0 at the end of the window, so the
+   reference starts exactly at the measured DCM and joins the nominal plan. The solution
+   is linear in the initial DCM error; its gain is cached per ω profile (analytic LQ).
+7. CoM from the forward integration of Eq. (5) from the measured CoM.
+
+Phase durations are snapped to the ``dt`` grid (each boundary moves by ≤ dt/2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal, Mapping
+
+import numpy as np
+
+from thor_wbc.dynamics.dcm import DCMFrequencyError, frequency_rate_from_height
+from thor_wbc.params import load_params
+from thor_wbc.planning.footsteps import FootPose, FootstepPlan, SupportPhase
+from thor_wbc.planning.recursion import linear_recursion, riccati_backward
+
+
+class DCMPlanError(ValueError):
+    """The DCM planner input (measured state, plan, parameters) is invalid."""
+
+
+@dataclass(frozen=True)
+class MPCParams:
+    """Preview MPC settings: window [s] and weights on δξ, δr and its per-step change."""
+
+    preview: float
+    dcm_weight: float
+    vrp_weight: float
+    vrp_rate_weight: float
+
+
+@dataclass(frozen=True)
+class DCMPlannerParams:
+    """DCM planner parameters (``planner.dcm`` in ``params/planner.yaml``)."""
+
+    dt: float
+    horizon: float
+    settle_duration: float
+    gravity: float
+    com_height: float
+    heel_toe_offset: float
+    double_support_cop: Literal["ramp", "step"]
+    mpc: MPCParams
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> "DCMPlannerParams":
+        mpc = MPCParams(**{k: float(p["mpc"][k]) for k in MPCParams.__dataclass_fields__})
+        out = cls(dt=float(p["dt"]), horizon=float(p["horizon"]),
+                  settle_duration=float(p["settle_duration"]), gravity=float(p["gravity"]),
+                  com_height=float(p["com_height"]), heel_toe_offset=float(p["heel_toe_offset"]),
+                  double_support_cop=p["double_support_cop"], mpc=mpc)
+        if out.dt <= 0 or out.horizon < out.dt or out.com_height <= 0 or out.gravity <= 0:
+            raise DCMPlanError(f"invalid DCM planner params: {out}")
+        if out.double_support_cop not in ("ramp", "step"):
+            raise DCMPlanError(f"double_support_cop must be 'ramp' or 'step', got {out.double_support_cop!r}")
+        if mpc.preview < 0 or mpc.dcm_weight < 0 or mpc.vrp_weight <= 0 or mpc.vrp_rate_weight < 0:
+            raise DCMPlanError(f"invalid MPC params: {mpc} (vrp_weight must be > 0)")
+        return out
+
+    @classmethod
+    def load(cls, path: str | None = None) -> "DCMPlannerParams":
+        """Read ``planner.dcm`` from ``params/planner.yaml`` (or ``path``)."""
+        return cls.from_params(load_params("planner", path)["dcm"])
+
+
+@dataclass(frozen=True)
+class DCMSample:
+    """The reference at one instant (see :class:`DCMTrajectory` for the meanings)."""
+
+    t: float
+    xi: np.ndarray
+    xi_dot: np.ndarray
+    omega: float
+    omega_dot: float
+    vrp: np.ndarray
+    cop: np.ndarray
+    com: np.ndarray
+    com_velocity: np.ndarray
+    com_height: float
+
+
+_COLUMNS = (("xi", 3), ("xi_dot", 3), ("omega", 1), ("omega_dot", 1), ("vrp", 3), ("cop", 3),
+            ("com", 3), ("com_velocity", 3), ("com_height", 1))
+
+
+@dataclass(frozen=True)
+class DCMTrajectory:
+    """Time-indexed DCM reference (N+1 samples, world frame, SI units).
+
+    Attributes:
+        t: absolute sample times [s] (t[0] = t0, uniform step ``dt``).
+        xi: reference DCM ξ_r [m]; ``xi[0]`` equals the measured DCM.
+        xi_dot: ξ̇_r = (ω − ω̇/ω)(ξ_r − r_vrp), Eq. (6) [m/s].
+        omega, omega_dot: natural frequency ω [1/s] and ω̇ [1/s²].
+        vrp: planned VRP (nominal + MPC deviation during the preview) [m].
+        cop: nominal CoP = eCMP [m] (z = support height).
+        com: CoM from integrating Eq. (5) forward from the measured CoM [m].
+        com_velocity: ω(ξ_r − x), Eq. (5) [m/s].
+        com_height: nominal CoM height z(t) [m].
+        xi_nominal, vrp_nominal: the plan before the preview MPC [m].
+        phase_times: snapped absolute start times of ``phases`` plus the end time [s].
+        phases: the footstep plan's support phases (plan-relative times, unsnapped).
+    """
+
+    t: np.ndarray
+    xi: np.ndarray
+    xi_dot: np.ndarray
+    omega: np.ndarray
+    omega_dot: np.ndarray
+    vrp: np.ndarray
+    cop: np.ndarray
+    com: np.ndarray
+    com_velocity: np.ndarray
+    com_height: np.ndarray
+    xi_nominal: np.ndarray
+    vrp_nominal: np.ndarray
+    phase_times: np.ndarray
+    phases: tuple[SupportPhase, ...]
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    def sample(self, t: float) -> DCMSample:
+        """Linear interpolation at absolute time ``t`` (held constant outside the plan)."""
+        table = self._table()
+        n = len(self.t) - 1
+        u = (t - self.t[0]) / self.dt if n > 0 else 0.0
+        u = min(max(u, 0.0), float(n))
+        k = min(int(u), n - 1) if n > 0 else 0
+        f = u - k
+        row = table[k] if n == 0 else table[k] + f * (table[k + 1] - table[k])
+        vals: dict[str, Any] = {}
+        i = 0
+        for name, width in _COLUMNS:
+            vals[name] = float(row[i]) if width == 1 else row[i:i + width].copy()
+            i += width
+        return DCMSample(t=float(t), **vals)
+
+    def _table(self) -> np.ndarray:
+        cached = self.__dict__.get("_table_cache")
+        if cached is None:
+            cached = np.column_stack([getattr(self, name) for name, _ in _COLUMNS])
+            object.__setattr__(self, "_table_cache", cached)
+        return cached
+
+
+def _min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum-jerk blend 10s³−15s⁴+6s⁵ and its first two derivatives w.r.t. s."""
+    s2 = s * s
+    return (s2 * s * (10.0 - 15.0 * s + 6.0 * s2), s2 * (30.0 - 60.0 * s + 30.0 * s2),
+            s * (60.0 - 180.0 * s + 120.0 * s2))
+
+
+def _vec3(name: str, v: Any) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise DCMPlanError(f"{name} must be a finite 3-vector, got {v!r}")
+    return a
+
+
+class DCMPlanner:
+    """Time-varying DCM planner (see the module docstring for the pipeline).
+
+    Args:
+        params: :class:`DCMPlannerParams`; defaults to ``params/planner.yaml``.
+    """
+
+    def __init__(self, params: DCMPlannerParams | None = None) -> None:
+        self.params = params if params is not None else DCMPlannerParams.load()
+        self._mpc_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    # ------------------------------------------------------------------ public
+    def plan(self, footstep_plan: FootstepPlan, measured_dcm: Any, measured_com: Any,
+             t0: float = 0.0, initial_cop: Any | None = None) -> DCMTrajectory:
+        """Plan the DCM reference for ``footstep_plan`` starting now (``t0``).
+
+        Args:
+            footstep_plan: footholds and timing; its first phase starts at ``t0``.
+            measured_dcm: current DCM ξ [m] (the reference starts exactly there).
+            measured_com: current CoM x [m] (start of the forward CoM integration).
+            t0: absolute start time [s].
+            initial_cop: where the nominal CoP starts (e.g. the previous reference VRP's
+                ground point); default: the centre of the two start feet.
+
+        Raises:
+            DCMPlanError: non-finite inputs.
+            DCMFrequencyError: the height plan gives ω² − ω̇ ≤ 0 or ω ≤ 0.
+        """
+        xi_m = _vec3("measured_dcm", measured_dcm)
+        x_m = _vec3("measured_com", measured_com)
+        if not np.isfinite(t0):
+            raise DCMPlanError(f"t0 must be finite, got {t0}")
+        p = self.params
+        dt, g = p.dt, p.gravity
+        phases = footstep_plan.phases()
+        if initial_cop is None:
+            lf, rf = footstep_plan.left_start, footstep_plan.right_start
+            initial_cop = ((lf.x + rf.x) / 2, (lf.y + rf.y) / 2, (lf.z + rf.z) / 2)
+        cop0 = _vec3("initial_cop", initial_cop)
+
+        seg = self._segments(phases, cop0)            # (K_start, K_end, cop_a, cop_b, h_a, h_b, blend)
+        n = min(int(round(p.horizon / dt)), int(seg[1][-1]))
+        k = np.arange(n)
+        j = np.searchsorted(seg[1], k, side="right")   # segment of each interval
+        k_a, k_b = seg[0][j], seg[1][j]
+        length = (k_b - k_a).astype(float)
+        s0 = (k - k_a) / length
+        s1 = (k + 1 - k_a) / length
+        sm = 0.5 * (s0 + s1)
+
+        cop_a, cop_b = seg[2][j], seg[3][j]
+        cop_start = cop_a + s0[:, None] * (cop_b - cop_a)
+        cop_end = cop_a + s1[:, None] * (cop_b - cop_a)
+        zcop_mid = cop_a[:, 2] + sm * (cop_b[:, 2] - cop_a[:, 2])
+
+        # CoM height: support height (min-jerk in double support) + com_height
+        h_a, h_b, blend = seg[4][j], seg[5][j], seg[6][j]
+        dh = (h_b - h_a) * blend
+        s_nodes = np.append(s0, s1[-1])
+        j_nodes = np.append(j, j[-1])
+        dur_nodes = np.append(length, length[-1]) * dt
+        b0, b1, b2 = _min_jerk(s_nodes)
+        dh_nodes = np.append(dh, dh[-1])
+        z = seg[4][j_nodes] + p.com_height + dh_nodes * b0
+        zd = dh_nodes * b1 / dur_nodes
+        zdd = dh_nodes * b2 / dur_nodes ** 2
+        m0, _m1, m2 = _min_jerk(sm)
+        z_mid = h_a + p.com_height + dh * m0
+        zdd_mid = dh * m2 / (length * dt) ** 2
+
+        # natural frequency, Eqs. (7)-(8): β = ω² − ω̇ = (z̈ + g)/(z − z_ecmp)
+        beta_mid = frequency_rate_from_height(z_mid, zdd_mid, zcop_mid, g)
+        zcop_nodes = np.append(cop_start[:, 2], cop_end[-1, 2])
+        beta_nodes = frequency_rate_from_height(z, zdd, zcop_nodes, g)
+        omega = riccati_backward(beta_mid, float(np.sqrt(beta_nodes[-1])), dt)
+        if not np.all(omega > 0.0):
+            raise DCMFrequencyError(f"planned omega not positive (min {omega.min():.4g})")
+        omega_dot = omega * omega - beta_nodes
+        a_nodes = beta_nodes / omega                      # ω − ω̇/ω
+        a_iv = 0.5 * (a_nodes[:-1] + a_nodes[1:])
+
+        # VRP, Eq. (8), right/left limits on each interval
+        # (z_vrp = z_ecmp + g/β = z_ecmp + g (z − z_ecmp)/(z̈ + g))
+        vrp_start = cop_start.copy()
+        vrp_start[:, 2] += g * (z[:-1] - cop_start[:, 2]) / (zdd[:-1] + g)
+        vrp_end = cop_end.copy()
+        vrp_end[:, 2] += g * (z[1:] - cop_end[:, 2]) / (zdd[1:] + g)
+
+        # reverse-time integration of Eq. (6) with a first-order hold on the VRP
+        decay = np.exp(-a_iv * dt)
+        rho_a = (vrp_end - vrp_start) / (dt * a_iv[:, None])
+        c = vrp_start + rho_a - decay[:, None] * (vrp_end + rho_a)
+        xi_T = vrp_end[-1]
+        xi_nom = linear_recursion(decay[::-1], c[::-1], xi_T)[::-1]
+
+        vrp_nom = np.vstack([vrp_start, vrp_end[-1:]])
+        xi = xi_nom.copy()
+        vrp = vrp_nom.copy()
+        n_p = min(int(round(p.mpc.preview / dt)), n)
+        if n_p > 0:
+            gain_r, gain_xi = self._mpc_gains(a_iv[:n_p])
+            e0 = xi_m - xi_nom[0]
+            vrp[:n_p] += gain_r[:, None] * e0
+            xi[0] = xi_m
+            xi[1:n_p + 1] += gain_xi[:, None] * e0
+        else:
+            xi[0] = xi_m
+
+        xi_dot = a_nodes[:, None] * (xi - vrp)
+
+        # CoM, Eq. (5), first-order hold on ξ, ω constant per interval
+        w_iv = 0.5 * (omega[:-1] + omega[1:])
+        e_c = np.exp(-w_iv * dt)
+        sig_w = (xi[1:] - xi[:-1]) / (dt * w_iv[:, None])
+        com = linear_recursion(e_c, xi[1:] - sig_w - e_c[:, None] * (xi[:-1] - sig_w), x_m)
+        com_vel = omega[:, None] * (xi - com)
+
+        t = t0 + dt * np.arange(n + 1)
+        phase_times = t0 + dt * np.append(seg[7], seg[8])
+        cop_nodes = np.vstack([cop_start, cop_end[-1:]])
+        return DCMTrajectory(t=t, xi=xi, xi_dot=xi_dot, omega=omega, omega_dot=omega_dot,
+                             vrp=vrp, cop=cop_nodes, com=com, com_velocity=com_vel, com_height=z,
+                             xi_nominal=xi_nom, vrp_nominal=vrp_nom, phase_times=phase_times,
+                             phases=phases)
+
+    # --------------------------------------------------------------- internals
+    def _segments(self, phases: tuple[SupportPhase, ...], cop0: np.ndarray) -> tuple[np.ndarray, ...]:
+        """CoP and support-height segments on the dt grid.
+
+        Returns arrays over segments: start/end sample index, CoP start/end (3,), support
+        height start/end, min-jerk flag (1 in double support), plus the snapped phase
+        start indices and the end index of the last phase.
+        """
+        p = self.params
+        dt, delta = p.dt, p.heel_toe_offset
+        ramp = p.double_support_cop == "ramp"
+
+        def point(foot: FootPose, along: float) -> np.ndarray:
+            return np.array([foot.x + along * np.cos(foot.yaw), foot.y + along * np.sin(foot.yaw), foot.z])
+
+        rows: list[tuple[float, np.ndarray, np.ndarray, float, float, float]] = []
+        cop, h = cop0, float(cop0[2])
+        for ph in phases:
+            if ph.kind == "double":
+                if ph.stance_side is None:                      # final transfer to the centre
+                    end = 0.5 * (point(ph.left, 0.0) + point(ph.right, 0.0))
+                else:
+                    end = point(ph.left if ph.stance_side == "left" else ph.right, -delta)
+                start = cop if ramp else end
+                rows.append((ph.duration, start, end, h, float(end[2]), 1.0))
+            else:
+                stance = ph.left if ph.stance_side == "left" else ph.right
+                start, end = point(stance, -delta), point(stance, delta)
+                rows.append((ph.duration, start, end, h, h, 0.0))
+            cop, h = rows[-1][2], rows[-1][4]
+        # snap phase boundaries to the grid; drop empty phases
+        bounds = np.round(np.cumsum([r[0] for r in rows]) / dt).astype(int)
+        starts = np.concatenate(([0], bounds[:-1]))
+        keep = bounds > starts
+        if p.settle_duration > 0:
+            settle = max(1, int(round(p.settle_duration / dt)))
+            rows.append((0.0, cop, cop, h, h, 0.0))
+            starts = np.append(starts, bounds[-1])
+            bounds = np.append(bounds, bounds[-1] + settle)
+            keep = np.append(keep, True)
+        idx = np.flatnonzero(keep)
+        if idx.size == 0:
+            raise DCMPlanError("footstep plan has no phase longer than dt/2")
+        sel = [rows[i] for i in idx]
+        n_phases = len(phases)
+        return (starts[idx], bounds[idx], np.array([r[1] for r in sel]), np.array([r[2] for r in sel]),
+                np.array([r[3] for r in sel]), np.array([r[4] for r in sel]),
+                np.array([r[5] for r in sel]), starts[:n_phases], bounds[n_phases - 1])
+
+    def _mpc_gains(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gains K (P,), M (P,) with δr_k = K_k δξ_0 (k < P) and δξ_k = M_{k-1} δξ_0 (k ≥ 1).
+
+        Discrete exact FOH dynamics: δξ_{k+1} = E_k δξ_k + α_k δr_k + γ_k δr_{k+1},
+        E = e^{a dt}, u = 1/(a dt), α = −E + u(E − 1), γ = 1 + u(1 − E), δr_P = 0.
+        Minimises Σ_{k=1..P} q δξ_k² + Σ_{k<P} w δr_k² + w_d Σ_k (δr_{k+1} − δr_k)²
+        subject to δξ_P = 0 (KKT system solved once per ω profile and cached).
+        """
+        key = a.tobytes()
+        hit = self._mpc_cache.get(key)
+        if hit is not None:
+            return hit
+        mp = self.params.mpc
+        dt = self.params.dt
+        n_p = a.shape[0]
+        big_e = np.exp(a * dt)
+        u = 1.0 / (a * dt)
+        alpha = -big_e + u * (big_e - 1.0)
+        gamma = 1.0 + u * (1.0 - big_e)
+        lam = np.concatenate(([0.0], np.cumsum(np.log(big_e))))   # Λ_k, k = 0..P
+        kk = np.arange(1, n_p + 1)[:, None]                        # rows: δξ_k
+        jj = np.arange(n_p)[None, :]                               # cols: δr_j
+        trans = np.exp(lam[kk] - lam[jj + 1])                      # e^{Λ_k − Λ_{j+1}}
+        g_mat = np.where(jj < kk, trans * alpha[jj], 0.0)
+        # γ_{j-1} δr_j enters δξ_k for 1 ≤ j ≤ k with factor e^{Λ_k − Λ_j}
+        jg = np.arange(1, n_p)[None, :]
+        g_mat[:, 1:] += np.where(jg <= kk, np.exp(lam[kk] - lam[jg]) * gamma[jg - 1], 0.0)
+        f_vec = np.exp(lam[1:])
+        diff = np.eye(n_p) - np.eye(n_p, k=1)                      # δr_j − δr_{j+1}, δr_P = 0
+        hess = mp.dcm_weight * g_mat.T @ g_mat + mp.vrp_weight * np.eye(n_p) \
+            + mp.vrp_rate_weight * diff.T @ diff
+        kkt = np.zeros((n_p + 1, n_p + 1))
+        kkt[:n_p, :n_p] = hess
+        kkt[:n_p, n_p] = kkt[n_p, :n_p] = g_mat[-1]
+        rhs = np.concatenate((-mp.dcm_weight * g_mat.T @ f_vec, [-f_vec[-1]]))
+        sol = np.linalg.solve(kkt, rhs)
+        gain_r = sol[:n_p]
+        gain_xi = f_vec + g_mat @ gain_r
+        if len(self._mpc_cache) > 64:
+            self._mpc_cache.clear()
+        self._mpc_cache[key] = (gain_r, gain_xi)
+        return gain_r, gain_xi

@@ -1,0 +1,91 @@
+"""Foundation pieces that need no running stack: params, typestore, interface table, env."""
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from thor_wbc.params import PARAMS_DIR, REPO_ROOT, ParamsError, load_params
+from thor_wbc.ros.env import apply_local_ros_defaults
+from thor_wbc.ros.interfaces import NODES
+
+
+def test_params_loader_merges_shared_section(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    a: 1\n    nest: {x: 1, y: 2}\n"
+                 "node_a:\n  ros__parameters:\n    b: 2\n    nest: {y: 5}\n")
+    assert load_params("node_a", f) == {"a": 1, "b": 2, "nest": {"x": 1, "y": 5}}
+    with pytest.raises(ParamsError, match="no section 'node_b'"):
+        load_params("node_b", _only_section(tmp_path))
+    with pytest.raises(ParamsError, match="not found"):
+        load_params("node_a", tmp_path / "missing.yaml")
+
+
+def _only_section(tmp_path):
+    f = tmp_path / "q.yaml"
+    f.write_text("node_a:\n  ros__parameters:\n    b: 2\n")
+    return f
+
+
+def test_every_params_file_is_ros2_format():
+    import yaml
+    files = sorted(PARAMS_DIR.glob("*.yaml"))
+    assert files, "params/ holds no parameter files"
+    for f in files:
+        doc = yaml.safe_load(f.read_text())
+        assert isinstance(doc, dict) and doc, f
+        for section, body in doc.items():
+            assert set(body) == {"ros__parameters"}, f"{f.name}:{section} must hold only ros__parameters"
+
+
+def test_local_ros_defaults_do_not_override_user_choice(monkeypatch):
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
+    monkeypatch.setenv("ROS_DOMAIN_ID", "17")
+    env = apply_local_ros_defaults()
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert env["ROS_DOMAIN_ID"] == "17"
+
+
+def test_interface_doc_is_generated_from_the_table():
+    res = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "gen_interface_doc.py"), "--check"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.parametrize("name", sorted(NODES))
+def test_contract_types_and_modules_exist(name):
+    from thor_wbc.ros.graph import message_class
+    iface = NODES[name]
+    importlib.import_module(iface.module)
+    for topic in iface.publishes + iface.subscribes:
+        message_class(topic.type)
+    for srv in iface.services:
+        message_class(srv.type)
+    if iface.ready_topic:
+        assert iface.ready_topic in {t.name for t in iface.publishes}
+
+
+def test_custom_messages_roundtrip_between_rclpy_and_rosbags():
+    """The typestore built from msgs/ decodes what rclpy serialises (bags of custom types)."""
+    from geometry_msgs.msg import Point
+    from rclpy.serialization import serialize_message
+    from thor_msgs.msg import ContactState, RobotState
+
+    from thor_wbc.ros.typestore import stack_typestore
+
+    msg = RobotState()
+    msg.joint_names = ["a", "b"]
+    msg.position = [0.5, -1.25]
+    msg.omega = 3.3
+    msg.contacts = ContactState(phase=ContactState.PHASE_LEFT_SUPPORT, names=["l_toe_outer"], active=[True],
+                                positions=[Point(x=1.0, y=2.0, z=3.0)], friction_coefficient=0.7)
+    store = stack_typestore()
+    decoded = store.deserialize_cdr(serialize_message(msg), "thor_msgs/msg/RobotState")
+    assert decoded.joint_names == ["a", "b"]
+    np.testing.assert_array_equal(decoded.position, [0.5, -1.25])
+    assert decoded.omega == 3.3
+    assert decoded.contacts.phase == ContactState.PHASE_LEFT_SUPPORT
+    assert decoded.contacts.positions[0].y == 2.0
