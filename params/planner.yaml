@@ -33,6 +33,6 @@ planner:
       double_support_cop: ramp           # ramp: CoP moves linearly trailing -> leading foot; step: jumps at DS start
       mpc:
         preview: 0.5                     # preview window from the measured DCM (Sec. 4.2)
-        dcm_weight: 1.0                  # weight on the DCM deviation from the nominal plan [1/m^2]
-        vrp_weight: 0.05                 # weight on the VRP deviation from the nominal plan [1/m^2]
-        vrp_rate_weight: 0.0             # weight on VRP deviation changes per step [1/m^2]
+        dcm_weight: 0.1                  # weight on the DCM deviation from the nominal plan [1/m^2]
+        vrp_weight: 1.0                  # weight on the VRP deviation from the nominal plan [1/m^2]
+        vrp_rate_weight: 10.0            # weight on VRP deviation changes per step [1/m^2]

@@ -6,6 +6,7 @@ wbc_controller:
     gravity: 9.81                       # m/s^2, w_g of Eq. (2)
     qp:
       backend: osqp                     # osqp (design) | daqp (exact dense active set)
+      fallback: daqp                    # re-solves a tick whose answer fails the accuracy check ("" = none)
       weights:
         linear_momentum: [10.0, 10.0, 10.0]     # 1/N^2, Table 2 "l"
         angular_momentum: [1.0, 1.0, 1.0]       # 1/(Nm)^2, Table 2 "k"
@@ -29,11 +30,11 @@ wbc_controller:
         eps_rel: 1.0e-5
         polishing: true
         polish_refine_iter: 3
-        max_iter: 4000
+        max_iter: 400                   # typical 20-65 warm; beyond this the fallback solves
         warm_starting: true
         adaptive_rho: true
         check_termination: 5
-        scaling: 10
+        scaling: 3                      # Ruiz iterations; 10 costs ~35 us per tick more, same accuracy
       daqp:                             # DAQP settings (exact solver)
         primal_tol: 1.0e-8
         iter_limit: 1000
@@ -44,3 +45,4 @@ wbc_controller:
         torque_limit: 0.01              # Nm, violation of |tau| <= tau_max (Eq. 15)
         joint_limit: 0.01               # rad/s^2, violation of the Eq. (14) bounds
         dual_residual: 1.0e-5           # relative ||P x + q + G^T y||_inf (optimality)
+        complementarity: 1.0e-5         # relative max |y_i| * distance to its bound (active set)

@@ -125,7 +125,8 @@ class DrivePath(Protocol):
     def status(self) -> dict[str, object]:
         """Diagnostic key/values; key ``level`` (0 ok, 1 warn, 2 error) and ``message``."""
 
-    def reset(self) -> None: ...
+    def reset(self, q: NDArray[np.float64]) -> None:
+        """Restart at rest at joint angles ``q`` (n,) [rad], in safe damping until a command."""
 
 
 class IdealDrives:
@@ -148,7 +149,7 @@ class IdealDrives:
         self._safe_reason = "no command yet"
         self.saturated = 0
 
-    def reset(self) -> None:
+    def reset(self, q: NDArray[np.float64]) -> None:
         self._cmd = JointCommandData.zeros(self.n)
         self._tau[:] = 0.0
         self._safe_reason = "no command yet"

@@ -130,13 +130,14 @@ def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, A
         # plateau after the ramp (uphill) or the floor lowered to the ramp's foot (downhill)
         x1 = x0 + length * math.cos(theta)
         plateau = float(s["plateau_length"])
+        # boxes reach `thick` below their lower edge, so none is flat even for a tiny angle
         if rise >= 0.0:
-            _add_box(world, floor, "terrain_plateau", np.array([x1 + 0.5 * plateau, 0.0, 0.5 * rise]),
-                     np.array([0.5 * plateau, half_w, 0.5 * rise + 1e-3]))
+            _add_box(world, floor, "terrain_plateau", np.array([x1 + 0.5 * plateau, 0.0, 0.5 * (rise - thick)]),
+                     np.array([0.5 * plateau, half_w, 0.5 * (rise + thick)]))
         else:
             floor.pos = [0.0, 0.0, rise]
-            _add_box(world, floor, "terrain_platform", np.array([x0 - 0.5 * plateau, 0.0, 0.5 * rise]),
-                     np.array([0.5 * plateau, half_w, -0.5 * rise]))
+            _add_box(world, floor, "terrain_platform", np.array([x0 - 0.5 * plateau, 0.0, 0.5 * (rise - thick)]),
+                     np.array([0.5 * plateau, half_w, 0.5 * (thick - rise)]))
     elif request.name == "compliant":
         c = cfg["compliant"]
         dampratio, dmax = float(c["damping_ratio"]), float(floor.solimp[1])

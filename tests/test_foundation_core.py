@@ -41,6 +41,21 @@ def test_every_params_file_is_ros2_format():
             assert set(body) == {"ros__parameters"}, f"{f.name}:{section} must hold only ros__parameters"
 
 
+@pytest.mark.parametrize("path", sorted(PARAMS_DIR.glob("*.yaml")), ids=lambda p: p.name)
+def test_params_files_parse_with_rcl(path):
+    """Nodes receive these files with --params-file: rcl's parser must accept them."""
+    from thor_wbc.ros.paramcheck import check_params_file
+    check_params_file(path)
+
+
+def test_rcl_rejection_names_the_file(tmp_path):
+    from thor_wbc.ros.paramcheck import ParamsFileError, check_params_file
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("n:\n  ros__parameters:\n    m: [[1.0, 2.0], [3.0, 4.0]]\n")
+    with pytest.raises(ParamsFileError, match="bad.yaml"):
+        check_params_file(bad)
+
+
 def test_local_ros_defaults_do_not_override_user_choice(monkeypatch):
     monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
     monkeypatch.setenv("ROS_DOMAIN_ID", "17")

@@ -53,8 +53,9 @@ def tustin(num: ArrayLike, den: ArrayLike, dt: float, prewarp_hz: float | None =
             raise FilterInputError(f"prewarp frequency {prewarp_hz} Hz is above Nyquist ({fs / 2} Hz)")
         fs = w / (2.0 * math.tan(w * dt / 2.0))
     b, a = signal.bilinear(np.atleast_1d(num), np.atleast_1d(den), fs=fs)
-    b = np.concatenate([np.zeros(3 - len(b)), b]) if len(b) < 3 else b
-    a = np.concatenate([np.zeros(3 - len(a)), a]) if len(a) < 3 else a
+    # Coefficients are in powers of z^-1: pad lower-order sections at the end.
+    b = np.concatenate([b, np.zeros(3 - len(b))])
+    a = np.concatenate([a, np.zeros(3 - len(a))])
     return b / a[0], a / a[0]
 
 

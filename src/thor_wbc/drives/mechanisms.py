@@ -75,9 +75,14 @@ class ParallelMechanism:
         u = d / length[:, :, None]
         w0 = self.axes[:, 0]
         w1 = np.einsum("mij,mj->mi", r0, self.axes[:, 1])
+        # u · (ω × Rp) = ω · (Rp × u): moment vector of each SEA's line of action.
+        mom = np.empty_like(rp)
+        mom[..., 0] = rp[..., 1] * u[..., 2] - rp[..., 2] * u[..., 1]
+        mom[..., 1] = rp[..., 2] * u[..., 0] - rp[..., 0] * u[..., 2]
+        mom[..., 2] = rp[..., 0] * u[..., 1] - rp[..., 1] * u[..., 0]
         jac = np.empty((self.M, 2, 2))
-        jac[:, :, 0] = np.einsum("mki,mki->mk", u, np.cross(w0[:, None, :], rp))
-        jac[:, :, 1] = np.einsum("mki,mki->mk", u, np.cross(w1[:, None, :], rp))
+        jac[:, :, 0] = np.einsum("mki,mi->mk", mom, w0)
+        jac[:, :, 1] = np.einsum("mki,mi->mk", mom, w1)
         return length - self.length0, jac
 
 

@@ -243,7 +243,7 @@ class RobotDynamics:
         drift = self._drifts.get(fid)
         if drift is None:
             acc = pin.getFrameClassicalAcceleration(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
-            drift = _readonly(acc.vector)
+            drift = _readonly(np.array(acc.vector))  # own the memory: acc is a temporary
             self._drifts[fid] = drift
         return drift
 
@@ -252,9 +252,9 @@ class RobotDynamics:
         return self.frame_jdot_v(frame)[:3]
 
     def position(self, frame: str) -> Vector:
-        """(3,) world position of the frame origin [m]."""
+        """(3,) world position of the frame origin [m], a copy."""
         self._require_update()
-        return self.data.oMf[self.frame_id(frame)].translation
+        return np.array(self.data.oMf[self.frame_id(frame)].translation)
 
     def placement(self, frame: str) -> pin.SE3:
         """World placement (rotation, translation) of the frame, a copy."""

@@ -25,6 +25,7 @@ Phase durations are snapped to the ``dt`` grid (each boundary moves by ≤ dt/2)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import cos, sin
 from typing import Any, Literal, Mapping
 
 import numpy as np
@@ -119,7 +120,8 @@ class DCMTrajectory:
         com_height: nominal CoM height z(t) [m].
         xi_nominal, vrp_nominal: the plan before the preview MPC [m].
         phase_times: snapped absolute start times of ``phases`` plus the end time [s].
-        phases: the footstep plan's support phases (plan-relative times, unsnapped).
+        footstep_plan: the plan this trajectory follows (``phases`` gives its support
+            phases, plan-relative and unsnapped).
     """
 
     t: np.ndarray
@@ -135,7 +137,11 @@ class DCMTrajectory:
     xi_nominal: np.ndarray
     vrp_nominal: np.ndarray
     phase_times: np.ndarray
-    phases: tuple[SupportPhase, ...]
+    footstep_plan: FootstepPlan
+
+    @property
+    def phases(self) -> tuple[SupportPhase, ...]:
+        return self.footstep_plan.phases()
 
     @property
     def dt(self) -> float:
@@ -163,6 +169,21 @@ class DCMTrajectory:
             cached = np.column_stack([getattr(self, name) for name, _ in _COLUMNS])
             object.__setattr__(self, "_table_cache", cached)
         return cached
+
+
+@dataclass(frozen=True)
+class _Segments:
+    """Grid segments of the nominal plan (one per phase, empty phases dropped)."""
+
+    k_start: np.ndarray      # first interval index
+    k_end: np.ndarray        # one past the last interval index
+    cop_a: np.ndarray        # (S, 3) CoP at the segment start
+    cop_b: np.ndarray        # (S, 3) CoP at the segment end
+    h_a: np.ndarray          # support height at the start / end [m]
+    h_b: np.ndarray
+    blend: np.ndarray        # 1: min-jerk height change, 0: constant
+    phase_bounds: np.ndarray  # snapped start index of every plan phase + end of the last
+    flat: bool               # one support height everywhere
 
 
 def _min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -213,145 +234,165 @@ class DCMPlanner:
             raise DCMPlanError(f"t0 must be finite, got {t0}")
         p = self.params
         dt, g = p.dt, p.gravity
-        phases = footstep_plan.phases()
         if initial_cop is None:
             lf, rf = footstep_plan.left_start, footstep_plan.right_start
             initial_cop = ((lf.x + rf.x) / 2, (lf.y + rf.y) / 2, (lf.z + rf.z) / 2)
         cop0 = _vec3("initial_cop", initial_cop)
 
-        seg = self._segments(phases, cop0)            # (K_start, K_end, cop_a, cop_b, h_a, h_b, blend)
-        n = min(int(round(p.horizon / dt)), int(seg[1][-1]))
+        seg = self._segments(footstep_plan, cop0)
+        n = min(int(round(p.horizon / dt)), int(seg.k_end[-1]))
         k = np.arange(n)
-        j = np.searchsorted(seg[1], k, side="right")   # segment of each interval
-        k_a, k_b = seg[0][j], seg[1][j]
-        length = (k_b - k_a).astype(float)
+        j = np.searchsorted(seg.k_end, k, side="right")   # segment of each interval
+        k_a = seg.k_start[j]
+        length = seg.k_end[j] - k_a
         s0 = (k - k_a) / length
-        s1 = (k + 1 - k_a) / length
-        sm = 0.5 * (s0 + s1)
+        s1 = s0 + 1.0 / length
+        cop_a = seg.cop_a[j]
+        cop_d = seg.cop_b[j] - cop_a
+        cop_start = cop_a + s0[:, None] * cop_d
+        cop_end = cop_a + s1[:, None] * cop_d
 
-        cop_a, cop_b = seg[2][j], seg[3][j]
-        cop_start = cop_a + s0[:, None] * (cop_b - cop_a)
-        cop_end = cop_a + s1[:, None] * (cop_b - cop_a)
-        zcop_mid = cop_a[:, 2] + sm * (cop_b[:, 2] - cop_a[:, 2])
+        if seg.flat:
+            # constant CoM height over a level support: ω = √(g/Δz), ω̇ = 0 (closed form)
+            w0 = float(np.sqrt(g / p.com_height))
+            z = np.full(n + 1, seg.h_a[0] + p.com_height)
+            omega = np.full(n + 1, w0)
+            omega_dot = np.zeros(n + 1)
+            a_nodes = omega
+            a_iv = omega[:-1]
+            vrp_start = cop_start.copy()
+            vrp_start[:, 2] += p.com_height
+            vrp_end = cop_end.copy()
+            vrp_end[:, 2] += p.com_height
+        else:
+            z, omega, omega_dot, a_nodes, a_iv, vrp_start, vrp_end = self._vertical(
+                seg, j, s0, s1, length, cop_start, cop_end, cop_a, cop_d)
 
-        # CoM height: support height (min-jerk in double support) + com_height
-        h_a, h_b, blend = seg[4][j], seg[5][j], seg[6][j]
-        dh = (h_b - h_a) * blend
-        s_nodes = np.append(s0, s1[-1])
-        j_nodes = np.append(j, j[-1])
-        dur_nodes = np.append(length, length[-1]) * dt
-        b0, b1, b2 = _min_jerk(s_nodes)
-        dh_nodes = np.append(dh, dh[-1])
-        z = seg[4][j_nodes] + p.com_height + dh_nodes * b0
-        zd = dh_nodes * b1 / dur_nodes
-        zdd = dh_nodes * b2 / dur_nodes ** 2
-        m0, _m1, m2 = _min_jerk(sm)
-        z_mid = h_a + p.com_height + dh * m0
-        zdd_mid = dh * m2 / (length * dt) ** 2
+        # reverse-time integration of Eq. (6) with a first-order hold on the VRP
+        decay = np.exp(-a_iv * dt)
+        rho_a = (vrp_end - vrp_start) / (dt * a_iv[:, None])
+        c = vrp_start + rho_a - decay[:, None] * (vrp_end + rho_a)
+        xi_nom = linear_recursion(decay[::-1], c[::-1], vrp_end[-1])[::-1]
 
-        # natural frequency, Eqs. (7)-(8): β = ω² − ω̇ = (z̈ + g)/(z − z_ecmp)
-        beta_mid = frequency_rate_from_height(z_mid, zdd_mid, zcop_mid, g)
+        vrp_nom = np.vstack([vrp_start, vrp_end[-1:]])
+        xi = xi_nom.copy()
+        vrp = vrp_nom.copy()
+        n_p = min(int(round(p.mpc.preview / dt)), n)
+        xi[0] = xi_m
+        if n_p > 0:
+            gain_r, gain_xi = self._mpc_gains(a_iv[:n_p])
+            e0 = xi_m - xi_nom[0]
+            vrp[:n_p] += gain_r[:, None] * e0
+            xi[1:n_p + 1] += gain_xi[:, None] * e0
+
+        xi_dot = a_nodes[:, None] * (xi - vrp)
+
+        # CoM, Eq. (5), first-order hold on ξ, ω constant per interval
+        w_iv = omega[:-1] if seg.flat else 0.5 * (omega[:-1] + omega[1:])
+        e_c = np.exp(-w_iv * dt)
+        sig_w = (xi[1:] - xi[:-1]) / (dt * w_iv[:, None])
+        com = linear_recursion(e_c, xi[1:] - sig_w - e_c[:, None] * (xi[:-1] - sig_w), x_m)
+        com_vel = omega[:, None] * (xi - com)
+
+        cop_nodes = np.vstack([cop_start, cop_end[-1:]])
+        return DCMTrajectory(t=t0 + dt * np.arange(n + 1), xi=xi, xi_dot=xi_dot, omega=omega,
+                             omega_dot=omega_dot, vrp=vrp, cop=cop_nodes, com=com,
+                             com_velocity=com_vel, com_height=z, xi_nominal=xi_nom,
+                             vrp_nominal=vrp_nom, phase_times=t0 + dt * seg.phase_bounds,
+                             footstep_plan=footstep_plan)
+
+    # --------------------------------------------------------------- internals
+    def _vertical(self, seg: "_Segments", j: np.ndarray, s0: np.ndarray, s1: np.ndarray,
+                  length: np.ndarray, cop_start: np.ndarray, cop_end: np.ndarray,
+                  cop_a: np.ndarray, cop_d: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Height plan with support-height changes: z(t), ω(t), ω̇(t), a = ω − ω̇/ω, VRP.
+
+        The support height follows a minimum-jerk blend in double support; β = ω² − ω̇ =
+        (z̈ + g)/(z − z_ecmp) (Eqs. 7-8) on the nodes and interval mid-points; ω is
+        integrated backward from √β at the end (= √(g/Δz) when the height is at rest).
+        """
+        p = self.params
+        dt, g = p.dt, p.gravity
+        dur = length * dt
+        dh = (seg.h_b - seg.h_a)[j] * seg.blend[j]
+        h_a = seg.h_a[j]
+        # evaluate at nodes (right limit, plus the final node) and at mid-points
+        s_all = np.concatenate((s0, s1[-1:], 0.5 * (s0 + s1)))
+        idx = np.concatenate((np.arange(len(j)), [len(j) - 1], np.arange(len(j))))
+        b0, _b1, b2 = _min_jerk(s_all)
+        dh_all, dur_all = dh[idx], dur[idx]
+        z_all = h_a[idx] + p.com_height + dh_all * b0
+        zdd_all = dh_all * b2 / dur_all ** 2
+        n = len(j)
+        zcop_mid = cop_a[:, 2] + (0.5 * (s0 + s1)) * cop_d[:, 2]
         zcop_nodes = np.append(cop_start[:, 2], cop_end[-1, 2])
-        beta_nodes = frequency_rate_from_height(z, zdd, zcop_nodes, g)
+        zcop_all = np.concatenate((zcop_nodes, zcop_mid))
+        beta_all = frequency_rate_from_height(z_all, zdd_all, zcop_all, g)
+        beta_nodes, beta_mid = beta_all[:n + 1], beta_all[n + 1:]
+        z, zdd = z_all[:n + 1], zdd_all[:n + 1]
         omega = riccati_backward(beta_mid, float(np.sqrt(beta_nodes[-1])), dt)
         if not np.all(omega > 0.0):
             raise DCMFrequencyError(f"planned omega not positive (min {omega.min():.4g})")
         omega_dot = omega * omega - beta_nodes
         a_nodes = beta_nodes / omega                      # ω − ω̇/ω
         a_iv = 0.5 * (a_nodes[:-1] + a_nodes[1:])
-
-        # VRP, Eq. (8), right/left limits on each interval
-        # (z_vrp = z_ecmp + g/β = z_ecmp + g (z − z_ecmp)/(z̈ + g))
+        # VRP, Eq. (8): z_vrp = z_ecmp + g/β = z_ecmp + g (z − z_ecmp)/(z̈ + g), both limits
         vrp_start = cop_start.copy()
         vrp_start[:, 2] += g * (z[:-1] - cop_start[:, 2]) / (zdd[:-1] + g)
         vrp_end = cop_end.copy()
         vrp_end[:, 2] += g * (z[1:] - cop_end[:, 2]) / (zdd[1:] + g)
+        return z, omega, omega_dot, a_nodes, a_iv, vrp_start, vrp_end
 
-        # reverse-time integration of Eq. (6) with a first-order hold on the VRP
-        decay = np.exp(-a_iv * dt)
-        rho_a = (vrp_end - vrp_start) / (dt * a_iv[:, None])
-        c = vrp_start + rho_a - decay[:, None] * (vrp_end + rho_a)
-        xi_T = vrp_end[-1]
-        xi_nom = linear_recursion(decay[::-1], c[::-1], xi_T)[::-1]
+    def _segments(self, plan: FootstepPlan, cop0: np.ndarray) -> "_Segments":
+        """Linear CoP segments and support heights per phase, snapped to the dt grid.
 
-        vrp_nom = np.vstack([vrp_start, vrp_end[-1:]])
-        xi = xi_nom.copy()
-        vrp = vrp_nom.copy()
-        n_p = min(int(round(p.mpc.preview / dt)), n)
-        if n_p > 0:
-            gain_r, gain_xi = self._mpc_gains(a_iv[:n_p])
-            e0 = xi_m - xi_nom[0]
-            vrp[:n_p] += gain_r[:, None] * e0
-            xi[0] = xi_m
-            xi[1:n_p + 1] += gain_xi[:, None] * e0
-        else:
-            xi[0] = xi_m
-
-        xi_dot = a_nodes[:, None] * (xi - vrp)
-
-        # CoM, Eq. (5), first-order hold on ξ, ω constant per interval
-        w_iv = 0.5 * (omega[:-1] + omega[1:])
-        e_c = np.exp(-w_iv * dt)
-        sig_w = (xi[1:] - xi[:-1]) / (dt * w_iv[:, None])
-        com = linear_recursion(e_c, xi[1:] - sig_w - e_c[:, None] * (xi[:-1] - sig_w), x_m)
-        com_vel = omega[:, None] * (xi - com)
-
-        t = t0 + dt * np.arange(n + 1)
-        phase_times = t0 + dt * np.append(seg[7], seg[8])
-        cop_nodes = np.vstack([cop_start, cop_end[-1:]])
-        return DCMTrajectory(t=t, xi=xi, xi_dot=xi_dot, omega=omega, omega_dot=omega_dot,
-                             vrp=vrp, cop=cop_nodes, com=com, com_velocity=com_vel, com_height=z,
-                             xi_nominal=xi_nom, vrp_nominal=vrp_nom, phase_times=phase_times,
-                             phases=phases)
-
-    # --------------------------------------------------------------- internals
-    def _segments(self, phases: tuple[SupportPhase, ...], cop0: np.ndarray) -> tuple[np.ndarray, ...]:
-        """CoP and support-height segments on the dt grid.
-
-        Returns arrays over segments: start/end sample index, CoP start/end (3,), support
-        height start/end, min-jerk flag (1 in double support), plus the snapped phase
-        start indices and the end index of the last phase.
+        Double support before step i: CoP from where it is onto the stance foot's heel
+        point (``ramp``) or there at once (``step``), support height min-jerk to the stance
+        foot's z. Single support: heel point → toe point of the stance foot. Final double
+        support: to the centre of both feet. Then ``settle_duration`` holding still.
         """
         p = self.params
-        dt, delta = p.dt, p.heel_toe_offset
+        delta = p.heel_toe_offset
         ramp = p.double_support_cop == "ramp"
+        feet = {"left": plan.left_start, "right": plan.right_start}
 
-        def point(foot: FootPose, along: float) -> np.ndarray:
-            return np.array([foot.x + along * np.cos(foot.yaw), foot.y + along * np.sin(foot.yaw), foot.z])
+        def point(f: FootPose, along: float) -> tuple[float, float, float]:
+            return (f.x + along * cos(f.yaw), f.y + along * sin(f.yaw), f.z)
 
-        rows: list[tuple[float, np.ndarray, np.ndarray, float, float, float]] = []
-        cop, h = cop0, float(cop0[2])
-        for ph in phases:
-            if ph.kind == "double":
-                if ph.stance_side is None:                      # final transfer to the centre
-                    end = 0.5 * (point(ph.left, 0.0) + point(ph.right, 0.0))
-                else:
-                    end = point(ph.left if ph.stance_side == "left" else ph.right, -delta)
-                start = cop if ramp else end
-                rows.append((ph.duration, start, end, h, float(end[2]), 1.0))
-            else:
-                stance = ph.left if ph.stance_side == "left" else ph.right
-                start, end = point(stance, -delta), point(stance, delta)
-                rows.append((ph.duration, start, end, h, h, 0.0))
-            cop, h = rows[-1][2], rows[-1][4]
-        # snap phase boundaries to the grid; drop empty phases
-        bounds = np.round(np.cumsum([r[0] for r in rows]) / dt).astype(int)
-        starts = np.concatenate(([0], bounds[:-1]))
-        keep = bounds > starts
-        if p.settle_duration > 0:
-            settle = max(1, int(round(p.settle_duration / dt)))
-            rows.append((0.0, cop, cop, h, h, 0.0))
-            starts = np.append(starts, bounds[-1])
-            bounds = np.append(bounds, bounds[-1] + settle)
-            keep = np.append(keep, True)
-        idx = np.flatnonzero(keep)
-        if idx.size == 0:
-            raise DCMPlanError("footstep plan has no phase longer than dt/2")
-        sel = [rows[i] for i in idx]
-        n_phases = len(phases)
-        return (starts[idx], bounds[idx], np.array([r[1] for r in sel]), np.array([r[2] for r in sel]),
-                np.array([r[3] for r in sel]), np.array([r[4] for r in sel]),
-                np.array([r[5] for r in sel]), starts[:n_phases], bounds[n_phases - 1])
+        durs: list[float] = []
+        cops: list[tuple[float, float, float]] = [tuple(cop0)]   # segment boundary points
+        starts: list[tuple[float, float, float]] = []
+        heights: list[float] = [float(cop0[2])]
+        blend: list[float] = []
+        cop = cops[0]
+        for step in plan.steps:
+            stance = feet["right" if step.side == "left" else "left"]
+            heel, toe = point(stance, -delta), point(stance, delta)
+            durs += [step.double_support_duration, step.single_support_duration]
+            starts += [cop if ramp else heel, heel]
+            cops += [heel, toe]
+            heights += [stance.z, stance.z]
+            blend += [1.0, 0.0]
+            cop = toe
+            feet[step.side] = step.pose
+        lf, rf = feet["left"], feet["right"]
+        centre = ((lf.x + rf.x) / 2, (lf.y + rf.y) / 2, (lf.z + rf.z) / 2)
+        durs += [plan.final_double_support_duration, p.settle_duration]
+        starts += [cop if ramp else centre, centre]
+        cops += [centre, centre]
+        heights += [centre[2], centre[2]]
+        blend += [1.0, 0.0]
+        bounds = np.round(np.cumsum(durs) / p.dt).astype(int)
+        k_start = np.concatenate(([0], bounds[:-1]))
+        if p.settle_duration > 0 and bounds[-1] == bounds[-2]:
+            bounds[-1] += 1
+        keep = np.flatnonzero(bounds > k_start)
+        cop_b = np.array(cops[1:])
+        h = np.array(heights)
+        phase_bounds = np.append(k_start[:-1], bounds[-2])
+        flat = bool(np.all(h == h[0]) and np.all(cop_b[:, 2] == h[0]) and cop0[2] == h[0])
+        return _Segments(k_start[keep], bounds[keep], np.array(starts)[keep], cop_b[keep],
+                         h[:-1][keep], h[1:][keep], np.array(blend)[keep], phase_bounds, flat)
 
     def _mpc_gains(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gains K (P,), M (P,) with δr_k = K_k δξ_0 (k < P) and δξ_k = M_{k-1} δξ_0 (k ≥ 1).
@@ -372,15 +413,15 @@ class DCMPlanner:
         u = 1.0 / (a * dt)
         alpha = -big_e + u * (big_e - 1.0)
         gamma = 1.0 + u * (1.0 - big_e)
-        lam = np.concatenate(([0.0], np.cumsum(np.log(big_e))))   # Λ_k, k = 0..P
-        kk = np.arange(1, n_p + 1)[:, None]                        # rows: δξ_k
-        jj = np.arange(n_p)[None, :]                               # cols: δr_j
-        trans = np.exp(lam[kk] - lam[jj + 1])                      # e^{Λ_k − Λ_{j+1}}
-        g_mat = np.where(jj < kk, trans * alpha[jj], 0.0)
-        # γ_{j-1} δr_j enters δξ_k for 1 ≤ j ≤ k with factor e^{Λ_k − Λ_j}
-        jg = np.arange(1, n_p)[None, :]
-        g_mat[:, 1:] += np.where(jg <= kk, np.exp(lam[kk] - lam[jg]) * gamma[jg - 1], 0.0)
-        f_vec = np.exp(lam[1:])
+        f_vec = np.cumprod(big_e)                                  # e^{Λ_k}, k = 1..P
+        inv = np.concatenate(([1.0], 1.0 / f_vec))                 # e^{-Λ_j}, j = 0..P
+        rows = np.arange(1, n_p + 1)[:, None]                      # δξ_k
+        cols = np.arange(n_p)[None, :]                             # δr_j
+        # α_j δr_j enters δξ_k (j < k) with e^{Λ_k − Λ_{j+1}}; γ_{j−1} δr_j (1 ≤ j ≤ k) with e^{Λ_k − Λ_j}
+        coef = alpha * inv[1:]
+        coef[1:] += gamma[:-1] * inv[1:n_p]
+        g_mat = np.where(cols < rows, f_vec[:, None] * coef[None, :], 0.0)
+        g_mat[np.arange(n_p - 1), np.arange(1, n_p)] = f_vec[:-1] * gamma[:-1] * inv[1:n_p]
         diff = np.eye(n_p) - np.eye(n_p, k=1)                      # δr_j − δr_{j+1}, δr_P = 0
         hess = mp.dcm_weight * g_mat.T @ g_mat + mp.vrp_weight * np.eye(n_p) \
             + mp.vrp_rate_weight * diff.T @ diff

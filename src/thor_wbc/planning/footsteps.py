@@ -422,6 +422,8 @@ class FootstepPlanner:
 
     def _check_obstacles(self, steps: list[Footstep], obstacles: tuple[Region, ...]) -> None:
         p = self.params
+        if not obstacles:
+            return
         for i, step in enumerate(steps):
             corners = rectangle_corners(step.x, step.y, step.yaw, p.foot_length, p.foot_width)
             for region in obstacles:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.signal import lfilter
 
 _LOG_SPAN = 600.0  # max |Σ log φ| per block, keeps exp() far from overflow
 
@@ -18,11 +19,16 @@ def linear_recursion(phi: np.ndarray, c: np.ndarray, x0: np.ndarray) -> np.ndarr
     """Return x (N+1, d) with x_0 = x0 and x_{k+1} = φ_k x_k + c_k, for 0 < φ_k ≤ 1.
 
     Closed form x_k = e^{L_k}(x_0 + Σ_{j<k} e^{-L_{j+1}} c_j), L_k = Σ_{i<k} log φ_i,
-    evaluated in blocks whose |L| stays below 600 so nothing overflows.
+    evaluated in blocks whose |L| stays below 600 so nothing overflows. A constant φ
+    (level walking) is filtered directly with :func:`scipy.signal.lfilter`.
     """
     n = phi.shape[0]
     out = np.empty((n + 1, c.shape[1]))
     out[0] = x0
+    if n > 0 and phi[0] == phi[-1] and np.all(phi == phi[0]):
+        f = float(phi[0])
+        out[1:] = lfilter([1.0], [1.0, -f], c, axis=0, zi=f * np.asarray(x0, dtype=float)[None, :])[0]
+        return out
     logphi = np.log(phi)
     start = 0
     while start < n:

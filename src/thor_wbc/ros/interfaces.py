@@ -60,7 +60,7 @@ class NodeInterface:
     ready_topic: str | None = None
 
 
-CONTROL_RATE = "control rate (params: sim_bridge control_rate_hz, 500 Hz)"
+CONTROL_RATE = "500 Hz (sim_bridge control_rate_hz)"
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "stream", CONTROL_RATE, "simulation time")
 JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState", "stream", CONTROL_RATE,
@@ -119,5 +119,24 @@ GRAVITY_COMP = NodeInterface(
     ready_topic="/joint_command",
 )
 
-NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP)}
+STATE_ESTIMATOR = NodeInterface(
+    name="state_estimator",
+    module="thor_wbc.nodes.state_estimator",
+    summary="pelvis from leg kinematics over the contacts, AHRS orientation, kinematic Kalman filters (eqs. 28-30)",
+    publishes=(ROBOT_STATE, STATE_ODOM),
+    subscribes=(JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, CONTACTS, WBC_DIAG),
+    ready_topic="/state/robot",
+)
+
+PLANNER = NodeInterface(
+    name="planner",
+    module="thor_wbc.nodes.planner",
+    summary="footsteps from an operator goal and the time-varying DCM plan (Sec. 4.2)",
+    publishes=(FOOTSTEPS, DCM_TRAJECTORY),
+    subscribes=(GOAL_POSE, ROBOT_STATE),
+    services=(Service("/planner/replan", "std_srvs/srv/Trigger",
+                      "replan the DCM from the measured state (start of each double support)"),),
+)
+
+NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP, STATE_ESTIMATOR, PLANNER)}
 """Every node of the stack by name (the runner's ``--nodes`` choices)."""

@@ -92,9 +92,15 @@ class StackRunner:
             raise RunnerError(f"unknown node(s) {unknown}; known: {sorted(NODES)}")
         self.specs = list(specs)
         self.params_files = [Path(p) for p in params_files]
+        from thor_wbc.ros.paramcheck import ParamsFileError, check_params_file
+
         for p in self.params_files:
             if not p.is_file():
                 raise RunnerError(f"params file not found: {p}")
+            try:
+                check_params_file(p)
+            except ParamsFileError as exc:
+                raise RunnerError(str(exc)) from None
         self.log_dir = Path(log_dir)
         self.domain_id = domain_id
         self.ready_timeout = ready_timeout

@@ -22,6 +22,7 @@ class AccuracyLimits:
         torque_limit: max violation of |τ| ≤ τ_max (Eq. 15), Nm.
         joint_limit: max violation of the q̈ bounds of Eq. (14), rad/s².
         dual_residual: max relative stationarity residual ‖Px+q+Gᵀy‖∞ / scale (optimality).
+        complementarity: max relative complementarity residual (optimality of the active set).
     """
 
     centroidal_force: float
@@ -30,6 +31,7 @@ class AccuracyLimits:
     torque_limit: float
     joint_limit: float
     dual_residual: float
+    complementarity: float
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,7 @@ class WbcConfig:
         horizon: T of Eq. (14), s.
         contact_weight: weight of the contact-point acceleration task (Table 2).
         backend: "osqp" or "daqp".
+        fallback: backend re-solving ticks that fail the accuracy check ("" for none).
         osqp, daqp: solver settings passed to the backends.
         accuracy: acceptance thresholds.
     """
@@ -57,6 +60,7 @@ class WbcConfig:
     horizon: float
     contact_weight: float
     backend: str
+    fallback: str = ""
     osqp: dict[str, Any] = field(default_factory=dict)
     daqp: dict[str, Any] = field(default_factory=dict)
     accuracy: AccuracyLimits | None = None
@@ -66,8 +70,9 @@ class WbcConfig:
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0.0:
                 raise WbcInputError(f"wbc config: {name} must be finite and > 0, got {value}")
-        if self.backend not in ("osqp", "daqp"):
-            raise WbcInputError(f"wbc config: backend must be 'osqp' or 'daqp', got {self.backend!r}")
+        if self.backend not in ("osqp", "daqp") or self.fallback not in ("", "osqp", "daqp"):
+            raise WbcInputError(f"wbc config: backend/fallback must be 'osqp', 'daqp' (fallback "
+                                f"also ''), got {self.backend!r}/{self.fallback!r}")
 
     @classmethod
     def from_params(cls, params: dict[str, Any] | None = None,
@@ -86,6 +91,7 @@ class WbcConfig:
                 horizon=float(qp["joint_limit_horizon"]),
                 contact_weight=float(qp["weights"]["contact_points"]),
                 backend=str(qp["backend"]),
+                fallback=str(qp["fallback"]),
                 osqp=dict(qp["osqp"]),
                 daqp=dict(qp["daqp"]),
                 accuracy=AccuracyLimits(**{k: float(v) for k, v in acc.items()}),

@@ -41,6 +41,13 @@ _BACKEND_STATUS = {
 }
 
 
+def frame_id(dyn, frame: str) -> int:
+    """Pinocchio frame index of ``frame`` (``dyn.frame_id`` prefers sites over same-named bodies)."""
+    if hasattr(dyn, "frame_id"):
+        return int(dyn.frame_id(frame))
+    return int(dyn.model.getFrameId(frame))
+
+
 def make_backend(name: str, config: WbcConfig) -> QPBackend:
     """Backend instance by name (``"osqp"`` or ``"daqp"``) with the configured settings."""
     if name == "osqp":
@@ -89,7 +96,7 @@ class _Layout:
         # constraints, Eqs. (13)-(16)
         JTB_pattern = np.zeros((nv, n_rho), bool)
         for i, c in enumerate(contacts):
-            JTB_pattern[frame_dof_pattern(dyn.model, c.frame), 4 * i: 4 * i + 4] = True
+            JTB_pattern[frame_dof_pattern(dyn.model, frame_id(dyn, c.frame)), 4 * i: 4 * i + 4] = True
         self.constraints: tuple[Constraint, ...] = (
             CentroidalDynamicsConstraint(nv, n_rho, dyn.mass, config.gravity),
             JointLimitConstraint(dyn.q_lower, dyn.q_upper, config.horizon),
@@ -110,6 +117,8 @@ class _Layout:
                                Wbeta=self.Wbeta, force_scale=self.force_scale)
         self.backend = backend
         self.is_setup = False
+        self.fallback: QPBackend | None = None
+        self.fallback_is_setup = False
 
         # result buffers and accuracy scratch
         self.result = WbcResult(qdd=np.zeros(nv), rho=np.zeros(n_rho), forces=np.zeros((N, 3)),
@@ -120,7 +129,9 @@ class _Layout:
         self._tau_tmp = np.zeros(n)
         self._Px = np.zeros(nx)
         self._Gty = np.zeros(nx)
-        self._Gx = np.zeros(self.problem.m)
+        self._scratch = np.zeros(nx)
+        m = self.problem.m
+        self._Gx, self._slack, self._ypos = np.zeros(m), np.zeros(m), np.zeros(m)
 
     def fill(self, dyn) -> None:
         """Assemble P, q, G, l, u of this tick in place (dynamics already updated)."""
@@ -160,30 +171,52 @@ class _Layout:
 
     def check(self, dyn, x: np.ndarray, y: np.ndarray, acc: Accuracy) -> None:
         """Accuracy figures of the solution, physical units (see :class:`Accuracy`)."""
-        res, prob = self.result, self.problem
+        res, prob, mx, ab = self.result, self.problem, _MAX, np.abs
         centroidal, torques = self.constraints[0], self.constraints[2]
         # Eq. (13): A q̈ + Ȧq̇ - Σ W_c f_c - w_g
-        np.dot(dyn.A, res.qdd, out=self._eq_res)
-        self._eq_res += dyn.Adot_v
-        self._eq_res -= centroidal.w_g
+        e = self._eq_res
+        np.dot(dyn.A, res.qdd, out=e)
+        e += dyn.Adot_v
+        e -= centroidal.w_g
         np.dot(self.Wbeta, res.rho, out=self._wrench)
-        self._eq_res -= self._wrench
-        acc.centroidal_force = float(np.max(np.abs(self._eq_res[:3])))
-        acc.centroidal_moment = float(np.max(np.abs(self._eq_res[3:])))
-        acc.force_bound = float(max(0.0, -np.min(res.rho))) if self.n_rho else 0.0
-        np.abs(res.tau, out=self._tau_tmp)
-        self._tau_tmp -= torques.tau_max
-        acc.torque_limit = float(max(0.0, np.max(self._tau_tmp)))
-        sl = self.con_slices[1]
-        qdd_j = res.qdd[6:]
-        acc.joint_limit = float(max(0.0, np.max(prob.l[sl] - qdd_j), np.max(qdd_j - prob.u[sl])))
-        # stationarity P x + q + Gᵀ y = 0 (OSQP/DAQP sign convention), relative
-        np.dot(prob.P, x, out=self._Px)
-        np.dot(prob.G.T, y, out=self._Gty)
-        scale = max(np.max(np.abs(self._Px)), np.max(np.abs(prob.q)), np.max(np.abs(self._Gty)), 1.0)
-        self._Px += prob.q
-        self._Px += self._Gty
-        acc.dual_residual = float(np.max(np.abs(self._Px)) / scale)
+        e -= self._wrench
+        ab(e, out=e)
+        acc.centroidal_force = float(mx(e[:3]))
+        acc.centroidal_moment = float(mx(e[3:]))
+        acc.force_bound = max(0.0, -float(_MIN(res.rho))) if self.n_rho else 0.0
+        t = self._tau_tmp
+        ab(res.tau, out=t)
+        t -= torques.tau_max
+        acc.torque_limit = max(0.0, float(mx(t)))
+        sl, qdd_j = self.con_slices[1], res.qdd[6:]
+        np.subtract(prob.l[sl], qdd_j, out=t)
+        low = float(mx(t))
+        np.subtract(qdd_j, prob.u[sl], out=t)
+        acc.joint_limit = max(0.0, low, float(mx(t)))
+        # stationarity P x + q + Gᵀ y = 0 (OSQP/DAQP sign convention), relative to its terms
+        px, gty = self._Px, self._Gty
+        np.dot(prob.P, x, out=px)
+        np.dot(prob.G.T, y, out=gty)
+        scale = max(float(mx(ab(px, out=self._scratch))), float(mx(ab(prob.q, out=self._scratch))),
+                    float(mx(ab(gty, out=self._scratch))), 1.0)
+        px += prob.q
+        px += gty
+        acc.dual_residual = float(mx(ab(px, out=px))) / scale
+        # complementarity: a multiplier may be non-zero only on the bound it is at,
+        # |y_i| * min(distance of G_i x to that bound, 1), relative to the same scale
+        gx, d = self._Gx, self._slack
+        np.dot(prob.G, x, out=gx)
+        np.subtract(prob.u, gx, out=d)
+        np.minimum(d, 1.0, out=d)  # rows are O(1); caps "no bound" (1e30) distances
+        np.multiply(d, np.maximum(y, 0.0, out=self._ypos), out=d)
+        np.subtract(gx, prob.l, out=gx)
+        np.minimum(gx, 1.0, out=gx)
+        np.multiply(gx, np.minimum(y, 0.0, out=self._ypos), out=gx)
+        d -= gx
+        acc.complementarity = float(mx(ab(d[prob.n_eq:], out=d[prob.n_eq:]))) / scale
+
+
+_MAX, _MIN = np.maximum.reduce, np.minimum.reduce
 
 
 class WholeBodyQP:
@@ -196,6 +229,9 @@ class WholeBodyQP:
         tasks: motion tasks of Eq. (12) (momentum, joints, frames); the contact-point
             acceleration task is added automatically (:attr:`contact_task`).
         backend: ``"osqp"`` or ``"daqp"``; default ``config.backend``.
+        fallback: backend that re-solves a tick whose primary answer fails the accuracy
+            check (``""``: none; default ``config.fallback``). ``result.fallback_used``
+            and ``result.message`` say when it did.
 
     Typical tick::
 
@@ -205,11 +241,16 @@ class WholeBodyQP:
     """
 
     def __init__(self, dyn, config: WbcConfig, tasks: Iterable[Task] = (),
-                 backend: str | None = None) -> None:
+                 backend: str | None = None, fallback: str | None = None) -> None:
         self.dyn = dyn
         self.config = config
         self.backend_name = backend or config.backend
         make_backend(self.backend_name, config)  # validate the name early
+        self.fallback_name = fallback if fallback is not None else config.fallback
+        if self.fallback_name == self.backend_name:
+            self.fallback_name = ""
+        if self.fallback_name:
+            make_backend(self.fallback_name, config)
         self.contact_task = ContactAccelerationTask(config.contact_weight)
         self._tasks: dict[str, Task] = {}
         for t in tasks:
@@ -262,7 +303,8 @@ class WholeBodyQP:
     def set_contacts(self, contacts: Sequence[str | Contact]) -> None:
         """Set the active contact points (names use the default μ and normal).
 
-        The first use of a contact set sets up its solver (slow); later uses re-use it.
+        The first use of a contact set sets up its solver (about a millisecond); later uses
+        re-use it.
         The next solve is warm-started from the last solution (forces mapped by name).
         """
         resolved = tuple(c if isinstance(c, Contact) else
@@ -339,31 +381,52 @@ class WholeBodyQP:
         t2 = time.perf_counter_ns()
         sol = layout.backend.solve(layout.problem)
         t3 = time.perf_counter_ns()
-        status = _BACKEND_STATUS[sol.status]
-        message = "" if status is WbcStatus.OK else f"{layout.backend.name}: {sol.detail}"
-        if status in (WbcStatus.OK, WbcStatus.INACCURATE, WbcStatus.MAX_ITER):
-            layout.unpack(dyn, sol.x)
-            layout.check(dyn, sol.x, sol.y, res.accuracy)
-            if status is WbcStatus.OK:
-                bad = self._accuracy_violations(res.accuracy)
-                if bad:
-                    status, message = WbcStatus.INACCURATE, "accuracy limits exceeded: " + ", ".join(bad)
-        else:
-            res.accuracy = Accuracy()
-        t4 = time.perf_counter_ns()
-        res.status, res.message = status, message
+        status, message = self._judge(layout, sol, layout.backend.name)
+        res.backend, res.fallback_used = layout.backend.name, False
         res.iterations, res.polished = sol.iterations, sol.polished
+        t4 = time.perf_counter_ns()
+        if status is not WbcStatus.OK and self.fallback_name:
+            # the primary backend's answer is not accurate: solve the same problem exactly
+            if layout.fallback is None:
+                layout.fallback = make_backend(self.fallback_name, self.config)
+                layout.fallback.setup(layout.problem)
+            sol = layout.fallback.solve(layout.problem)
+            status, fb_message = self._judge(layout, sol, layout.fallback.name)
+            message = f"{message}; fallback {fb_message or 'ok'}"
+            res.backend, res.fallback_used = layout.fallback.name, True
+            res.iterations, res.polished = sol.iterations, sol.polished
+            if status is WbcStatus.OK and hasattr(layout.backend, "warm_start"):
+                layout.backend.warm_start(sol.x, sol.y)  # restart the primary from the exact answer
+        t5 = time.perf_counter_ns()
+        res.status, res.message = status, message
         timing.dynamics_ns, timing.assembly_ns = t1 - t0, t2 - t1
-        timing.solve_ns, timing.check_ns = t3 - t2, t4 - t3
+        timing.solve_ns, timing.check_ns = (t3 - t2) + (t5 - t4), t4 - t3
         if raise_on_failure and status is not WbcStatus.OK:
             raise WbcSolveError(f"whole-body QP {status.value}: {message}", res)
         return res
+
+    def _judge(self, layout: _Layout, sol, name: str) -> tuple[WbcStatus, str]:
+        """Unpack and check a backend solution; status OK only if every accuracy limit holds."""
+        res = layout.result
+        status = _BACKEND_STATUS[sol.status]
+        message = "" if status is WbcStatus.OK else f"{name}: {sol.detail}"
+        if status in (WbcStatus.OK, WbcStatus.INACCURATE, WbcStatus.MAX_ITER):
+            layout.unpack(self.dyn, sol.x)
+            layout.check(self.dyn, sol.x, sol.y, res.accuracy)
+            if status is WbcStatus.OK:
+                bad = self._accuracy_violations(res.accuracy)
+                if bad:
+                    status = WbcStatus.INACCURATE
+                    message = f"{name}: accuracy limits exceeded: " + ", ".join(bad)
+        else:
+            res.accuracy = Accuracy()
+        return status, message
 
     def _accuracy_violations(self, acc: Accuracy) -> list[str]:
         lim = self.config.accuracy
         bad = []
         for name in ("centroidal_force", "centroidal_moment", "force_bound", "torque_limit",
-                     "joint_limit", "dual_residual"):
+                     "joint_limit", "dual_residual", "complementarity"):
             value, limit = getattr(acc, name), getattr(lim, name)
             if not value <= limit:  # also catches NaN
                 bad.append(f"{name}={value:.3g}>{limit:.3g}")

@@ -28,7 +28,8 @@ class Accuracy:
         force_bound: max violation of ρ ≥ 0, N.
         torque_limit: max violation of |τ_a| ≤ τ_max, Nm.
         joint_limit: max violation of the q̈ bounds of Eq. (14), rad/s².
-        dual_residual: relative stationarity residual of the KKT conditions.
+        dual_residual: relative stationarity residual ‖Px + q + Gᵀy‖∞ of the KKT conditions.
+        complementarity: relative max |y_i|·(distance to the bound y_i claims active).
     """
 
     centroidal_force: float = np.nan
@@ -37,6 +38,7 @@ class Accuracy:
     torque_limit: float = np.nan
     joint_limit: float = np.nan
     dual_residual: float = np.nan
+    complementarity: float = np.nan
 
 
 @dataclass
@@ -69,7 +71,9 @@ class WbcResult:
         accuracy: :class:`Accuracy` figures.
         iterations: backend iterations.
         polished: OSQP polishing succeeded.
-        backend: backend name.
+        backend: name of the backend whose solution this is.
+        fallback_used: the primary backend failed the accuracy check and ``backend`` is the
+            fallback (see :class:`~thor_wbc.wbc.WholeBodyQP`); ``message`` says why.
         timing: :class:`Timing`.
     """
 
@@ -84,6 +88,7 @@ class WbcResult:
     iterations: int = 0
     polished: bool = False
     backend: str = ""
+    fallback_used: bool = False
     timing: Timing = field(default_factory=Timing)
 
     @property

@@ -28,8 +28,8 @@ def inertia_pattern(model: Any) -> np.ndarray:
     return joint_pair[np.ix_(owner, owner)]
 
 
-def frame_dof_pattern(model: Any, frame: str) -> np.ndarray:
-    """(nv,) bool: True for the DOFs whose motion moves ``frame`` (Jacobian columns)."""
+def frame_dof_pattern(model: Any, frame_id: int) -> np.ndarray:
+    """(nv,) bool: True for the DOFs whose motion moves frame ``frame_id`` (Jacobian columns)."""
     owner = _joint_of_dof(model)
-    parent = model.frames[model.getFrameId(frame)].parentJoint
+    parent = model.frames[frame_id].parentJoint
     return np.isin(owner, list(model.supports[parent]))

@@ -1,0 +1,59 @@
+# sim_bridge: MuJoCo simulation, sensors, terrain and the drive path (docs/sim_bridge.md).
+# Drive-model and CAN parameters live in params/drives.yaml (same `sim_bridge:` section).
+sim_bridge:
+  ros__parameters:
+    mode: lockstep            # lockstep | realtime
+    control_rate_hz: 500.0    # control period = 4 physics steps of 0.5 ms
+    drive_mode: ideal         # ideal | sea (CAN bus + SEA drive models at the physics rate)
+    sea_transport: can        # sea only: can (host -> virtual CAN bus -> drive endpoint) | direct
+    can_feedback_timeout: 0.02   # [s] host: a drive silent this long -> all drives latched in damping
+    seed: 0                   # sensor-noise generator seed
+    fixed_base: false         # pelvis welded to the world (hanging robot)
+    fixed_base_height: 1.3    # [m] pelvis height when fixed_base (feet ~0.3 m above the floor)
+    safe_damping: 10.0        # [Nm s/rad] b of the safe mode tau = -b qd
+    command_timeout: 0.05     # [s] realtime: older newest command -> safe damping
+    diagnostics_period: 0.1   # [s] sim time between /drives/diagnostics messages
+    lockstep:
+      wait_warn_after: 2.0            # [s wall] warn (throttled) when waiting that long for a command
+      initial_republish_period: 0.2   # [s wall] republish the first sample until a command arrives
+    realtime:
+      max_catchup_periods: 5  # control periods stepped per timer tick at most when behind
+    terrain:
+      name: flat              # flat | slope | compliant | debris | low_friction
+      parameter: 0.0          # slope [deg], stiffness [N/m], debris height [m], friction [-]
+      seed: 1                 # debris layout
+      limits:                 # accepted parameter range per terrain (requests outside: rejected)
+        slope: [-20.0, 20.0]
+        compliant: [10000.0, 10000000.0]
+        debris: [0.002, 0.08]
+        low_friction: [0.02, 2.0]
+      slope:
+        start_x: 0.6          # [m] ramp starts ahead of the robot
+        length: 3.0           # [m] along the incline
+        thickness: 0.2        # [m]
+        half_width: 2.0       # [m]
+        plateau_length: 20.0  # [m] flat part after an uphill ramp / before a downhill one
+      compliant:
+        damping_ratio: 1.0    # MuJoCo solref dampratio of the soft ground
+      debris:
+        count: 40
+        region: [0.4, 3.0, -0.6, 0.6]   # x_min, x_max, y_min, y_max [m]
+        half_size: [0.02, 0.06]         # [m] min, max half extent of a box in x and y
+    hand_load:
+      left: 0.0               # [kg] mass added at site l_hand (built at start / reset)
+      right: 0.0
+      max: 20.0               # [kg] largest accepted load
+    push:
+      max_force: 2000.0       # [N]
+      max_duration: 2.0       # [s]
+      max_offset: 1.0         # [m] application point distance from the body origin
+    sensors:
+      encoder_bits: 18        # absolute joint encoders: resolution 2 pi / 2^bits
+      encoder_noise: 0.0      # [rad] std dev
+      velocity_noise: 0.0     # [rad/s] std dev on top of the encoder differences
+      torque_noise: 0.1       # [Nm] std dev (load cells)
+      imu_orientation_noise: 0.001   # [rad] std dev of a random rotation
+      imu_gyro_noise: 0.005          # [rad/s]
+      imu_accel_noise: 0.05          # [m/s^2]
+      ft_force_noise: 0.5            # [N]
+      ft_torque_noise: 0.02          # [Nm]

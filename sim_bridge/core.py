@@ -1,0 +1,211 @@
+"""The simulator core (ROS-free): model, drives, sensors, requests, and the control-period step.
+
+:class:`SimCore` is what ``sim_bridge.node`` wraps, and what tests and benchmarks drive
+directly. Sim time is an integer number of nanoseconds, ``t_k = k * period``, monotonic
+across resets (a reset starts a new sample ``t_{k+1}`` at the standing keyframe), so
+stamps compare exactly in the lockstep protocol.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+from numpy.typing import ArrayLike
+
+from sim_bridge.actuation import CommandDecoder, DrivePath, IdealDrives, JointCommandData
+from sim_bridge.disturbances import Push, PushLimits
+from sim_bridge.errors import SimConfigError, SimRequestError
+from sim_bridge.lockstep import CommandWatchdog, LockstepGate
+from sim_bridge.model import ModelOptions, build_model, validate_hand_load
+from sim_bridge.physics import SimPhysics
+from sim_bridge.sensors import SensorConfig, SensorModel, SensorSample
+from sim_bridge.terrain import TerrainRequest, validate_terrain
+from thor_wbc.params import PARAMS_DIR, load_params
+from thor_wbc.robot import JOINT_NAMES
+
+DRIVE_MODES = ("ideal", "sea")
+
+
+def default_params() -> dict[str, Any]:
+    """The ``sim_bridge`` section of ``params/sim_bridge.yaml``."""
+    return load_params("sim_bridge")
+
+
+def default_drive_params() -> dict[str, Any]:
+    """The ``sim_bridge`` section of ``params/drives.yaml`` (keys ``drives`` and ``can``)."""
+    return load_params("sim_bridge", PARAMS_DIR / "drives.yaml")
+
+
+class SimCore:
+    """Simulated robot: one :meth:`step` per control period.
+
+    Args:
+        params: the ``sim_bridge`` parameters (``params/sim_bridge.yaml``), possibly overridden.
+        drive_params: the ``sim_bridge`` section of ``params/drives.yaml`` (drive models and
+            CAN bus), needed for ``drive_mode: sea``.
+
+    Raises:
+        SimConfigError: inconsistent parameters.
+        SimRequestError: an invalid terrain or hand load in the parameters.
+    """
+
+    def __init__(self, params: dict[str, Any], drive_params: dict[str, Any] | None = None) -> None:
+        self.params = params
+        self.drive_params = drive_params or {}
+        rate = float(params["control_rate_hz"])
+        if not rate > 0:
+            raise SimConfigError(f"control_rate_hz must be > 0, got {rate}")
+        self.period_ns = int(round(1e9 / rate))
+        self.period = self.period_ns * 1e-9
+        self.drive_mode = str(params["drive_mode"])
+        if self.drive_mode not in DRIVE_MODES:
+            raise SimConfigError(f"drive_mode must be one of {DRIVE_MODES}, got '{self.drive_mode}'")
+        t = params["terrain"]
+        self.terrain_limits = t["limits"]
+        hl = params["hand_load"]
+        self.hand_load_max = float(hl["max"])
+        loads = tuple((side, validate_hand_load(side, hl[side], self.hand_load_max)) for side in ("left", "right"))
+        self.options = ModelOptions(
+            terrain=validate_terrain(str(t["name"]), float(t["parameter"]), self.terrain_limits),
+            fixed_base=bool(params["fixed_base"]), fixed_base_height=float(params["fixed_base_height"]),
+            hand_loads=loads, terrain_cfg=t, terrain_seed=int(t["seed"]))
+        p = params["push"]
+        self.push_limits = PushLimits(float(p["max_force"]), float(p["max_duration"]), float(p["max_offset"]))
+        self.sensor_cfg = SensorConfig.from_params(params["sensors"])
+        self.seed = int(params["seed"])
+        self.joint_names = JOINT_NAMES
+        self.n = len(JOINT_NAMES)
+        self.decoder = CommandDecoder(JOINT_NAMES)
+        self.gate = LockstepGate()
+        self.watchdog = CommandWatchdog(int(round(float(params["command_timeout"]) * 1e9)))
+        self._pending = self.options
+        self.tick = 0
+        self.sample = SensorSample.empty(self.n)
+        self.physics: SimPhysics
+        self.drives: DrivePath
+        self._build()
+        self._measure()
+
+    # ------------------------------------------------------------------ construction
+    def _make_drives(self) -> DrivePath:
+        if self.drive_mode == "ideal":
+            drives: DrivePath = IdealDrives(self.physics.tau_max, float(self.params["safe_damping"]))
+        else:
+            from sim_bridge.sea_path import CanSeaDrives, SeaDrives  # drive models only when used
+            if "drives" not in self.drive_params or "can" not in self.drive_params:
+                raise SimConfigError("drive_mode 'sea' needs the drive parameters (params/drives.yaml)")
+            transport = str(self.params["sea_transport"])
+            if transport == "can":
+                drives = CanSeaDrives(self.drive_params, self.physics.dt, self.period,
+                                      float(self.params["can_feedback_timeout"]))
+            elif transport == "direct":
+                drives = SeaDrives(self.drive_params["drives"], self.physics.dt)
+            else:
+                raise SimConfigError(f"sea_transport must be 'can' or 'direct', got '{transport}'")
+        drives.reset(self.physics.q)
+        return drives
+
+    def _build(self) -> None:
+        try:
+            built = build_model(self._pending)
+        except SimRequestError:
+            self._pending = self.options  # keep the running model; drop the request
+            raise
+        self.options = self._pending
+        self.physics = SimPhysics(built, self.period, self.push_limits)
+        self.sensors = SensorModel(built.model, self.sensor_cfg, self.period, self.seed)
+        self.drives = self._make_drives()
+
+    def _measure(self) -> SensorSample:
+        ph = self.physics
+        stamp = self.tick * self.period_ns
+        self.sensors.read(ph.model, ph.data, ph.q, self.drives.measured_torque(), stamp, self.sample)
+        self.gate.expect(stamp)
+        return self.sample
+
+    # ------------------------------------------------------------------ time
+    @property
+    def stamp_ns(self) -> int:
+        """Sim time of the current sample [ns]."""
+        return self.tick * self.period_ns
+
+    @property
+    def time(self) -> float:
+        """Sim time of the current sample [s]."""
+        return self.stamp_ns * 1e-9
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, command: JointCommandData | None = None, enforce_timeout: bool = False) -> SensorSample:
+        """Apply ``command`` (``None``: keep the previous one), advance one period, measure.
+
+        Args:
+            command: the new command, or ``None``.
+            enforce_timeout: real-time mode: safe damping while the newest command's sensor stamp
+                is older than ``command_timeout``.
+
+        Returns:
+            The new sample (the same preallocated object every call; copy it to keep it).
+        """
+        if command is not None:
+            self.drives.set_command(command)
+            self.watchdog.command_received(command.sensor_stamp_ns)
+        if enforce_timeout:
+            was_tripped = self.watchdog.tripped
+            if not self.watchdog.check(self.stamp_ns) and (command is not None or not was_tripped):
+                age = self.watchdog.age_ns(self.stamp_ns)
+                why = "no command yet" if age is None else f"command {age * 1e-9:.3f} s old"
+                self.drives.enter_safe_damping(f"timeout: {why}")
+        self.physics.step_control_period(self.drives)
+        self.tick += 1
+        return self._measure()
+
+    def decode(self, mode: int, joint_names, effort: ArrayLike, velocity: ArrayLike, position: ArrayLike,
+               stiffness: ArrayLike, damping: ArrayLike, sensor_stamp_ns: int) -> JointCommandData:
+        """Validate a command (see :meth:`CommandDecoder.decode`)."""
+        return self.decoder.decode(mode, joint_names, effort, velocity, position, stiffness, damping,
+                                   sensor_stamp_ns)
+
+    # ------------------------------------------------------------------ requests
+    def request_push(self, body: str, point: ArrayLike, force: ArrayLike, duration: float) -> Push:
+        """Queue a push starting with the next step (raises ``SimRequestError`` if invalid)."""
+        return self.physics.pushes.request(body, point, force, duration)
+
+    def request_terrain(self, name: str, parameter: float) -> TerrainRequest:
+        """Validate a terrain; it is built at the next :meth:`reset`."""
+        terrain = validate_terrain(name, parameter, self.terrain_limits)
+        self._pending = replace(self._pending, terrain=terrain)
+        return terrain
+
+    def request_hand_load(self, side: str, mass: float) -> None:
+        """Validate a hand load [kg]; it is built at the next :meth:`reset`."""
+        mass = validate_hand_load(side, mass, self.hand_load_max)
+        loads = dict(self._pending.hand_loads)
+        loads[side] = mass
+        self._pending = replace(self._pending, hand_loads=tuple(sorted(loads.items())))
+
+    def reset(self) -> SensorSample:
+        """Back to the standing keyframe (rebuilding the model if terrain/loads changed).
+
+        Drives, sensor noise stream and pushes restart; sim time continues (``t_{k+1}``).
+        """
+        if self._pending != self.options:
+            self._build()
+            self.tick += 1
+            return self._measure()
+        self.physics.reset()
+        self.drives.reset(self.physics.q)
+        self.sensors.reset()
+        self.tick += 1
+        return self._measure()
+
+    def status(self) -> dict[str, Any]:
+        """Drive-path status plus protocol counters (for ``/drives/diagnostics``)."""
+        st = dict(self.drives.status())
+        age = self.watchdog.age_ns(self.stamp_ns)
+        st.update(stale_commands=self.gate.stale, future_commands=self.gate.future,
+                  command_timeouts=self.watchdog.timeouts,
+                  command_age=float("nan") if age is None else age * 1e-9,
+                  terrain=f"{self.options.terrain.name}({self.options.terrain.parameter:g})",
+                  sim_time=self.time)
+        return st
+

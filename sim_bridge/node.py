@@ -1,0 +1,305 @@
+"""ROS 2 node ``sim_bridge``: the simulated robot behind the topics of ``interfaces.SIM_BRIDGE``.
+
+A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``):
+
+- ``mode: lockstep`` (default): publish the sample of stamp ``t_k`` (and ``/clock = t_k``),
+  wait for the ``/joint_command`` whose ``sensor_stamp == t_k``, step one control period,
+  publish ``t_{k+1}``. Until the first command arrives the first sample is republished every
+  ``lockstep.initial_republish_period`` (wall) so late joiners get it.
+- ``mode: realtime``: a wall-clock timer steps the simulation with the newest command; a
+  command older than ``command_timeout`` puts the drives into safe damping.
+
+Parameters: ``params/sim_bridge.yaml`` (defaults, overridable with ``--params-file`` /
+``-p``); drive and CAN parameters are read from ``drive_params_file`` (default
+``params/drives.yaml``, section ``sim_bridge``).
+"""
+from __future__ import annotations
+
+import array
+import importlib
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from sim_bridge.core import SimCore, default_params
+from sim_bridge.errors import SimRequestError
+from sim_bridge.lockstep import Verdict
+from sim_bridge.sensors import SensorSample
+from thor_wbc.params import PARAMS_DIR, load_params
+from thor_wbc.ros.interfaces import SIM_BRIDGE
+from thor_wbc.ros.node_main import run_node
+
+from rclpy.node import Node  # noqa: E402  (after the ROS-free imports on purpose)
+from thor_wbc.ros.qos import qos  # noqa: E402
+
+
+def _msg_class(type_name: str):
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _deep_merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def node_parameters(node: Node, defaults: dict[str, Any]) -> dict[str, Any]:
+    """Defaults overridden by the node's ROS parameters (dotted names → nested dicts)."""
+    nested: dict[str, Any] = {}
+    for name, param in node.get_parameters_by_prefix("").items():
+        if name == "use_sim_time":
+            continue
+        *path, leaf = name.split(".")
+        d = nested
+        for key in path:
+            d = d.setdefault(key, {})
+        value = param.value
+        d[leaf] = list(value) if isinstance(value, (list, tuple, array.array)) else value
+    return _deep_merge(defaults, nested)
+
+
+class _Buffer:
+    """An ``array('d')`` and a numpy view of it: fill with numpy, hand to a message (memcpy)."""
+
+    def __init__(self, n: int) -> None:
+        self.array = array.array("d", bytes(8 * n))
+        self.view = np.frombuffer(self.array, dtype=np.float64)
+
+
+class SimBridgeNode(Node):
+    """MuJoCo simulation, sensors and drives on the ROS graph."""
+
+    def __init__(self) -> None:
+        super().__init__("sim_bridge", automatically_declare_parameters_from_overrides=True)
+        params = node_parameters(self, default_params())
+        drive_file = params.get("drive_params_file") or str(PARAMS_DIR / "drives.yaml")
+        drive_params = load_params("sim_bridge", drive_file) if params["drive_mode"] == "sea" else {}
+        self.core = SimCore(params, drive_params)
+        self.mode = str(params["mode"])
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"mode must be 'lockstep' or 'realtime', got '{self.mode}'")
+        self.params = params
+        self._pubs = {t.name: self.create_publisher(_msg_class(t.type), t.name, qos(t.qos))
+                      for t in SIM_BRIDGE.publishes}
+        cmd_topic = SIM_BRIDGE.subscribes[0]
+        self.create_subscription(_msg_class(cmd_topic.type), cmd_topic.name, self._on_command, qos(cmd_topic.qos))
+        srv = {s.name: s for s in SIM_BRIDGE.services}
+        self.create_service(_msg_class(srv["/sim/push"].type), "/sim/push", self._on_push)
+        self.create_service(_msg_class(srv["/sim/set_terrain"].type), "/sim/set_terrain", self._on_terrain)
+        self.create_service(_msg_class(srv["/sim/reset"].type), "/sim/reset", self._on_reset)
+        self._make_messages()
+        self._diag_every = max(1, round(float(params["diagnostics_period"]) / self.core.period))
+        self._commands = 0
+        self._bad_commands = 0
+        self._last_publish_wall = time.monotonic()
+        self._latest_cmd = None
+        self._republish = None
+        if self.mode == "lockstep":
+            ls = params["lockstep"]
+            self._warn_after = float(ls["wait_warn_after"])
+            self._republish = self.create_timer(float(ls["initial_republish_period"]), self._republish_initial)
+            self.create_timer(max(0.1, self._warn_after / 2), self._check_waiting)
+        else:
+            self._max_catchup = int(params["realtime"]["max_catchup_periods"])
+            self._wall0 = time.monotonic()
+            self._ticks0 = self.core.tick
+            self._overruns = 0
+            self.create_timer(self.core.period, self._on_realtime_timer)
+        self._publish(self.core.sample)
+        self.get_logger().info(
+            f"sim_bridge up: mode {self.mode}, drives {self.core.drive_mode}, "
+            f"{1 / self.core.period:g} Hz, terrain {self.core.options.terrain.name}, "
+            f"fixed_base {self.core.options.fixed_base}")
+
+    # ------------------------------------------------------------------ messages
+    def _make_messages(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: F401
+        from geometry_msgs.msg import PointStamped, WrenchStamped
+        from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import Imu, JointState
+
+        n = self.core.n
+        self._m_clock = Clock()
+        self._m_js = JointState()
+        self._m_js.name = list(self.core.joint_names)
+        self._js_buf = [_Buffer(n) for _ in range(3)]
+        self._m_imu = Imu()
+        self._m_imu.header.frame_id = "imu"
+        self._m_ft = {"/ft/left": WrenchStamped(), "/ft/right": WrenchStamped()}
+        self._m_ft["/ft/left"].header.frame_id = "l_ft"
+        self._m_ft["/ft/right"].header.frame_id = "r_ft"
+        self._m_odom = Odometry()
+        self._m_odom.header.frame_id = "world"
+        self._m_odom.child_frame_id = "pelvis"
+        self._m_com = PointStamped()
+        self._m_com.header.frame_id = "world"
+
+    def _publish(self, s: SensorSample) -> None:
+        if not self.context.ok():  # shutting down (SIGTERM while a callback runs)
+            return
+        sec, nsec = divmod(s.stamp_ns, 1_000_000_000)
+        c = self._m_clock
+        c.clock.sec, c.clock.nanosec = sec, nsec
+        stamp = c.clock
+        pubs = self._pubs
+        pubs["/clock"].publish(c)
+        js = self._m_js
+        js.header.stamp = stamp
+        for buf, src in zip(self._js_buf, (s.q, s.qd, s.tau)):
+            buf.view[:] = src
+        js.position, js.velocity, js.effort = (b.array for b in self._js_buf)
+        pubs["/joint_states"].publish(js)
+        imu = self._m_imu
+        imu.header.stamp = stamp
+        o = imu.orientation
+        o.w, o.x, o.y, o.z = (float(v) for v in s.imu_quat)
+        av, la = imu.angular_velocity, imu.linear_acceleration
+        av.x, av.y, av.z = (float(v) for v in s.imu_gyro)
+        la.x, la.y, la.z = (float(v) for v in s.imu_accel)
+        pubs["/imu"].publish(imu)
+        for topic, w in (("/ft/left", s.ft_left), ("/ft/right", s.ft_right)):
+            m = self._m_ft[topic]
+            m.header.stamp = stamp
+            f, t = m.wrench.force, m.wrench.torque
+            f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
+            pubs[topic].publish(m)
+        od = self._m_odom
+        od.header.stamp = stamp
+        p, q = od.pose.pose.position, od.pose.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in s.base_pos)
+        q.w, q.x, q.y, q.z = (float(v) for v in s.base_quat)
+        lin, ang = od.twist.twist.linear, od.twist.twist.angular
+        lin.x, lin.y, lin.z = (float(v) for v in s.base_linvel)
+        ang.x, ang.y, ang.z = (float(v) for v in s.base_angvel)
+        pubs["/ground_truth/odom"].publish(od)
+        com = self._m_com
+        com.header.stamp = stamp
+        com.point.x, com.point.y, com.point.z = (float(v) for v in s.com)
+        pubs["/ground_truth/com"].publish(com)
+        if self.core.tick % self._diag_every == 0:
+            self._publish_diagnostics(stamp)
+        self._last_publish_wall = time.monotonic()
+
+    def _publish_diagnostics(self, stamp) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        st = self.core.status()
+        st.update(commands=self._commands, rejected_commands=self._bad_commands)
+        if self.mode == "realtime":
+            st["overruns"] = self._overruns
+        status = DiagnosticStatus(level=bytes([int(st.pop("level"))]), name="sim_bridge/drives",
+                                  message=str(st.pop("message")), hardware_id=str(st["drive_model"]))
+        status.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v))
+                         for k, v in st.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = stamp
+        self._pubs["/drives/diagnostics"].publish(arr)
+
+    # ------------------------------------------------------------------ commands
+    def _decode(self, msg):
+        st = msg.sensor_stamp
+        try:
+            return self.core.decode(msg.mode, msg.joint_names, msg.effort, msg.velocity, msg.position,
+                                    msg.stiffness, msg.damping, st.sec * 1_000_000_000 + st.nanosec)
+        except SimRequestError as exc:
+            self._bad_commands += 1
+            self.get_logger().error(f"rejected joint command ({exc}): drives in safe damping",
+                                    throttle_duration_sec=1.0)
+            return None
+
+    def _on_command(self, msg) -> None:
+        self._commands += 1
+        if self.mode == "realtime":
+            cmd = self._decode(msg)
+            if cmd is None:
+                self.core.drives.enter_safe_damping("rejected command")
+            else:
+                self._latest_cmd = cmd
+            return
+        st = msg.sensor_stamp
+        verdict = self.core.gate.offer(st.sec * 1_000_000_000 + st.nanosec)
+        if verdict is not Verdict.ACCEPT:
+            if verdict is Verdict.FUTURE:
+                self.get_logger().warn(f"command answers a sample not published yet "
+                                       f"({st.sec}.{st.nanosec:09d} > t={self.core.time:.4f})",
+                                       throttle_duration_sec=1.0)
+            return
+        if self._republish is not None:
+            self._republish.cancel()
+            self.destroy_timer(self._republish)
+            self._republish = None
+        cmd = self._decode(msg)
+        if cmd is None:
+            self.core.drives.enter_safe_damping("rejected command")
+        self._publish(self.core.step(cmd))
+
+    def _republish_initial(self) -> None:
+        self._publish(self.core.sample)
+
+    def _check_waiting(self) -> None:
+        waited = time.monotonic() - self._last_publish_wall
+        if self._republish is None and waited > self._warn_after:
+            self.get_logger().warn(f"lockstep: waiting {waited:.1f} s for the /joint_command answering "
+                                   f"t={self.core.time:.4f} s", throttle_duration_sec=5.0)
+
+    def _on_realtime_timer(self) -> None:
+        due = int((time.monotonic() - self._wall0) / self.core.period) - (self.core.tick - self._ticks0)
+        if due > self._max_catchup:
+            self._overruns += 1
+            self._wall0 += (due - self._max_catchup) * self.core.period
+            due = self._max_catchup
+        for _ in range(due):
+            cmd, self._latest_cmd = self._latest_cmd, None
+            self._publish(self.core.step(cmd, enforce_timeout=True))
+
+    # ------------------------------------------------------------------ services
+    def _on_push(self, req, resp):
+        p, f = req.point, req.force
+        try:
+            push = self.core.request_push(req.body, (p.x, p.y, p.z), (f.x, f.y, f.z), req.duration)
+        except SimRequestError as exc:
+            resp.accepted, resp.reason = False, str(exc)
+        else:
+            resp.accepted = True
+            resp.reason = (f"push on {req.body} from t={self.core.time:.4f} s for {push.steps_left} physics "
+                           f"steps, impulse {np.round(push.impulse, 3).tolist()} N s")
+        self.get_logger().info(f"/sim/push: {resp.reason}")
+        return resp
+
+    def _on_terrain(self, req, resp):
+        try:
+            t = self.core.request_terrain(req.terrain, req.parameter)
+        except SimRequestError as exc:
+            resp.accepted, resp.reason = False, str(exc)
+        else:
+            resp.accepted, resp.reason = True, f"terrain {t.name}({t.parameter:g}) at the next /sim/reset"
+        self.get_logger().info(f"/sim/set_terrain: {resp.reason}")
+        return resp
+
+    def _on_reset(self, req, resp):
+        try:
+            sample = self.core.reset()
+        except SimRequestError as exc:  # a pending terrain that cannot be built with this time step
+            resp.success, resp.message = False, str(exc)
+            return resp
+        self._publish(sample)
+        if self.mode == "realtime":
+            self._wall0, self._ticks0 = time.monotonic(), self.core.tick
+        resp.success = True
+        resp.message = (f"reset to the standing keyframe at t={self.core.time:.4f} s, terrain "
+                        f"{self.core.options.terrain.name}({self.core.options.terrain.parameter:g})")
+        self.get_logger().info(f"/sim/reset: {resp.message}")
+        return resp
+
+
+def main() -> None:
+    run_node(SimBridgeNode)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,140 @@
+"""Host side of the drive network: whole-body joint arrays ↔ frames on python-can buses.
+
+Works with any :class:`can.BusABC` (SocketCAN, PCAN, ... or ``interface="virtual"`` in
+tests and simulation). One bus object per physical bus, indexed as in the drive table.
+"""
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, Sequence
+
+import can
+import numpy as np
+from numpy.typing import NDArray
+
+from thor_wbc.canbus import protocol as p
+from thor_wbc.canbus.layout import DriveLayout
+
+
+class CanHost:
+    """Sends setpoints/commands/heartbeats and collects feedback for all drives.
+
+    Args:
+        buses: one python-can bus per bus index of ``layout``.
+        layout: drive table. scaling: fixed-point resolutions.
+        clock: time source (s) used to stamp feedback; defaults to ``time.monotonic``.
+
+    Attributes:
+        q, qd, tau: latest joint position (rad), velocity (rad/s), measured torque (Nm),
+            NaN until the first feedback of that joint.
+        modes: latest reported mode per joint (-1 = unknown).
+        feedback_time: time of the latest state feedback per drive node.
+        faults: list of ``(time, node, FaultCode, axis_mask)`` received.
+        decode_errors: count of malformed frames received.
+    """
+
+    def __init__(self, buses: Sequence[can.BusABC], layout: DriveLayout, scaling: p.Scaling,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if len(buses) != layout.n_buses:
+            raise ValueError(f"layout uses {layout.n_buses} buses, got {len(buses)}")
+        self.buses, self.layout, self.scaling, self.clock = list(buses), layout, scaling, clock
+        n = len(layout.joint_names)
+        self.q = np.full(n, np.nan)
+        self.qd = np.full(n, np.nan)
+        self.tau = np.full(n, np.nan)
+        self.modes = np.full(n, -1, dtype=int)
+        self.feedback_time: dict[int, float] = {}
+        self.faults: list[tuple[float, int, p.FaultCode, int]] = []
+        self.decode_errors = 0
+        self._hb_counter = 0
+
+    def _check(self, name: str, x: NDArray) -> NDArray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (len(self.layout.joint_names),):
+            raise p.CanEncodeError(f"{name}: expected {len(self.layout.joint_names)} joints, got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            bad = [self.layout.joint_names[k] for k in np.flatnonzero(~np.isfinite(x))]
+            raise p.CanEncodeError(f"{name}: non-finite values for {bad}; nothing sent")
+        return x
+
+    def send_setpoints(self, tau: NDArray, qd: NDArray, q: NDArray | None = None) -> int:
+        """Send one SETPOINT (and SETPOINT_POSITION if ``q`` is given) to every drive.
+
+        All inputs are validated before the first frame leaves, so a bad vector never
+        produces a partial command. Returns the number of frames sent.
+        """
+        tau, qd = self._check("tau", tau), self._check("qd", qd)
+        q = None if q is None else self._check("q", q)
+        msgs = []
+        for d in self.layout.drives:
+            j = list(d.joints)
+            msgs.append((d.bus, p.encode_setpoint(d.node, tau[j], qd[j], self.scaling)))
+            if q is not None:
+                msgs.append((d.bus, p.encode_position_setpoint(d.node, q[j], self.scaling)))
+        for bus, m in msgs:
+            self.buses[bus].send(m)
+        return len(msgs)
+
+    def send_command(self, mode: int, nodes: Sequence[int] | None = None) -> None:
+        """Request ``mode`` (0 disabled, 1 enabled, 2 damping) on all axes of some drives."""
+        for d in self.layout.drives:
+            if nodes is None or d.node in nodes:
+                self.buses[d.bus].send(p.encode_command(d.node, [mode] * d.n_axes))
+
+    def send_estop(self, reason: int = 0) -> None:
+        """Broadcast E-stop on every bus."""
+        for bus in self.buses:
+            bus.send(p.encode_estop(reason))
+
+    def send_heartbeat(self, state: int = 0) -> None:
+        """Broadcast the host heartbeat on every bus."""
+        for bus in self.buses:
+            bus.send(p.encode_host_heartbeat(self._hb_counter, state))
+        self._hb_counter = (self._hb_counter + 1) & 0xFF
+
+    def poll(self) -> int:
+        """Read every frame waiting on every bus into the feedback arrays; returns count."""
+        count = 0
+        for bus in self.buses:
+            while (msg := bus.recv(timeout=0.0)) is not None:
+                count += 1
+                try:
+                    self._handle(msg)
+                except p.CanDecodeError:
+                    self.decode_errors += 1
+        return count
+
+    def _handle(self, msg: can.Message) -> None:
+        kind, node = p.parse_id(msg.arbitration_id)
+        drive = self.layout.by_node.get(node)
+        if kind in (p.MessageKind.ESTOP, p.MessageKind.HOST_HEARTBEAT, p.MessageKind.COMMAND,
+                    p.MessageKind.SETPOINT, p.MessageKind.SETPOINT_POSITION):
+            return  # host-to-drive traffic of another host on the same bus
+        if drive is None:
+            raise p.CanDecodeError(f"frame from unknown node {node}")
+        j = list(drive.joints)
+        if kind == p.MessageKind.FEEDBACK_STATE:
+            _, q, qd = p.decode_feedback_state(msg, self.scaling)
+            self.q[j], self.qd[j] = q[: len(j)], qd[: len(j)]
+            self.feedback_time[node] = self.clock()
+        elif kind == p.MessageKind.FEEDBACK_TORQUE:
+            _, tau, modes = p.decode_feedback_torque(msg, self.scaling)
+            self.tau[j], self.modes[j] = tau[: len(j)], modes[: len(j)]
+        elif kind == p.MessageKind.DRIVE_HEARTBEAT:
+            _, modes, _, _ = p.decode_drive_heartbeat(msg)
+            self.modes[j] = modes[: len(j)]
+        elif kind == p.MessageKind.FAULT:
+            _, code, mask, modes = p.decode_fault(msg)
+            self.faults.append((self.clock(), node, code, mask))
+            self.modes[j] = modes[: len(j)]
+
+    def stale_drives(self, max_age: float) -> list[str]:
+        """Drives whose last state feedback is older than ``max_age`` s (or never came)."""
+        now = self.clock()
+        return [d.name for d in self.layout.drives
+                if now - self.feedback_time.get(d.node, -np.inf) > max_age]
+
+
+def open_virtual_buses(n: int, prefix: str, **kwargs: Any) -> list[can.BusABC]:
+    """``n`` python-can virtual buses (in-process) named ``{prefix}{k}``."""
+    return [can.Bus(interface="virtual", channel=f"{prefix}{k}", **kwargs) for k in range(n)]

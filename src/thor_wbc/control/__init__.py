@@ -1,0 +1,1 @@
+"""Small joint-level controllers for bring-up and tests (ROS-free cores)."""

@@ -1,0 +1,122 @@
+"""ROS 2 node ``gravity_comp``: fixed-base gravity compensation + joint damping (bring-up).
+
+Contract row ``interfaces.GRAVITY_COMP``: subscribes ``/joint_states`` and ``/imu``, and
+answers every sensor sample with one ``/joint_command`` whose ``sensor_stamp`` is that
+sample's stamp (the lockstep key of ``sim_bridge``). A sample is answered once both its
+JointState and its Imu (same stamp) have arrived, so the command does not depend on the
+arrival order of the two topics. The torques come from
+:class:`thor_wbc.control.gravity_comp.GravityCompensator`; gains in
+``params/gravity_comp.yaml``.
+"""
+from __future__ import annotations
+
+import array
+from typing import Any
+
+import numpy as np
+
+from thor_wbc.control.gravity_comp import GravityCompensator, GravityCompError
+from thor_wbc.params import load_params
+from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.ros.interfaces import GRAVITY_COMP
+from thor_wbc.ros.node_main import run_node
+
+from rclpy.node import Node  # noqa: E402
+from thor_wbc.ros.qos import qos  # noqa: E402
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _node_parameters(node: Node, defaults: dict[str, Any]) -> dict[str, Any]:
+    nested: dict[str, Any] = {}
+    for name, param in node.get_parameters_by_prefix("").items():
+        if name == "use_sim_time":
+            continue
+        *path, leaf = name.split(".")
+        d = nested
+        for key in path:
+            d = d.setdefault(key, {})
+        d[leaf] = param.value
+    return _merge(defaults, nested)
+
+
+def _stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class GravityCompNode(Node):
+    """Answers each (JointState, Imu) sample pair with a gravity-compensation command."""
+
+    def __init__(self) -> None:
+        super().__init__("gravity_comp", automatically_declare_parameters_from_overrides=True)
+        from sensor_msgs.msg import Imu, JointState
+        from thor_msgs.msg import JointCommand
+
+        params = _node_parameters(self, load_params("gravity_comp"))
+        self.ctrl = GravityCompensator.from_params(params)
+        topics = {t.name: t for t in (*GRAVITY_COMP.publishes, *GRAVITY_COMP.subscribes)}
+        self._pub = self.create_publisher(JointCommand, "/joint_command", qos(topics["/joint_command"].qos))
+        self.create_subscription(JointState, "/joint_states", self._on_joints, qos(topics["/joint_states"].qos))
+        self.create_subscription(Imu, "/imu", self._on_imu, qos(topics["/imu"].qos))
+        self._cmd = JointCommand()
+        self._cmd.mode = JointCommand.MODE_IMPEDANCE
+        self._cmd.joint_names = list(JOINT_NAMES)
+        self._perm: np.ndarray | None = None
+        self._names: list[str] | None = None
+        self._js = None
+        self._quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._imu_stamp = -1
+        self._answered = -1
+        self.get_logger().info("gravity_comp up")
+
+    def _on_joints(self, msg) -> None:
+        self._js = msg
+        self._maybe_answer()
+
+    def _on_imu(self, msg) -> None:
+        o = msg.orientation
+        self._quat[:] = (o.w, o.x, o.y, o.z)
+        self._imu_stamp = _stamp_ns(msg.header.stamp)
+        self._maybe_answer()
+
+    def _maybe_answer(self) -> None:
+        js = self._js
+        if js is None or not self.context.ok():
+            return
+        stamp = _stamp_ns(js.header.stamp)
+        if stamp != self._imu_stamp or stamp == self._answered:
+            return
+        if self._names != list(js.name):
+            index = {j: i for i, j in enumerate(js.name)}
+            missing = [j for j in JOINT_NAMES if j not in index]
+            if missing:
+                self.get_logger().error(f"/joint_states lacks joints {missing}", throttle_duration_sec=2.0)
+                return
+            self._names = list(js.name)
+            self._perm = np.array([index[j] for j in JOINT_NAMES])
+        q = np.asarray(js.position)[self._perm]
+        try:
+            c = self.ctrl.compute(q, self._quat)
+        except GravityCompError as exc:
+            self.get_logger().error(f"no command for t={stamp * 1e-9:.4f}: {exc}", throttle_duration_sec=2.0)
+            return
+        cmd = self._cmd
+        cmd.header.stamp = js.header.stamp
+        cmd.sensor_stamp = js.header.stamp
+        cmd.effort, cmd.velocity, cmd.position, cmd.stiffness, cmd.damping = (
+            array.array("d", a.tobytes()) for a in (c.effort, c.velocity, c.position, c.stiffness, c.damping))
+        self._pub.publish(cmd)
+        self._answered = stamp
+
+
+def main() -> None:
+    run_node(GravityCompNode)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+"""Topic-level tests of the node runner: graph, lockstep sim time, --swap, a killed node."""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from harness import pid_alive
+
+pytestmark = pytest.mark.ros
+COMMANDER = Path(__file__).parent / "nodes" / "damping_commander.py"
+NODES = "--nodes=sim_bridge,gravity_comp"
+
+
+def _clock_advances(probe, seconds: float = 1.0) -> tuple[float, float]:
+    from rosgraph_msgs.msg import Clock
+    clocks = probe.collect("/clock", Clock)
+    assert probe.spin_until(lambda: len(clocks) > 5, 30), "no /clock from sim_bridge"
+    first = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
+    probe.spin_for(seconds)
+    last = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
+    return first, last
+
+
+def test_stack_nodes_are_on_the_graph_and_sim_time_advances(stack, probe):
+    run = stack(NODES)
+    assert probe.spin_until(lambda: {"sim_bridge", "gravity_comp"} <= set(probe.node.get_node_names()), 10)
+    first, last = _clock_advances(probe)
+    assert last > first, "lockstep sim time did not advance: the command loop is broken"
+    assert "all 2 nodes up" in run.text()
+
+
+def test_swapped_node_honours_the_same_contract(stack, probe):
+    """A user's process replaces gravity_comp; the runner checks its topics; the loop still closes."""
+    run = stack(NODES, f"--swap=gravity_comp={sys.executable} {COMMANDER}")
+    assert "swapped" in run.text()
+    names = probe.node.get_node_names()
+    assert probe.spin_until(lambda: "gravity_comp" in probe.node.get_node_names(), 10), names
+    pubs = dict(probe.node.get_publisher_names_and_types_by_node("gravity_comp", "/"))
+    assert pubs.get("/joint_command") == ["thor_msgs/msg/JointCommand"]
+    first, last = _clock_advances(probe)
+    assert last > first, "sim_bridge did not advance with the swapped commander answering"
+
+
+def test_swap_that_breaks_the_contract_is_refused(stack):
+    with pytest.raises(AssertionError) as err:
+        stack(NODES, f"--swap=gravity_comp={sys.executable} {COMMANDER} --wrong-topic", ready_timeout=60)
+    text = str(err.value)
+    assert "no message yet on ['/joint_command']" in text or "contract not honoured" in text
+
+
+def test_killed_node_is_named_and_nothing_is_left(stack):
+    run = stack(NODES)
+    pids = run.pids()
+    assert all(pid_alive(p) for p in pids.values())
+    os.kill(pids["gravity_comp"], signal.SIGKILL)
+    code = run.wait(timeout=30)
+    assert code == 3, run.text()
+    assert "node 'gravity_comp'" in run.text() and "SIGKILL" in run.text()
+    deadline = time.monotonic() + 10
+    while any(pid_alive(p) for p in pids.values()) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [n for n, p in pids.items() if pid_alive(p)], "processes of the run were left behind"
+
+
+def test_sigterm_stops_every_node_cleanly(stack):
+    run = stack(NODES)
+    pids = run.pids()
+    run.proc.send_signal(signal.SIGTERM)
+    assert run.wait(timeout=30) == 0, run.text()
+    assert not [n for n, p in pids.items() if pid_alive(p)]
