@@ -55,13 +55,13 @@ sim_bridge:
         eta: 0.625
       mechanisms:                  # left leg; the right leg mirrors y. docs/drives.md
         hip_yaw_roll:              # Rot(z, q_yaw) Rot(x, q_roll); arms 0.020 / 0.0405 m
-          axes: [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]
-          moving_points_m: [[0.03, 0.0451691, 0.0], [-0.03, 0.0451691, 0.0]]
-          base_points_m: [[0.1406951, 0.0451691, 0.2241575], [-0.1406951, 0.0451691, 0.2241575]]
+          axes: [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]
+          moving_points_m: [0.03, 0.0451691, 0.0, -0.03, 0.0451691, 0.0]
+          base_points_m: [0.1406951, 0.0451691, 0.2241575, -0.1406951, 0.0451691, 0.2241575]
         ankle_pitch_roll:          # Rot(y, q_pitch) Rot(x, q_roll); arms 0.0405 / 0.0405 m
-          axes: [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
-          moving_points_m: [[-0.0405, 0.0405, 0.0], [-0.0405, -0.0405, 0.0]]
-          base_points_m: [[-0.0405, 0.0405, 0.30], [-0.0405, -0.0405, 0.30]]
+          axes: [0.0, 1.0, 0.0, 1.0, 0.0, 0.0]
+          moving_points_m: [-0.0405, 0.0405, 0.0, -0.0405, -0.0405, 0.0]
+          base_points_m: [-0.0405, 0.0405, 0.30, -0.0405, -0.0405, 0.30]
         hip_pitch_moment_arm_m: 0.054     # Hoeken linkage, constant effective arm
         knee_pitch_moment_arm_m: 0.054
       # Per-joint values are looked up by the joint name without its l_/r_ prefix, first
@@ -85,22 +85,22 @@ sim_bridge:
         velocity_radps_per_lsb: 0.001
         position_rad_per_lsb: 0.0001        # int16 feedback position
         position_setpoint_rad_per_lsb: 0.000001  # int32 position setpoints
-      # Dual-axis drives: node id (1..31, lower = higher priority), bus index, axes
+      # Dual-axis drives by name: node id (1..31, lower = higher priority), bus index, axes
       # (joint names; "" = unused axis). Legs first so their frames win arbitration.
       drives:
-        - {name: l_hip,       node: 1,  bus: 0, axes: [l_hip_yaw, l_hip_roll]}
-        - {name: l_thigh,     node: 2,  bus: 0, axes: [l_hip_pitch, l_knee_pitch]}
-        - {name: l_ankle,     node: 3,  bus: 0, axes: [l_ankle_pitch, l_ankle_roll]}
-        - {name: r_hip,       node: 4,  bus: 1, axes: [r_hip_yaw, r_hip_roll]}
-        - {name: r_thigh,     node: 5,  bus: 1, axes: [r_hip_pitch, r_knee_pitch]}
-        - {name: r_ankle,     node: 6,  bus: 1, axes: [r_ankle_pitch, r_ankle_roll]}
-        - {name: waist,       node: 7,  bus: 4, axes: [waist_yaw, waist_pitch]}
-        - {name: l_shoulder,  node: 8,  bus: 2, axes: [l_shoulder_pitch, l_shoulder_roll]}
-        - {name: l_upper_arm, node: 9,  bus: 2, axes: [l_shoulder_yaw, l_elbow_pitch]}
-        - {name: l_wrist,     node: 10, bus: 2, axes: [l_wrist_yaw, l_wrist_roll]}
-        - {name: l_hand,      node: 11, bus: 5, axes: [l_wrist_pitch, ""]}
-        - {name: r_shoulder,  node: 12, bus: 3, axes: [r_shoulder_pitch, r_shoulder_roll]}
-        - {name: r_upper_arm, node: 13, bus: 3, axes: [r_shoulder_yaw, r_elbow_pitch]}
-        - {name: r_wrist,     node: 14, bus: 3, axes: [r_wrist_yaw, r_wrist_roll]}
-        - {name: r_hand,      node: 15, bus: 5, axes: [r_wrist_pitch, ""]}
-        - {name: neck,        node: 16, bus: 4, axes: [neck_yaw, neck_pitch]}
+        l_hip: {node: 1,  bus: 0, axes: [l_hip_yaw, l_hip_roll]}
+        l_thigh: {node: 2,  bus: 0, axes: [l_hip_pitch, l_knee_pitch]}
+        l_ankle: {node: 3,  bus: 0, axes: [l_ankle_pitch, l_ankle_roll]}
+        r_hip: {node: 4,  bus: 1, axes: [r_hip_yaw, r_hip_roll]}
+        r_thigh: {node: 5,  bus: 1, axes: [r_hip_pitch, r_knee_pitch]}
+        r_ankle: {node: 6,  bus: 1, axes: [r_ankle_pitch, r_ankle_roll]}
+        waist: {node: 7,  bus: 4, axes: [waist_yaw, waist_pitch]}
+        l_shoulder: {node: 8,  bus: 2, axes: [l_shoulder_pitch, l_shoulder_roll]}
+        l_upper_arm: {node: 9,  bus: 2, axes: [l_shoulder_yaw, l_elbow_pitch]}
+        l_wrist: {node: 10, bus: 2, axes: [l_wrist_yaw, l_wrist_roll]}
+        l_hand: {node: 11, bus: 5, axes: [l_wrist_pitch, ""]}
+        r_shoulder: {node: 12, bus: 3, axes: [r_shoulder_pitch, r_shoulder_roll]}
+        r_upper_arm: {node: 13, bus: 3, axes: [r_shoulder_yaw, r_elbow_pitch]}
+        r_wrist: {node: 14, bus: 3, axes: [r_wrist_yaw, r_wrist_roll]}
+        r_hand: {node: 15, bus: 5, axes: [r_wrist_pitch, ""]}
+        neck: {node: 16, bus: 4, axes: [neck_yaw, neck_pitch]}

@@ -114,6 +114,8 @@ class SimCore:
         self.options = self._pending
         self.physics = SimPhysics(built, self.period, self.push_limits)
         self.sensors = SensorModel(built.model, self.sensor_cfg, self.period, self.seed)
+        if hasattr(self, "drives"):
+            self.close()
         self.drives = self._make_drives()
 
     def _measure(self) -> SensorSample:
@@ -197,6 +199,12 @@ class SimCore:
         self.sensors.reset()
         self.tick += 1
         return self._measure()
+
+    def close(self) -> None:
+        """Release the drive path's resources (the CAN path's virtual buses)."""
+        close = getattr(self.drives, "close", None)
+        if close is not None:
+            close()
 
     def status(self) -> dict[str, Any]:
         """Drive-path status plus protocol counters (for ``/drives/diagnostics``)."""

@@ -140,8 +140,14 @@ class SimBridgeNode(Node):
         self._m_com.header.frame_id = "world"
 
     def _publish(self, s: SensorSample) -> None:
-        if not self.context.ok():  # shutting down (SIGTERM while a callback runs)
-            return
+        try:
+            self._publish_all(s)
+        except Exception:
+            if self.context.ok():
+                raise
+            # SIGTERM's shutdown ran in the middle of this callback: nothing left to publish to
+
+    def _publish_all(self, s: SensorSample) -> None:
         sec, nsec = divmod(s.stamp_ns, 1_000_000_000)
         c = self._m_clock
         c.clock.sec, c.clock.nanosec = sec, nsec
@@ -295,6 +301,11 @@ class SimBridgeNode(Node):
                         f"{self.core.options.terrain.name}({self.core.options.terrain.parameter:g})")
         self.get_logger().info(f"/sim/reset: {resp.message}")
         return resp
+
+
+    def destroy_node(self) -> None:
+        self.core.close()
+        super().destroy_node()
 
 
 def main() -> None:

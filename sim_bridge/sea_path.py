@@ -14,6 +14,7 @@ joint impedance gains are the drives' own (``drives.impedance``); the ``stiffnes
 from __future__ import annotations
 
 import itertools
+import weakref
 from typing import Any
 
 import can
@@ -105,11 +106,14 @@ class _CountingBus:
     def recv(self, timeout: float | None = None) -> can.Message | None:
         return self.bus.recv(timeout)
 
-    def shutdown(self) -> None:
-        self.bus.shutdown()
 
 
 _FRAME_BITS = [worst_case_bits(n) for n in range(9)]
+
+
+def _shutdown(buses: list[can.BusABC]) -> None:
+    for bus in buses:
+        bus.shutdown()
 
 
 class CanSeaDrives:
@@ -146,8 +150,7 @@ class CanSeaDrives:
         self.heartbeat_steps = max(1, int(round(1.0 / (float(self.can_params["heartbeat_hz"]) * physics_dt))))
         self.n = len(JOINT_NAMES)
         self.bits = np.zeros(self.layout.n_buses, dtype=np.int64)
-        self._host_buses: list[can.BusABC] = []
-        self._drive_buses: list[can.BusABC] = []
+        self._finalizer: weakref.finalize | None = None
         self._instance = next(_INSTANCES)
         self._open()
 
@@ -158,14 +161,15 @@ class CanSeaDrives:
         raw_host = open_virtual_buses(self.layout.n_buses, prefix)
         raw_drive = open_virtual_buses(self.layout.n_buses, prefix)
         self.bits[:] = 0
-        self._host_buses = [_CountingBus(b, self.bits, k) for k, b in enumerate(raw_host)]
-        self._drive_buses = [_CountingBus(b, self.bits, k) for k, b in enumerate(raw_drive)]
+        self._finalizer = weakref.finalize(self, _shutdown, raw_host + raw_drive)
+        host_buses = [_CountingBus(b, self.bits, k) for k, b in enumerate(raw_host)]
+        drive_buses = [_CountingBus(b, self.bits, k) for k, b in enumerate(raw_drive)]
         self.bank = DriveBank(self.params["drives"], JOINT_NAMES)
         if abs(self.bank.dt - self.dt) > 1e-12:
             raise SimConfigError(f"drive period {self.bank.dt} s must equal the physics step {self.dt} s")
         self._now = 0.0
-        self.host = CanHost(self._host_buses, self.layout, self.scaling, clock=lambda: self._now)
-        self.endpoint = DriveEndpoint(self._drive_buses, self.layout, self.bank, self.can_params, self.faults)
+        self.host = CanHost(host_buses, self.layout, self.scaling, clock=lambda: self._now)
+        self.endpoint = DriveEndpoint(drive_buses, self.layout, self.bank, self.can_params, self.faults)
         self._step = 0
         self._cmd = JointCommandData.zeros(self.n)
         self._drive_mode = -1
@@ -176,10 +180,9 @@ class CanSeaDrives:
         self._want_mode(DriveMode.DAMPING)
 
     def close(self) -> None:
-        """Shut the virtual buses down."""
-        for bus in (*self._host_buses, *self._drive_buses):
-            bus.shutdown()
-        self._host_buses, self._drive_buses = [], []
+        """Shut the virtual buses down (also done when the object is garbage-collected)."""
+        if self._finalizer is not None:
+            self._finalizer()
 
     def reset(self, q: NDArray[np.float64]) -> None:
         """New buses, drives and host (clears latched faults); drives at rest at ``q``."""

@@ -1,6 +1,7 @@
 """Host ↔ drive endpoint over python-can virtual buses: round trip, timeouts, faults."""
 import uuid
 
+import can
 import numpy as np
 import pytest
 
@@ -114,7 +115,6 @@ def test_nan_setpoint_is_rejected_before_sending(rig):
 
 def test_malformed_setpoint_trips_the_drive(rig):
     _enable(rig)
-    import can
     raw = can.Message(arbitration_id=p.arbitration_id(p.MessageKind.SETPOINT, 2), is_extended_id=False,
                       data=bytes([0, 0x80, 0, 0, 0, 0, 0, 0]))
     rig.host_buses[0].send(raw)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from thor_wbc.canbus import protocol as p
-from thor_wbc.canbus.layout import DriveLayout, LayoutError
+from thor_wbc.canbus.layout import DriveLayout, LayoutError, drive_table
 from thor_wbc.canbus.timing import arbitrate, bus_load, frame_bits, stuff_count, worst_case_bits
 from thor_wbc.params import PARAMS_DIR, load_params
 from thor_wbc.robot import JOINT_NAMES
@@ -105,7 +105,7 @@ def test_default_layout_maps_every_joint_once():
     legs = {d.name: [JOINT_NAMES[j] for j in d.joints] for d in layout.drives}
     assert legs["l_hip"] == ["l_hip_yaw", "l_hip_roll"] and legs["r_ankle"] == ["r_ankle_pitch", "r_ankle_roll"]
     with pytest.raises(LayoutError, match="without a drive"):
-        DriveLayout(CAN["drives"][:-1], JOINT_NAMES)
-    dup = list(CAN["drives"]) + [{"name": "x", "node": 30, "bus": 0, "axes": ["neck_yaw", ""]}]
+        DriveLayout(drive_table(CAN["drives"])[:-1], JOINT_NAMES)
+    dup = drive_table(CAN["drives"]) + [{"name": "x", "node": 30, "bus": 0, "axes": ["neck_yaw", ""]}]
     with pytest.raises(LayoutError, match="neck_yaw"):
         DriveLayout(dup, JOINT_NAMES)

@@ -232,3 +232,37 @@ def test_bad_contact_and_acceleration_inputs(config, dynamics) -> None:
     assert est.step(s).acceleration_input
     s.stamp_ns = int(PERIOD_NS + config.input_timeout * 1e9 + 1)    # QP answer too old: u = 0
     assert not est.step(s).acceleration_input
+
+
+def test_with_sim_bridge_sensors(config, dynamics) -> None:
+    """The simulator's sensor conventions (IMU w-first quaternion, F/T ground-on-foot) end to end."""
+    from sim_bridge.actuation import MODE_IMPEDANCE, JointCommandData
+    from sim_bridge.core import SimCore, default_params
+
+    core = SimCore(default_params())
+    s = core.reset()
+    n = len(JOINT_NAMES)
+    q0 = s.q.copy()
+    cmd = JointCommandData(MODE_IMPEDANCE, np.zeros(n), np.zeros(n), q0.copy(), np.full(n, 2000.0), np.full(n, 40.0))
+    est = StateEstimator(config, dynamics)
+    inp = SensorInput.zeros()
+    waist = JOINT_NAMES.index("waist_yaw")
+    pos_err, com_err = [], []
+    for k in range(250):
+        inp.stamp_ns = s.stamp_ns
+        inp.joint_position[:], inp.joint_velocity[:] = s.q, s.qd
+        w, x, y, z = s.imu_quat
+        inp.imu_quat[:] = (x, y, z, w)
+        inp.imu_gyro[:], inp.ft_left[:], inp.ft_right[:] = s.imu_gyro, s.ft_left, s.ft_right
+        e = est.step(inp)
+        assert e.valid, e.reason
+        pos_err.append(e.pelvis_position - s.base_pos)
+        com_err.append(e.com - s.com)
+        cmd.position[waist] = q0[waist] + 0.3 * np.sin(2 * np.pi * k * config.dt)
+        cmd.sensor_stamp_ns = s.stamp_ns
+        s = core.step(cmd)
+    assert np.abs(pos_err).max() < 0.01
+    assert np.abs(com_err).max() < 0.01
+    assert e.phase == PHASE_DOUBLE_SUPPORT
+    assert np.all(e.foot_normal_force > config.contact_force_threshold)
+    assert e.foot_normal_force.sum() == pytest.approx(dynamics.mass * config.gravity, rel=0.2)

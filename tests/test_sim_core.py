@@ -12,12 +12,16 @@ from sim_bridge.core import SimCore, default_drive_params, default_params
 from sim_bridge.errors import SimRequestError
 from thor_wbc.control.gravity_comp import GravityCompensator
 from thor_wbc.dynamics.model import RobotDynamics
-from thor_wbc.params import load_params
+from thor_wbc.params import PARAMS_DIR, load_params
 
 
 @pytest.fixture(scope="module")
 def dynamics() -> RobotDynamics:
     return RobotDynamics.from_mjcf()
+
+
+DRIVES_YAML = PARAMS_DIR / "drives.yaml"
+needs_drive_params = pytest.mark.skipif(not DRIVES_YAML.is_file(), reason=f"{DRIVES_YAML} missing")
 
 
 def make_core(**overrides) -> SimCore:
@@ -59,9 +63,11 @@ def test_identical_runs_give_identical_sensor_streams(dynamics):
     assert streams[0] != streams[2], "the seed must change the sensor noise (else the check above is vacuous)"
 
 
-@pytest.mark.parametrize("drive_mode", ["ideal", "sea"])
-def test_hanging_robot_holds_its_pose_under_gravity_compensation(dynamics, drive_mode):
-    core = make_core(fixed_base=True, drive_mode=drive_mode)
+@pytest.mark.parametrize("drive_mode, transport", [
+    ("ideal", "can"), pytest.param("sea", "direct", marks=needs_drive_params),
+    pytest.param("sea", "can", marks=needs_drive_params)])
+def test_hanging_robot_holds_its_pose_under_gravity_compensation(dynamics, drive_mode, transport):
+    core = make_core(fixed_base=True, drive_mode=drive_mode, sea_transport=transport)
     comp = GravityCompensator.from_params(load_params("gravity_comp"), dynamics)
     q0 = core.sample.q.copy()
     gravity_comp_run(core, comp, int(2.0 / core.period))
@@ -69,6 +75,7 @@ def test_hanging_robot_holds_its_pose_under_gravity_compensation(dynamics, drive
     assert core.time == pytest.approx(2.0)
     assert drift.max() < 0.01, f"{drive_mode}: joint {core.joint_names[int(np.argmax(drift))]} drifted {drift.max():.4f} rad"
     assert np.all(core.sample.ft_left[:3] < 10) and core.status()["level"] == 0
+    core.close()
 
 
 def test_hanging_robot_falls_without_compensation():
@@ -214,3 +221,40 @@ def test_realtime_watchdog_puts_drives_in_safe_damping():
     assert st["mode"] == "damping" and "timeout" in st["message"] and st["command_timeouts"] == 1
     qd = core.physics.qd
     np.testing.assert_allclose(core.drives.torque(core.physics.q, qd), -float(core.params["safe_damping"]) * qd)
+
+
+@needs_drive_params
+def test_can_frame_loss_is_tolerated_and_counted(dynamics):
+    core = make_core(fixed_base=True, drive_mode="sea", sea_transport="can")
+    core.drives.faults.loss_rate = 0.05
+    comp = GravityCompensator.from_params(load_params("gravity_comp"), dynamics)
+    q0 = core.sample.q.copy()
+    gravity_comp_run(core, comp, int(1.0 / core.period))
+    st = core.status()
+    assert st["rx_lost"] > 0 and st["tx_lost"] > 0
+    assert st["level"] == 0, st["message"]
+    assert np.abs(core.sample.q - q0).max() < 0.01
+    assert np.all(np.isfinite(core.sample.tau)), "torque feedback arrives despite losses"
+    core.close()
+
+
+@needs_drive_params
+def test_a_silent_drive_is_detected_and_all_drives_go_to_damping(dynamics):
+    core = make_core(fixed_base=True, drive_mode="sea", sea_transport="can")
+    comp = GravityCompensator.from_params(load_params("gravity_comp"), dynamics)
+    gravity_comp_run(core, comp, 50)
+    assert core.status()["level"] == 0
+    node = core.drives.layout.drives[1]  # l_thigh: hip pitch + knee
+    core.drives.faults.silent_nodes.add(node.node)
+    timeout = float(core.params["can_feedback_timeout"])
+    gravity_comp_run(core, comp, int(timeout / core.period) + 3)
+    st = core.status()
+    assert st["level"] == 2 and node.name in st["message"], st["message"]
+    assert np.all(core.drives.bank.mode >= 2), "every drive in damping (or fault) mode"
+    gravity_comp_run(core, comp, 50)  # commands keep coming: the fault stays latched, no crash
+    assert core.status()["level"] == 2 and np.all(core.drives.bank.mode >= 2)
+    core.drives.faults.silent_nodes.clear()
+    core.reset()
+    gravity_comp_run(core, comp, 10)
+    assert core.status()["level"] == 0, "a reset clears the latched fault"
+    core.close()

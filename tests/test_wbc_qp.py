@@ -187,3 +187,22 @@ def test_inaccurate_answer_is_never_ok(dyn):
     impossible_demands(qp_fb, dyn)
     res = qp_fb.solve(q, v)
     assert res.ok and res.fallback_used and res.backend == "daqp"
+
+
+def test_contact_sets_of_8_4_2_switch_between_ticks(dyn):
+    """Double, single and toe support in turn; each set keeps its own (re-used) solver."""
+    qp = build_qp(dyn, backend="osqp")
+    toe = CONTACT_SITES["left"][:2]
+    q, v = left_stance_posture(dyn), np.zeros(dyn.nv)
+    results = []
+    for contacts in (DOUBLE, SINGLE, toe, DOUBLE, toe):
+        qp.set_contacts(contacts)
+        res = qp.solve(q, v)
+        results.append(res)
+        assert res.ok and res.forces.shape == (len(contacts), 3) and res.rho.shape == (4 * len(contacts),)
+        assert res.contact_frames == contacts
+        tau_full = rnea_with_contacts(dyn, q, v, res.qdd, contacts, res.forces)
+        np.testing.assert_allclose(res.tau, tau_full[6:], atol=1e-6)
+        assert res.accuracy.centroidal_force <= qp.config.accuracy.centroidal_force
+    # a set seen before re-uses its layout (same preallocated result, solver set up once)
+    assert results[4] is results[2] and results[3] is results[0] and results[1] is not results[0]

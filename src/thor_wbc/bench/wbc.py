@@ -26,6 +26,7 @@ DESCRIPTION = "whole-body QP tick time (dynamics + OSQP) and accuracy vs DAQP, T
 TSID_PYTHON = REPO_ROOT / ".venv-tsid" / "bin" / "python"
 TSID_PEER = Path(__file__).with_name("_tsid_peer.py")
 GOAL_MEDIAN_US, GOAL_FORCE_N, GOAL_TORQUE_NM = 500.0, 1.0, 0.5
+SWING_FOOT = "r_sole_center"
 
 
 @dataclass
@@ -108,7 +109,9 @@ def _run_case(n_contacts: int, ticks: int, warmup: int) -> dict:
 
     dyn, dyn_exact = RobotDynamics.from_mjcf(), RobotDynamics.from_mjcf()
     contacts = CONTACT_SITES["left"] + CONTACT_SITES["right"] if n_contacts == 8 else CONTACT_SITES["left"]
-    qp, exact = build_qp(dyn, backend="osqp"), build_qp(dyn_exact, backend="daqp")
+    swing = () if n_contacts == 8 else (SWING_FOOT,)  # paper: swing-foot task in single support
+    qp = build_qp(dyn, backend="osqp", swing_feet=swing)
+    exact = build_qp(dyn_exact, backend="daqp", swing_feet=swing)
     qp.set_contacts(contacts)
     exact.set_contacts(contacts)
     q_base = None if n_contacts == 8 else left_stance_posture(dyn)
@@ -117,6 +120,7 @@ def _run_case(n_contacts: int, ticks: int, warmup: int) -> dict:
     exact_ns = np.zeros(ticks, dtype=np.int64)
     iters = np.zeros(ticks, dtype=np.int64)
     f_err, t_err = np.zeros(ticks), np.zeros(ticks)
+    fallbacks = 0
     for k, tick in enumerate(moving_trajectory(dyn, ticks + warmup, q_base=q_base)):
         apply_targets(qp, tick)
         apply_targets(exact, tick)
@@ -132,6 +136,7 @@ def _run_case(n_contacts: int, ticks: int, warmup: int) -> dict:
         parts[i] = (tm.dynamics_ns, tm.assembly_ns, tm.solve_ns, tm.check_ns)
         exact_ns[i] = ref.timing.solve_ns
         iters[i] = res.iterations
+        fallbacks += res.fallback_used
         f_err[i] = np.max(np.abs(res.forces - ref.forces))
         t_err[i] = np.max(np.abs(res.tau - ref.tau))
     mn, med, p99 = _stats(tick_ns)
@@ -144,6 +149,7 @@ def _run_case(n_contacts: int, ticks: int, warmup: int) -> dict:
         "iterations_median": float(np.median(iters)), "iterations_max": int(iters.max()),
         "exact_solve_median_us": float(np.median(exact_ns) / 1e3),
         "force_error_max_n": float(f_err.max()), "torque_error_max_nm": float(t_err.max()),
+        "fallback_ticks": fallbacks,
     }
 
 
@@ -152,20 +158,39 @@ def _run_tsid(n_contacts: int, ticks: int, warmup: int) -> dict:
     if not TSID_PYTHON.exists():
         return {"measured": False, "reason": f"TSID venv missing: run scripts/setup_tsid_venv.sh "
                                              f"(creates {TSID_PYTHON.parent.parent})"}
-    from thor_wbc.robot import CONTACT_SITES, MODEL_PATH, JOINT_NAMES
+    import tempfile
 
+    from thor_wbc.dynamics.model import RobotDynamics
+    from thor_wbc.robot import CONTACT_SITES, MODEL_PATH
+
+    dyn = RobotDynamics.from_mjcf()
+    q_base = None if n_contacts == 8 else left_stance_posture(dyn)
+    ticks_in = list(moving_trajectory(dyn, ticks + warmup, q_base=q_base))
     params = load_params("wbc_controller")
-    spec = {
-        "model": str(MODEL_PATH), "ticks": ticks, "warmup": warmup,
-        "contacts": list(CONTACT_SITES["left"] + CONTACT_SITES["right"] if n_contacts == 8
-                         else CONTACT_SITES["left"]),
-        "joint_names": list(JOINT_NAMES), "weights": params["qp"]["weights"],
-        "mu": params["qp"]["contact"]["friction_coefficient"],
-    }
-    proc = subprocess.run([str(TSID_PYTHON), str(TSID_PEER), json.dumps(spec)],
-                          capture_output=True, text=True, timeout=600)
+    with tempfile.TemporaryDirectory() as tmp:
+        traj = Path(tmp) / "trajectory.npz"
+        np.savez(traj, **{name: np.array([getattr(t, name) for t in ticks_in])
+                          for name in ("q", "v", "momentum_rate", "arms", "pelvis")})
+        spec = {
+            "model": str(MODEL_PATH), "trajectory": str(traj), "warmup": warmup,
+            "contacts": list(CONTACT_SITES["left"] + CONTACT_SITES["right"] if n_contacts == 8
+                             else CONTACT_SITES["left"]),
+            "weights": params["qp"]["weights"], "tau_max": dyn.tau_max.tolist(),
+            "mu": params["qp"]["contact"]["friction_coefficient"],
+            "force_regularization": params["qp"]["regularization"]["contact_force"],
+            "swing_foot": None if n_contacts == 8 else SWING_FOOT,
+            # pinocchio 3.4's MJCF parser drops the sites of the welded sole bodies: hand the
+            # peer each contact frame as (parent joint, placement in that joint) from pin 4.1
+            "frames": {f: {"joint": int(dyn.model.frames[dyn.frame_id(f)].parentJoint),
+                           "placement": dyn.model.frames[dyn.frame_id(f)].placement.homogeneous.tolist()}
+                       for f in CONTACT_SITES["left"] + CONTACT_SITES["right"] + (SWING_FOOT,)},
+        }
+        spec_file = Path(tmp) / "spec.json"
+        spec_file.write_text(json.dumps(spec))
+        proc = subprocess.run([str(TSID_PYTHON), str(TSID_PEER), str(spec_file)],
+                              capture_output=True, text=True, timeout=900)
     if proc.returncode != 0:
-        return {"measured": False, "reason": f"TSID peer failed: {proc.stderr.strip()[-400:]}"}
+        return {"measured": False, "reason": f"TSID peer failed: {proc.stderr.strip()[-600:]}"}
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     out["measured"] = True
     return out
@@ -186,17 +211,18 @@ def run(args) -> BenchResult:
         case["tsid"] = peer
         figures[f"contacts_{n_contacts}"] = case
         rows.append([f"ours osqp N={n_contacts}", case["min_us"], case["median_us"], case["p99_us"],
-                     case["iterations_median"], case["force_error_max_n"], case["torque_error_max_nm"]])
+                     case["iterations_median"], case["fallback_ticks"], case["force_error_max_n"],
+                     case["torque_error_max_nm"]])
         rows.append([f"  exact daqp solve N={n_contacts}", float("nan"), case["exact_solve_median_us"],
-                     float("nan"), float("nan"), 0.0, 0.0])
+                     float("nan"), float("nan"), "", 0.0, 0.0])
         if peer["measured"]:
             ratio = peer["median_us"] / case["median_us"]
             case["tsid_over_ours_median"] = ratio
             rows.append([f"  tsid N={n_contacts} (x{ratio:.2f} of ours)", peer["min_us"],
-                         peer["median_us"], peer["p99_us"], float("nan"), float("nan"), float("nan")])
+                         peer["median_us"], peer["p99_us"], float("nan"), "", float("nan"), float("nan")])
         else:
             rows.append([f"  tsid N={n_contacts}: not measured", float("nan"), float("nan"),
-                         float("nan"), float("nan"), float("nan"), float("nan")])
+                         float("nan"), float("nan"), "", float("nan"), float("nan")])
             figures.setdefault("notes", []).append(peer["reason"])
     c8 = figures["contacts_8"]
     goals["median tick 8 contacts"] = (c8["median_us"] <= GOAL_MEDIAN_US,
@@ -208,6 +234,7 @@ def run(args) -> BenchResult:
     for note in figures.get("notes", []):
         print(f"note: {note}")
     return BenchResult(
-        title="Whole-body QP tick: RobotDynamics.update + assembly + OSQP + check (us)",
-        columns=["case", "min", "median", "p99", "iters", "max |df| N", "max |dtau| Nm"],
+        title=("Whole-body QP tick: RobotDynamics.update + assembly + OSQP + check (us); "
+               "N=4 is left single support with a right swing-foot task"),
+        columns=["case", "min", "median", "p99", "iters", "fallbacks", "max |df| N", "max |dtau| Nm"],
         rows=rows, figures=figures, goals=goals)

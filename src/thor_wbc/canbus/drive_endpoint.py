@@ -4,7 +4,8 @@
 the python-can buses, holds the latest setpoints per joint, steps the
 :class:`~thor_wbc.drives.bank.DriveBank`, and answers each setpoint with a FEEDBACK_STATE
 frame (and a FEEDBACK_TORQUE frame every ``torque_feedback_divider``-th setpoint). It also
-sends drive heartbeats, and protects the robot:
+sends drive heartbeats (torque feedback and heartbeats are staggered by node ID so
+that they do not all fall into the same control period), and protects the robot:
 
 - no setpoint for ``command_timeout_s`` or no host heartbeat for ``heartbeat_timeout_s``
   on an enabled drive → both axes go to safe damping (``τ = −b q̇``), a FAULT frame is
@@ -55,6 +56,7 @@ class _DriveState:
     setpoints: int = 0
     replied: int = 0
     hb_counter: int = 0
+    next_heartbeat: float = -np.inf
 
 
 class DriveEndpoint:
@@ -86,7 +88,6 @@ class DriveEndpoint:
         self.tau_cmd, self.qd_cmd, self.q_cmd = np.zeros(n), np.zeros(n), np.zeros(n)
         self._q_cmd_set = np.zeros(n, dtype=bool)
         self.last_host_heartbeat = -np.inf
-        self._next_heartbeat = 0.0
         self._enabled_at = -np.inf
         self._tx_queue: list[tuple[float, int, can.Message]] = []
         self.rx_frames = self.rx_lost = self.tx_frames = self.tx_lost = self.decode_errors = 0
@@ -109,9 +110,12 @@ class DriveEndpoint:
         tau = self.bank.step(q, qd, self.tau_cmd, self.qd_cmd, q_cmd, dt)
         for node in replies:
             self._reply(self.state[node], q, qd, now)
-        if now >= self._next_heartbeat:
-            self._next_heartbeat = now + self.heartbeat_period
-            for st in self.state.values():
+        for st in self.state.values():      # heartbeats staggered by node over the period
+            if now >= st.next_heartbeat:
+                if st.next_heartbeat == -np.inf:
+                    st.next_heartbeat = now + self.heartbeat_period * st.info.node / (p.MAX_NODE + 1)
+                    continue
+                st.next_heartbeat += self.heartbeat_period
                 self._send(st.info, p.encode_drive_heartbeat(st.info.node, self._modes(st.info),
                                                              st.fault, st.hb_counter), now)
                 st.hb_counter = (st.hb_counter + 1) & 0xFF
@@ -205,7 +209,7 @@ class DriveEndpoint:
     def _reply(self, st: _DriveState, q: NDArray, qd: NDArray, now: float) -> None:
         j = list(st.info.joints)
         self._send(st.info, p.encode_feedback_state(st.info.node, q[j], qd[j], self.scaling), now)
-        if st.replied % self.torque_divider == 0:
+        if (st.replied + st.info.node) % self.torque_divider == 0:   # staggered across drives
             self._send(st.info, p.encode_feedback_torque(st.info.node, self.bank.tau_measured[j],
                                                          self._modes(st.info), self.scaling), now)
         st.replied += 1

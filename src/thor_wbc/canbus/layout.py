@@ -7,7 +7,8 @@ each limb; the wrist-pitch drives use one axis only. See ``docs/can_protocol.md`
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -32,15 +33,31 @@ class DriveInfo:
         return len(self.joints)
 
 
+def drive_table(drives: Sequence[dict[str, Any]] | Mapping[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """The drive table as a list of ``{name, node, bus, axes}``, ordered by node id.
+
+    The params file holds it as a mapping ``name: {node, bus, axes}`` (rcl parameters
+    cannot be lists of dicts); a list in that shape is accepted as well.
+    """
+    if isinstance(drives, Mapping):
+        rows = [dict(spec, name=name) for name, spec in drives.items()]
+    else:
+        rows = [dict(d) for d in drives]
+    return sorted(rows, key=lambda d: int(d["node"]))
+
+
 class DriveLayout:
     """The drive table, validated against the stack's joint order.
 
     Args:
-        drives: list of ``{name, node, bus, axes: [joint name or ""]}``.
+        drives: ``{name: {node, bus, axes: [joint name or ""]}}`` or a list of
+            ``{name, node, bus, axes}`` (see :func:`drive_table`).
         joint_names: the joint order of every joint vector (contract: 30 names).
     """
 
-    def __init__(self, drives: Sequence[dict[str, Any]], joint_names: Sequence[str]) -> None:
+    def __init__(self, drives: Sequence[dict[str, Any]] | Mapping[str, dict[str, Any]],
+                 joint_names: Sequence[str]) -> None:
+        drives = drive_table(drives)
         self.joint_names = tuple(joint_names)
         index = {n: k for k, n in enumerate(self.joint_names)}
         seen: dict[int, str] = {}

@@ -98,9 +98,10 @@ class DriveBank:
                 if side + j0 not in index or side + j1 not in index:
                     raise DriveConfigError(f"joint list lacks {side + j0}/{side + j1}")
                 flip = np.array([1.0, mirror, 1.0])
-                axes.append(np.asarray(mech[key]["axes"], dtype=float))
-                pts.append(np.asarray(mech[key]["moving_points_m"], dtype=float) * flip)
-                base.append(np.asarray(mech[key]["base_points_m"], dtype=float) * flip)
+                # params hold each (2,3) geometry row-major as 6 numbers (rcl has no nested lists)
+                axes.append(np.asarray(mech[key]["axes"], dtype=float).reshape(2, 3))
+                pts.append(np.asarray(mech[key]["moving_points_m"], dtype=float).reshape(2, 3) * flip)
+                base.append(np.asarray(mech[key]["base_points_m"], dtype=float).reshape(2, 3) * flip)
                 pairs.append((index[side + j0], index[side + j1]))
         self.parallel = ParallelMechanism(axes, pts, base)
         self.par_idx = np.array(pairs, dtype=int)                       # (4,2) joint indices

@@ -86,7 +86,7 @@ class GravityCompNode(Node):
 
     def _maybe_answer(self) -> None:
         js = self._js
-        if js is None or not self.context.ok():
+        if js is None:
             return
         stamp = _stamp_ns(js.header.stamp)
         if stamp != self._imu_stamp or stamp == self._answered:
@@ -110,7 +110,12 @@ class GravityCompNode(Node):
         cmd.sensor_stamp = js.header.stamp
         cmd.effort, cmd.velocity, cmd.position, cmd.stiffness, cmd.damping = (
             array.array("d", a.tobytes()) for a in (c.effort, c.velocity, c.position, c.stiffness, c.damping))
-        self._pub.publish(cmd)
+        try:
+            self._pub.publish(cmd)
+        except Exception:
+            if self.context.ok():
+                raise
+            return  # SIGTERM's shutdown ran in the middle of this callback
         self._answered = stamp
 
 

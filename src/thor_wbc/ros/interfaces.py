@@ -89,6 +89,8 @@ FOOTSTEPS = Topic("/planner/footsteps", "thor_msgs/msg/FootstepPlan", "latched",
                   "footholds and step timing")
 DCM_TRAJECTORY = Topic("/planner/dcm_trajectory", "thor_msgs/msg/DCMTrajectory", "latched", "on (re)plan",
                        "time-varying DCM/VRP/CoP reference")
+PLANNER_STATUS = Topic("/planner/status", "thor_msgs/msg/BehaviorStatus", "latched", "on request",
+                       "outcome of the last goal or replan: planned, or rejected with the reason")
 CONTACTS = Topic("/behavior/contacts", "thor_msgs/msg/ContactState", "latched", "on change",
                  "support phase and active contact points requested by the behaviour")
 BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "status", "10 Hz",
@@ -132,10 +134,11 @@ PLANNER = NodeInterface(
     name="planner",
     module="thor_wbc.nodes.planner",
     summary="footsteps from an operator goal and the time-varying DCM plan (Sec. 4.2)",
-    publishes=(FOOTSTEPS, DCM_TRAJECTORY),
+    publishes=(FOOTSTEPS, DCM_TRAJECTORY, PLANNER_STATUS),
     subscribes=(GOAL_POSE, ROBOT_STATE),
     services=(Service("/planner/replan", "std_srvs/srv/Trigger",
                       "replan the DCM from the measured state (start of each double support)"),),
+    ready_topic="/planner/status",
 )
 
 NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP, STATE_ESTIMATOR, PLANNER)}

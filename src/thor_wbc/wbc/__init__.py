@@ -3,7 +3,11 @@
 Public API::
 
     from thor_wbc.wbc import WholeBodyQP, WbcConfig, MomentumRateTask, ...
-    qp = WholeBodyQP.from_params(dyn)   # see build_default_qp
+    from thor_wbc.wbc.defaults import build_qp
+    qp = build_qp(dyn)                  # Table 2 tasks and weights from params/wbc_controller.yaml
+    qp.set_contacts([...]); result = qp.solve(q, v)
+
+See docs/wbc.md.
 """
 from thor_wbc.wbc.config import AccuracyLimits, WbcConfig
 from thor_wbc.wbc.contacts import Contact, friction_basis

@@ -98,12 +98,13 @@ class JointLimitConstraint(Constraint):
         self._gain = 2.0 / self.T ** 2
         self._pred = np.zeros(self.nrows)
         self._rows = np.arange(self.nrows)
+        self._cols = self._rows + 6
 
     def pattern(self, out: np.ndarray) -> None:
-        out[self._rows, 6 + self._rows] = True
+        out[self._rows, self._cols] = True
 
     def fill(self, t: TickTerms, G, l, u) -> None:
-        G[self._rows, 6 + self._rows] = 1.0
+        G[self._rows, self._cols] = 1.0
         n = self.nrows
         # prediction q + T q̇ of the actuated joints (q: 7 base coordinates, v: 6)
         np.multiply(t.v[6:], self.T, out=self._pred)
@@ -157,11 +158,12 @@ class ContactForceBounds(Constraint):
         self.nv = nv
         self.nrows = n_rho
         self._rows = np.arange(n_rho)
+        self._cols = self._rows + nv
 
     def pattern(self, out: np.ndarray) -> None:
-        out[self._rows, self.nv + self._rows] = True
+        out[self._rows, self._cols] = True
 
     def fill(self, t: TickTerms, G, l, u) -> None:
-        G[self._rows, self.nv + self._rows] = 1.0
+        G[self._rows, self._cols] = 1.0
         l[:] = 0.0
         u[:] = INFINITY

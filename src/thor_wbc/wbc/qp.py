@@ -91,7 +91,7 @@ class _Layout:
         self.Jt = np.zeros((bounds[-1], nv))
         self.rt = np.zeros(bounds[-1])
         self.Pqq = np.zeros((nv, nv))
-        self._diag = np.arange(nv)
+        self._Pqq_diag = self.Pqq.reshape(-1)[:: nv + 1]  # strided view of the diagonal
 
         # constraints, Eqs. (13)-(16)
         JTB_pattern = np.zeros((nv, n_rho), bool)
@@ -150,7 +150,7 @@ class _Layout:
         for task, sl in zip(self.tasks, self.task_slices):
             task.fill(dyn, kin, self.Jt[sl], self.rt[sl])
         np.dot(self.Jt.T, self.Jt, out=self.Pqq)
-        self.Pqq[self._diag, self._diag] += self.lambda_qdd
+        self._Pqq_diag += self.lambda_qdd
         prob.P[: self.nv, : self.nv] = self.Pqq
         np.dot(self.Jt.T, self.rt, out=prob.q[: self.nv])
         np.negative(prob.q[: self.nv], out=prob.q[: self.nv])
@@ -363,10 +363,11 @@ class WholeBodyQP:
         if layout is None:
             raise WbcInputError("set_contacts() must be called before solve() (may be empty)")
         dyn = self.dyn
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)  # no copy for float arrays
         if q.shape != (dyn.nq,) or v.shape != (dyn.nv,):
             raise WbcInputError(f"q must be ({dyn.nq},) and v ({dyn.nv},), got {q.shape}, {v.shape}")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise WbcInputError("non-finite value in q or v")
+        if not (np.isfinite(q.dot(q)) and np.isfinite(v.dot(v))):  # no temporaries
+            raise WbcInputError("non-finite (or absurdly large) value in q or v")
         res = layout.result
         timing = res.timing
         t0 = time.perf_counter_ns()

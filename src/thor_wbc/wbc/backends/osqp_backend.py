@@ -3,7 +3,7 @@
 ``setup`` builds CSC matrices from the structural patterns of ``P`` (upper triangle) and
 ``G`` and remembers, for every stored entry, its flat index in the dense arrays; each
 ``solve`` gathers the current values with :func:`numpy.take` into preallocated buffers,
-pushes them with ``OSQP.update(Px=..., Ax=..., q=..., l=..., u=...)`` (which refactors
+pushes them to the solver (``update(Px=..., Ax=..., q=..., l=..., u=...)``, which refactors
 the KKT matrix) and solves warm-started from the previous solution.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from thor_wbc.wbc.backends.base import BackendSolution, BackendStatus, QPProblem
+from thor_wbc.wbc.backends.base import INFINITY, BackendSolution, BackendStatus, QPProblem
 
 _STATUS = {
     osqp.SolverStatus.OSQP_SOLVED: BackendStatus.SOLVED,
@@ -65,6 +65,14 @@ class OsqpBackend:
         G_csc.data[:] = self._Gx
         self._solver = osqp.OSQP()
         self._solver.setup(P_csc, problem.q, G_csc, problem.l, problem.u, **self._settings)
+        # The Python wrapper's update()/solve() clip bounds, fill a derivative cache and build
+        # a namespace every call (~40 us here); call the compiled solver object directly when
+        # this osqp version has it. Bounds are already within ±OSQP_INFTY (= INFINITY).
+        ext = getattr(self._solver, "_solver", None)
+        self._ext = ext if all(hasattr(ext, a) for a in ("update_data_vec", "update_data_mat",
+                                                          "solve", "info", "solution")) else None
+        if self._solver.constant("OSQP_INFTY") < INFINITY:
+            raise RuntimeError("OSQP_INFTY is below the bound magnitude used for 'no bound'")
         self._x = np.zeros(problem.nx)
         self._y = np.zeros(problem.m)
         self._fresh = True
@@ -72,18 +80,27 @@ class OsqpBackend:
     def solve(self, problem: QPProblem) -> BackendSolution:
         if self._solver is None:
             raise RuntimeError("OsqpBackend.solve() before setup()")
+        ext = self._ext
         if self._fresh:
             self._fresh = False  # setup() already holds these values
         else:
             np.take(self._P_flat, self._P_idx, out=self._Px)
             np.take(self._G_flat, self._G_idx, out=self._Gx)
-            self._solver.update(Px=self._Px, Ax=self._Gx, q=problem.q, l=problem.l, u=problem.u)
-        res = self._solver.solve(raise_error=False)
-        info = res.info
+            if ext is not None:
+                ext.update_data_vec(q=problem.q, l=problem.l, u=problem.u)
+                ext.update_data_mat(P_x=self._Px, P_i=None, A_x=self._Gx, A_i=None)
+            else:
+                self._solver.update(Px=self._Px, Ax=self._Gx, q=problem.q, l=problem.l, u=problem.u)
+        if ext is not None:
+            ext.solve()
+            info, solution = ext.info, ext.solution
+        else:
+            res = self._solver.solve(raise_error=False)
+            info, solution = res.info, res
         status = _STATUS.get(info.status_val, BackendStatus.FAILED)
         if status in (BackendStatus.SOLVED, BackendStatus.INACCURATE, BackendStatus.MAX_ITER):
-            self._x[:] = res.x
-            self._y[:] = res.y
+            self._x[:] = solution.x
+            self._y[:] = solution.y
         return BackendSolution(
             x=self._x, y=self._y, status=status, iterations=int(info.iter),
             polished=info.status_polish == _POLISH_SUCCESS, detail=str(info.status),

@@ -1,0 +1,59 @@
+"""Declare a node's parameters from the repository's params file and read them back nested.
+
+Nodes follow the nav2 convention: every parameter is declared (with its default) before
+use. The defaults are the values of ``params/<node>.yaml``, so a node started without a
+params file behaves like the documented configuration; values given with
+``--params-file`` or ``-p`` override them. Cores receive the resulting nested dict.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from thor_wbc.params import load_params
+
+
+def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(_flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    tree: dict[str, Any] = {}
+    for name, value in flat.items():
+        *parents, leaf = name.split(".")
+        node = tree
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return tree
+
+
+def declare_node_params(node: Node, section: str | None = None, file: str | None = None) -> dict[str, Any]:
+    """Declare every parameter of ``params/<section>.yaml`` on ``node``; return the values nested.
+
+    Args:
+        node: the node (its name is the default section).
+        section: params section, defaults to the node's name.
+        file: params file, defaults to ``params/<section>.yaml``.
+    """
+    section = section or node.get_name()
+    defaults = _flatten(load_params(section, file))
+    source = file or f"params/{section}.yaml"
+    values = {}
+    for name, default in defaults.items():
+        if isinstance(default, list) and not default:
+            continue  # an empty list has no type for rcl: leave it to the core's default
+        value = default.copy() if isinstance(default, list) else default
+        node.declare_parameter(name, value, ParameterDescriptor(description=f"see {source}"))
+        got = node.get_parameter(name).value
+        values[name] = list(got) if isinstance(got, (list, tuple)) or hasattr(got, "tolist") else got
+    return _nest(values)

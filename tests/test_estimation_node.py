@@ -1,0 +1,126 @@
+"""The ``state_estimator`` node as a process: one /state/robot and /state/odom per sensor stamp."""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from harness import Probe
+from thor_wbc.dynamics.model import RobotDynamics
+from thor_wbc.params import PARAMS_DIR
+from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.ros.interfaces import STATE_ESTIMATOR
+
+DOMAIN_ID = 150 + os.getpid() % 20          # this test's own domain (150-169)
+PERIOD_NS = 2_000_000
+
+
+@pytest.fixture
+def node_and_probe(tmp_path: Path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    log = tmp_path / "state_estimator.log"
+    cmd = [sys.executable, "-u", "-m", STATE_ESTIMATOR.module, "--ros-args", "-r", "__node:=state_estimator",
+           "--params-file", str(PARAMS_DIR / "state_estimator.yaml"), "-p", "use_sim_time:=false"]
+    with open(log, "wb") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    probe = None
+    try:
+        probe = Probe(DOMAIN_ID)
+        yield proc, probe, log
+    finally:
+        if probe is not None:
+            probe.close()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+
+def test_node_answers_every_sensor_stamp_once(node_and_probe) -> None:
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Point, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu, JointState
+    from thor_msgs.msg import ContactState, RobotState
+    from thor_wbc.ros.qos import qos
+
+    proc, probe, log = node_and_probe
+    node = probe.node
+    states = probe.collect("/state/robot", RobotState)
+    odoms = probe.collect("/state/odom", Odometry)
+    pubs = {name: node.create_publisher(t, name, qos("stream")) for name, t in
+            (("/joint_states", JointState), ("/imu", Imu), ("/ft/left", WrenchStamped), ("/ft/right", WrenchStamped))}
+    contacts_pub = node.create_publisher(ContactState, "/behavior/contacts", qos("latched"))
+    matched = probe.spin_until(lambda: proc.poll() is None and all(
+        p.get_subscription_count() > 0 for p in (*pubs.values(), contacts_pub)), timeout=60.0)
+    assert matched, "node did not subscribe:\n" + log.read_text(errors="replace")[-3000:]
+
+    contacts = ContactState()
+    contacts.names = ["l_toe_outer", "l_toe_inner", "l_heel_outer", "l_heel_inner",
+                      "r_toe_outer", "r_toe_inner", "r_heel_outer", "r_heel_inner"]
+    contacts.active = [True] * 8
+    contacts.positions = [Point() for _ in contacts.names]
+    contacts.friction_coefficient = 0.7
+    contacts_pub.publish(contacts)
+    probe.spin_for(0.5)
+
+    q_stand = RobotDynamics.from_mjcf().q_nominal[7:]
+    order = list(range(len(JOINT_NAMES)))[::-1]           # message joint order differs from the stack's
+
+    def publish(k: int, gyro_x: float = 0.0, only: tuple[str, ...] | None = None) -> None:
+        stamp = Time(sec=0, nanosec=k * PERIOD_NS)
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = [JOINT_NAMES[i] for i in order]
+        js.position = [float(q_stand[i]) for i in order]
+        js.velocity = [0.0] * len(order)
+        imu = Imu()
+        imu.header.stamp = stamp
+        imu.orientation.w = 1.0
+        imu.angular_velocity.x = gyro_x
+        msgs = {"/joint_states": js, "/imu": imu}
+        for side in ("left", "right"):
+            w = WrenchStamped()
+            w.header.stamp = stamp
+            w.wrench.force.z = 296.0
+            msgs[f"/ft/{side}"] = w
+        names = list(msgs) if k % 2 else list(msgs)[::-1]    # arrival order must not matter
+        for name in names:
+            if only is None or name in only:
+                pubs[name].publish(msgs[name])
+
+    stamps = [1, 2, 3, 4, 5, 7]
+    for k in range(1, 8):
+        publish(k, gyro_x=math.nan if k == 6 else 0.0)    # sample 6 is bad: not answered
+        expected = sum(1 for s in stamps if s <= k)
+        probe.spin_until(lambda: len(states) >= expected and len(odoms) >= expected, timeout=10.0)
+    publish(8, only=("/joint_states", "/imu"))         # incomplete sample, overtaken by sample 9
+    publish(9)
+    stamps.append(9)
+    probe.spin_until(lambda: len(states) >= len(stamps) and len(odoms) >= len(stamps), timeout=10.0)
+    probe.spin_for(0.5)
+    text = log.read_text(errors="replace")
+    got = [s.sensor_stamp.nanosec // PERIOD_NS for s in states]
+    assert got == stamps, text[-3000:]
+    assert [o.header.stamp.nanosec // PERIOD_NS for o in odoms] == stamps
+    assert "estimate invalid" in text and "imu_gyro" in text
+    assert "t=0.0160 s dropped" in text and "'/ft/left', '/ft/right'" in text
+    for s in states:
+        assert s.header.stamp == s.sensor_stamp and s.header.frame_id == "world"
+        assert list(s.joint_names) == list(JOINT_NAMES)
+        assert list(s.position) == pytest.approx(list(q_stand))
+        assert s.pelvis_pose.position.z == pytest.approx(1.0015, abs=2e-3)      # stand keyframe height
+        assert 0.8 < s.com.z < s.pelvis_pose.position.z and s.omega > 0
+        assert s.contacts.phase == ContactState.PHASE_DOUBLE_SUPPORT and all(s.contacts.active)
+        assert s.contacts.friction_coefficient == pytest.approx(0.7)
+    assert odoms[-1].child_frame_id == "pelvis"
+    assert odoms[-1].pose.pose.position.z == pytest.approx(states[-1].pelvis_pose.position.z)

@@ -1,0 +1,132 @@
+"""sim_bridge and gravity_comp as separate ROS 2 processes: lockstep, hold, services, real time."""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness import Probe
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[1]
+DOMAIN = 150 + os.getpid() % 50  # this file's own domain band (150-199)
+
+
+def start_node(module: str, name: str, params: str, log: Path, *overrides: str) -> subprocess.Popen:
+    args = [sys.executable, "-u", "-m", module, "--ros-args", "-r", f"__node:={name}",
+            "--params-file", str(REPO / "params" / params)]
+    for o in overrides:
+        args += ["-p", o]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.Popen(args, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env, cwd=REPO,
+                            start_new_session=True)
+
+
+def stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def call(probe: Probe, srv_type, name: str, request, timeout: float = 10.0):
+    client = probe.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+    future = client.call_async(request)
+    assert probe.spin_until(future.done, timeout), f"{name}: no response"
+    return future.result()
+
+
+@pytest.fixture
+def probe():
+    p = Probe(DOMAIN)
+    yield p
+    p.close()
+
+
+def test_lockstep_hanging_robot_with_gravity_comp(probe, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from thor_msgs.srv import Push, SetTerrain
+
+    states = probe.collect("/joint_states", JointState)
+    diags = probe.collect("/drives/diagnostics", DiagnosticArray, "status")
+    procs = []
+    try:
+        procs.append(start_node("sim_bridge.node", "sim_bridge", "sim_bridge.yaml", tmp_path / "sim.log",
+                                "fixed_base:=true"))
+        assert probe.spin_until(lambda: len(states) > 0, 30), (tmp_path / "sim.log").read_text()
+        first = stamp(states[0])
+        probe.spin_for(1.0)
+        assert all(stamp(m) == first for m in states), "lockstep: no step before the first command"
+        assert len(states) >= 3, "the initial sample is republished for late joiners"
+        procs.append(start_node("thor_wbc.nodes.gravity_comp", "gravity_comp", "gravity_comp.yaml",
+                                tmp_path / "gc.log", "use_sim_time:=true"))
+        period = 2_000_000
+        assert probe.spin_until(lambda: stamp(states[-1]) >= first + 600 * period, 45), (
+            (tmp_path / "sim.log").read_text() + (tmp_path / "gc.log").read_text())
+
+        stamps = np.array([stamp(m) for m in states])
+        moving = stamps[stamps > first]
+        assert np.all(np.diff(moving) == period), "every control period published exactly once, in order"
+        assert moving[0] == first + period
+        q = np.array([m.position for m in states])
+        drift = np.abs(q - q[0]).max()
+        assert drift < 0.01, f"hanging robot drifted {drift:.4f} rad"
+        assert diags and diags[-1].status[0].values
+
+        bad = Push.Request(body="pelvis", duration=-1.0)
+        bad.force.x = math.nan
+        resp = call(probe, Push, "/sim/push", bad)
+        assert not resp.accepted and resp.reason
+        good = Push.Request(body="torso", duration=0.05)
+        good.force.y = 20.0
+        assert call(probe, Push, "/sim/push", good).accepted
+        resp = call(probe, SetTerrain, "/sim/set_terrain", SetTerrain.Request(terrain="lava"))
+        assert not resp.accepted and "unknown terrain" in resp.reason
+
+        stop(procs[1:])  # controller gone: sim time must stop
+        probe.spin_for(1.0)
+        last = stamp(states[-1])
+        probe.spin_for(1.0)
+        assert stamp(states[-1]) == last, "lockstep: sim time advanced without commands"
+        assert procs[0].poll() is None, "sim_bridge must keep running while waiting"
+    finally:
+        stop(procs)
+
+
+def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+
+    clocks = probe.collect("/clock", Clock)
+    diags = probe.collect("/drives/diagnostics", DiagnosticArray, "status")
+    procs = []
+    try:
+        procs.append(start_node("sim_bridge.node", "sim_bridge", "sim_bridge.yaml", tmp_path / "sim.log",
+                                "mode:=realtime", "fixed_base:=true"))
+        assert probe.spin_until(lambda: len(clocks) > 0, 30), (tmp_path / "sim.log").read_text()
+        t0 = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
+        probe.spin_for(3.0)
+        t1 = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
+        assert 1.5 < t1 - t0 < 3.6, f"real time: {t1 - t0:.2f} s of sim time in 3 s wall"
+        st = diags[-1].status[0]
+        assert st.level == bytes([1]) and "no command" in st.message, st.message
+    finally:
+        stop(procs)
