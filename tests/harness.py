@@ -102,11 +102,18 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def collect(self, topic: str, msg_type, qos_name: str = "stream") -> list:
+    def collect(self, topic: str, msg_type, qos_name: str = "stream", depth: int | None = None) -> list:
+        """Subscribe with the contract's QoS (``depth`` overrides its history depth); return the list it fills."""
+        import copy
+
         from thor_wbc.ros.qos import qos
 
+        profile = qos(qos_name)
+        if depth is not None:
+            profile = copy.copy(profile)
+            profile.depth = depth
         box: list = []
-        self.node.create_subscription(msg_type, topic, box.append, qos(qos_name))
+        self.node.create_subscription(msg_type, topic, box.append, profile)
         return box
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:

@@ -49,10 +49,11 @@ def test_record_read_back_with_both_readers_and_replay(stack, probe, tmp_path):
     from sensor_msgs.msg import JointState
     from thor_msgs.msg import JointCommand
 
-    got = {"/joint_command": probe.collect("/joint_command", JointCommand),
-           "/joint_states": probe.collect("/joint_states", JointState),
-           "/clock": probe.collect("/clock", Clock)}
-    replay = subprocess.Popen([sys.executable, str(SCRIPTS / "replay_bag.py"), str(bag), "--rate", "4",
+    # a subscriber deep enough to take the replay burst without KEEP_LAST overwriting
+    got = {"/joint_command": probe.collect("/joint_command", JointCommand, depth=20000),
+           "/joint_states": probe.collect("/joint_states", JointState, depth=20000),
+           "/clock": probe.collect("/clock", Clock, depth=20000)}
+    replay = subprocess.Popen([sys.executable, str(SCRIPTS / "replay_bag.py"), str(bag), "--rate", "2",
                                "--wait-subscribers", "10", "--topics", *REPLAYED],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

@@ -28,7 +28,7 @@ from thor_wbc.wbc.constraints import (CentroidalDynamicsConstraint, Constraint,
                                       TorqueLimitConstraint)
 from thor_wbc.wbc.contacts import N_GENERATORS, Contact, ContactKinematics
 from thor_wbc.wbc.errors import WbcInputError, WbcSolveError
-from thor_wbc.wbc.result import Accuracy, Timing, WbcResult, WbcStatus
+from thor_wbc.wbc.result import Accuracy, WbcResult, WbcStatus
 from thor_wbc.wbc.sparsity import frame_dof_pattern, inertia_pattern
 from thor_wbc.wbc.tasks import ContactAccelerationTask, Task
 
