@@ -46,3 +46,45 @@ wbc_controller:
         joint_limit: 0.01               # rad/s^2, violation of the Eq. (14) bounds
         dual_residual: 1.0e-5           # relative ||P x + q + G^T y||_inf (optimality)
         complementarity: 1.0e-5         # relative max |y_i| * distance to its bound (active set)
+    # ---- whole-body controller core (thor_wbc.controller, docs/controller.md) ----
+    dt: 0.002                           # control period [s] (sim_bridge control_rate_hz 500)
+    dcm_tracker:                        # Eq. (19)-(20), gains of Sec. 6
+      k_xi: [2.5, 2.5, 7.5]             # proportional k_xi [1/s] (horizontal, vertical)
+      k_Xi: [0.75, 0.75, 0.75]          # integral k_Xi [1/s^2]
+      integral_limit: [0.05, 0.05, 0.05]  # anti-windup |int(xi_r - xi) dt| [m s]
+    pelvis:                             # Eq. (22) angular part, Table 2 omega_pelvis
+      frame: pelvis
+      kp: [70.0, 70.0, 30.0]            # K_R [1/s^2]
+      ki: [50.0, 50.0, 30.0]            # integral [1/s^3]
+      kd: [30.0, 30.0, 15.0]            # B_R [1/s]
+      integral_limit: [0.05, 0.05, 0.05]  # |int(theta e) dt| [rad s]
+    swing_foot:                         # Eq. (22), Table 2 r_swing foot / omega_swing foot
+      frames: {left: l_sole_center, right: r_sole_center}
+      kp_linear: [150.0, 150.0, 200.0]
+      ki_linear: [100.0, 100.0, 100.0]
+      kd_linear: [20.0, 20.0, 20.0]
+      kp_angular: [100.0, 100.0, 100.0]
+      ki_angular: [100.0, 100.0, 100.0]
+      kd_angular: [10.0, 10.0, 20.0]
+      integral_limit_linear: 0.01       # [m s]
+      integral_limit_angular: 0.02      # [rad s]
+    joints:                             # Eq. (21) joint PD per task group, Table 2
+      waist: {kp: 40.0, kd: 20.0}
+      arms: {kp: 15.0, kd: 10.0}
+      neck: {kp: 15.0, kd: 10.0}        # not in Table 2: like the arms
+    output_filters:                     # Sec. 5.1.1
+      torque_notch_hz: 20.0             # Eq. (23) omega_n / 2 pi on tau_a
+      torque_notch_q: 10.0              # Eq. (23) Q
+      leak_rate_lower_body: 75.0        # Eq. (24) alpha, SEA joints [1/s]
+      leak_rate_upper_body: 0.0         # Eq. (24) alpha, stiff joints [1/s]
+    command:                            # JointCommand fields besides effort/velocity
+      # b_q sent per joint [Nm s/rad]. The SEA drives ignore it (they apply Eq. 27 with their own
+      # b_l = 10000 N s/m, eta = 0.625, params/drives.yaml); the ideal drive path applies
+      # b_q (qd* - qd). Values = the SEA drives' equivalent joint damping b_l r^2 (legs) and the
+      # stiff drives' velocity gains (upper body), looked up like params/drives.yaml.
+      damping: {hip_yaw: 8.0, hip_roll: 33.0, hip_pitch: 29.0, knee: 29.0, ankle: 33.0,
+                waist: 40.0, shoulder: 20.0, elbow: 10.0, wrist: 2.0, neck: 1.0}
+      stiffness: 0.0                    # k_q [Nm/rad]: position loop off (Sec. 5.1)
+    fallback:                           # a tick whose QP is not OK (after the exact re-solve)
+      hold_ticks: 10                    # repeat the last good command for at most this many ticks
+      # then MODE_DAMPING (the drives' safe damping) until a tick solves again

@@ -14,7 +14,7 @@ from thor_wbc.ros.interfaces import NODES
 
 DOC = REPO_ROOT / "docs" / "interfaces.md"
 QOS_TEXT = {
-    "stream": "reliable, keep-last 10, volatile",
+    "stream": "reliable, keep-last 500 (1 s at 500 Hz), volatile",
     "latched": "reliable, keep-last 1, transient-local",
     "status": "reliable, keep-last 10, volatile",
 }

@@ -45,6 +45,17 @@ def parse_swaps(items: list[str]) -> dict[str, list[str]]:
     return swaps
 
 
+def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
+    out: dict[str, dict[str, str]] = {}
+    for item in items:
+        node, sep, assignment = item.partition(":")
+        key, eq, value = assignment.partition("=")
+        if not sep or not eq or not key:
+            raise RunnerError(f"--set expects NODE:PARAM=VALUE, got '{item}'")
+        out.setdefault(node, {})[key] = value
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
@@ -54,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="params file (repeatable); default: every params/*.yaml")
     parser.add_argument("--swap", action="append", default=[], metavar="NAME=COMMAND",
                         help="replace node NAME by COMMAND (same ROS args appended)")
+    parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM=VALUE",
+                        help="override one parameter of one node, e.g. sim_bridge:fixed_base=true")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID of this run (default: $ROS_DOMAIN_ID, else a random one in 1..100)")
     parser.add_argument("--log-dir", type=Path, default=None, help="default: out/runs/<time>")
@@ -72,7 +85,12 @@ def main(argv: list[str] | None = None) -> int:
         missing = [n for n in swaps if n not in names]
         if missing:
             raise RunnerError(f"--swap names nodes not in --nodes: {missing}")
-        specs = [ProcessSpec(n, swaps.get(n, default_command(n)), swapped=n in swaps) for n in names]
+        overrides = parse_overrides(args.set)
+        stray = [n for n in overrides if n not in names]
+        if stray:
+            raise RunnerError(f"--set names nodes not in --nodes: {stray}")
+        specs = [ProcessSpec(n, swaps.get(n, default_command(n)), swapped=n in swaps, overrides=overrides.get(n, {}))
+                 for n in names]
         params = args.params or sorted(PARAMS_DIR.glob("*.yaml"))
         runner = StackRunner(specs, params, log_dir, domain, ready_timeout=args.ready_timeout)
     except RunnerError as exc:

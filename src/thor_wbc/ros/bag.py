@@ -24,7 +24,7 @@ from thor_wbc.ros.graph import message_class
 from thor_wbc.ros.typestore import stack_typestore
 
 EXCLUDED_BY_DEFAULT = ("/parameter_events", "/rosout")
-RECORD_DEPTH = 10000  # reader history: a burst up to this size is absorbed without loss
+RECORD_DEPTH = 400  # reader history; Fast DDS caps samples per instance at 400 by default
 
 
 def _qos(transient_local: bool) -> QoSProfile:

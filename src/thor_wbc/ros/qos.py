@@ -3,8 +3,13 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+# Stream depth: a reliable writer drops samples beyond its history depth even when a reader
+# has not acknowledged them, so a reader starved of CPU for longer than depth/rate loses
+# messages silently. 500 samples = 1 s at the 500 Hz control rate.
+STREAM_DEPTH = 250
+
 _PROFILES = {
-    "stream": QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+    "stream": QoSProfile(depth=STREAM_DEPTH, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
     "latched": QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),

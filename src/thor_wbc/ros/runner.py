@@ -47,11 +47,13 @@ class ProcessSpec:
         name: node name (the contract row it must honour).
         argv: command; the runner appends the ROS arguments (node name, params, sim time).
         swapped: True when ``argv`` came from ``--swap`` instead of the registry.
+        overrides: ``{parameter: value}`` given with ``-p`` after the params files.
     """
 
     name: str
     argv: list[str]
     swapped: bool = False
+    overrides: dict[str, str] = field(default_factory=dict)
     process: subprocess.Popen | None = field(default=None, repr=False)
     log_path: Path | None = None
 
@@ -60,12 +62,15 @@ class ProcessSpec:
         return NODES[self.name]
 
 
-def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool) -> list[str]:
-    """The ``--ros-args`` every node receives: its name, the params files and sim time."""
+def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool,
+             overrides: dict[str, str] | None = None) -> list[str]:
+    """The ``--ros-args`` every node receives: its name, the params files, sim time, overrides."""
     args = ["--ros-args", "-r", f"__node:={name}"]
     for file in params_files:
         args += ["--params-file", str(file)]
     args += ["-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
+    for key, value in (overrides or {}).items():
+        args += ["-p", f"{key}:={value}"]
     return args
 
 
@@ -115,7 +120,8 @@ class StackRunner:
     def start(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         for spec in self.specs:
-            argv = spec.argv + ros_args(spec.name, self.params_files, use_sim_time=spec.name != "sim_bridge")
+            argv = spec.argv + ros_args(spec.name, self.params_files, use_sim_time=spec.name != "sim_bridge",
+                                        overrides=spec.overrides)
             spec.log_path = self.log_dir / f"{spec.name}.log"
             log = open(spec.log_path, "wb")
             try:
