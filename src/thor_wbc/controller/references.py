@@ -1,0 +1,102 @@
+"""Task references the behaviour hands to the whole-body controller (Sec. 4.1, Fig. 3).
+
+One :class:`TaskReferences` describes everything the controller tracks until the next one:
+it is immutable, carries a ``revision`` number, and holds *trajectories* (piecewise
+minimum-jerk, :mod:`thor_wbc.trajectories`) rather than per-tick values, so the behaviour
+publishes it only when something changes (one latched message) and the controller samples
+it by time at every tick. See docs/controller.md for the message layout.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from thor_wbc.estimation.contacts import (CONTACT_NAMES, PHASE_DOUBLE_SUPPORT, PHASE_FLIGHT,
+                                          PHASE_LEFT_SUPPORT, PHASE_RIGHT_SUPPORT)
+from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES
+from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
+
+UPPER_BODY_JOINTS: tuple[str, ...] = JOINT_NAMES[12:]
+"""The 18 stiff upper-body joints (waist, arms, neck) whose references the behaviour sets."""
+
+SIDES = ("left", "right")
+
+DCM_HOLD = "hold"
+"""DCM reference = :attr:`TaskReferences.dcm` (minimum-jerk transitions between held targets)."""
+DCM_FOLLOW_PLAN = "follow_plan"
+"""DCM reference = the planner's :class:`~thor_wbc.planning.DCMTrajectory` (sampled by time)."""
+
+
+class ReferenceError(ValueError):
+    """Inconsistent task references (unknown contact or side, wrong sizes, missing trajectory)."""
+
+
+def phase_of(contacts: tuple[str, ...]) -> int:
+    """``ContactState.PHASE_*`` of an active contact set."""
+    left = any(c in CONTACT_SITES["left"] for c in contacts)
+    right = any(c in CONTACT_SITES["right"] for c in contacts)
+    if left and right:
+        return PHASE_DOUBLE_SUPPORT
+    if left:
+        return PHASE_LEFT_SUPPORT
+    if right:
+        return PHASE_RIGHT_SUPPORT
+    return PHASE_FLIGHT
+
+
+@dataclass(frozen=True)
+class TaskReferences:
+    """What the controller tracks, by time (all trajectories on the sim/ROS clock, world frame).
+
+    Attributes:
+        revision: increases with every new reference set (message sequence number).
+        contacts: active contact-point sites (QP contacts, Eq. 11), e.g. 8 in double support.
+        dcm_mode: :data:`DCM_HOLD` or :data:`DCM_FOLLOW_PLAN`.
+        dcm: (3,) DCM reference ξ_r [m] as a minimum-jerk trajectory (used in hold mode).
+        pelvis_orientation: pelvis orientation reference (Eq. 22 angular part).
+        swing_side: "left"/"right" when that foot is lifted and tracked (Eq. 22), else "".
+        swing_position: (3,) sole-centre position reference of the swing foot [m].
+        swing_orientation: sole orientation reference of the swing foot.
+        upper_body: (18,) joint references for :data:`UPPER_BODY_JOINTS` [rad] (Eq. 21).
+        safe: True: the controller sends safe damping (``JointCommand.MODE_DAMPING``).
+    """
+
+    revision: int
+    contacts: tuple[str, ...]
+    dcm_mode: str
+    dcm: MinJerkTrajectory
+    pelvis_orientation: MinJerkOrientation
+    upper_body: MinJerkTrajectory
+    swing_side: str = ""
+    swing_position: MinJerkTrajectory | None = None
+    swing_orientation: MinJerkOrientation | None = None
+    safe: bool = False
+
+    def __post_init__(self) -> None:
+        unknown = [c for c in self.contacts if c not in CONTACT_NAMES]
+        if unknown or len(set(self.contacts)) != len(self.contacts):
+            raise ReferenceError(f"contacts must be distinct names of {CONTACT_NAMES}, got {self.contacts}")
+        if self.dcm_mode not in (DCM_HOLD, DCM_FOLLOW_PLAN):
+            raise ReferenceError(f"dcm_mode must be '{DCM_HOLD}' or '{DCM_FOLLOW_PLAN}', got {self.dcm_mode!r}")
+        if self.dcm.dim != 3:
+            raise ReferenceError(f"dcm trajectory must be 3-D, got {self.dcm.dim}")
+        if self.upper_body.dim != len(UPPER_BODY_JOINTS):
+            raise ReferenceError(f"upper_body trajectory must have {len(UPPER_BODY_JOINTS)} joints, "
+                                 f"got {self.upper_body.dim}")
+        if self.swing_side:
+            if self.swing_side not in SIDES:
+                raise ReferenceError(f"swing_side must be '', 'left' or 'right', got {self.swing_side!r}")
+            if self.swing_position is None or self.swing_orientation is None or self.swing_position.dim != 3:
+                raise ReferenceError("a swing foot needs a 3-D position and an orientation trajectory")
+            if any(c in CONTACT_SITES[self.swing_side] for c in self.contacts):
+                raise ReferenceError(f"the {self.swing_side} foot cannot swing and be in contact")
+
+    @property
+    def phase(self) -> int:
+        """``ContactState.PHASE_*`` of :attr:`contacts`."""
+        return phase_of(self.contacts)
+
+    def contact_mask(self) -> np.ndarray:
+        """(8,) bool over :data:`CONTACT_NAMES` (for ``ContactState.active``)."""
+        return np.array([c in self.contacts for c in CONTACT_NAMES])
