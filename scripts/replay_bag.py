@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"[replay] {len(contents.messages)} messages on {len(contents.types)} topics at rate {args.rate}",
           flush=True)
     published = replayer.play(progress=lambda i, n: print(f"[replay] {i}/{n}", flush=True))
-    print(f"[replay] done: " + ", ".join(f"{t} {n}" for t, n in sorted(published.items())), flush=True)
+    print("[replay] done: " + ", ".join(f"{t} {n}" for t, n in sorted(published.items())), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

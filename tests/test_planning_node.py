@@ -81,6 +81,20 @@ def test_planner_node_plans_a_goal_and_rejects_bad_ones(stack, probe):
     assert len(traj.dcm) == len(traj.vrp) == len(traj.omega) == len(traj.phase) > 100
     assert all(w > 0 for w in traj.omega)
 
+    # replan (start of a double support): the new reference starts at the new measured DCM
+    from std_srvs.srv import Trigger
+    client = probe.node.create_client(Trigger, "/planner/replan")
+    assert client.wait_for_service(timeout_sec=10)
+    state.dcm.x += 0.01
+    state_pub.publish(state)
+    probe.spin_for(0.3)
+    n_dcm = len(dcms)
+    future = client.call_async(Trigger.Request())
+    assert probe.spin_until(lambda: future.done() and len(dcms) > n_dcm, 10)
+    assert future.result().success, future.result().message
+    new0 = dcms[-1].dcm[0]
+    np.testing.assert_allclose([new0.x, new0.y], [state.dcm.x, state.dcm.y], atol=1e-9)
+
     n_plans = len(plans)
     for bad, why in ((_goal(float("nan"), 0.0, 0.0), "non_finite"), (_goal(50.0, 0.0, 0.0), "too_far"),
                      (_goal(0.5, 0.0, 0.0, frame="pelvis"), "bad_frame")):

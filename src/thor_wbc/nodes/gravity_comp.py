@@ -72,6 +72,10 @@ class GravityCompNode(Node):
         self._quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._imu_stamp = -1
         self._answered = -1
+        # A Python-level SIGTERM handler only runs when the executor returns from its wait; with
+        # sim time and a dead clock source nothing would wake it, so a steady timer does.
+        from rclpy.clock import Clock, ClockType
+        self.create_timer(0.5, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info("gravity_comp up")
 
     def _on_joints(self, msg) -> None:

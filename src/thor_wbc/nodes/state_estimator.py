@@ -13,19 +13,15 @@ input u = q̈_a (Eq. 29). Parameters: section ``state_estimator`` of ``params/st
 (declared with descriptions; a ``--params-file`` overrides them).
 """
 from __future__ import annotations
-
-from typing import Any
-
 import numpy as np
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
                                  SensorInput, StateEstimator, joint_index)
-from thor_wbc.params import load_params
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 from thor_wbc.ros.node_main import run_node
+from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
 
 NAME = STATE_ESTIMATOR.name
@@ -52,27 +48,6 @@ for _group in ("base_linear", "base_angular", "leg_joints", "upper_body_joints")
 SENSOR_TOPICS = ("/joint_states", "/imu", "/ft/left", "/ft/right")
 
 
-def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def _nest(flat: dict[str, Any]) -> dict[str, Any]:
-    tree: dict[str, Any] = {}
-    for name, value in flat.items():
-        *path, leaf = name.split(".")
-        d = tree
-        for key in path:
-            d = d.setdefault(key, {})
-        d[leaf] = value
-    return tree
-
-
 def _stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
@@ -91,13 +66,7 @@ class StateEstimatorNode(Node):
         from sensor_msgs.msg import Imu, JointState
         from thor_msgs.msg import ContactState, ControllerDiagnostics, RobotState
 
-        defaults = _flatten(load_params(NAME))
-        unknown = sorted(set(defaults) - set(DESCRIPTIONS))
-        if unknown:
-            raise KeyError(f"params/{NAME}.yaml has undocumented parameters {unknown}")
-        for name, value in defaults.items():
-            self.declare_parameter(name, value, ParameterDescriptor(description=DESCRIPTIONS[name]))
-        params = _nest({name: self.get_parameter(name).value for name in defaults})
+        params = declare_node_params(self, NAME, descriptions=DESCRIPTIONS)
         self.estimator = StateEstimator(EstimatorConfig.from_params(params))
         self._sync_queue = int(params["sync_queue"])
 

@@ -4,9 +4,13 @@ from __future__ import annotations
 import importlib
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from thor_wbc.ros.interfaces import NodeInterface
 from thor_wbc.ros.qos import qos
+
+if TYPE_CHECKING:
+    import rclpy.node
 
 
 def message_class(type_name: str) -> type:
@@ -27,7 +31,7 @@ class ContractViolation:
         return f"{self.node}: {self.problem}"
 
 
-def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[ContractViolation]:  # noqa: F821
+def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[ContractViolation]:
     """Compare what node ``iface.name`` advertises on the graph with its row of the contract.
 
     Every topic it must publish has to be published by it with the contract's type, and
@@ -54,7 +58,7 @@ def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[Contr
 class TopicWatch:
     """Counts messages on a set of topics (raw, no deserialisation)."""
 
-    def __init__(self, probe: "rclpy.node.Node", topics: dict[str, tuple[str, str]]) -> None:  # noqa: F821
+    def __init__(self, probe: "rclpy.node.Node", topics: dict[str, tuple[str, str]]) -> None:
         """``topics`` maps name → (type name, QoS profile name)."""
         self.counts = {name: 0 for name in topics}
         self._subs = [

@@ -11,7 +11,7 @@ QoS names: ``stream`` = reliable, keep-last 500, volatile (lossless in lockstep)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)

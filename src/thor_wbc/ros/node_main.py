@@ -12,11 +12,15 @@ from __future__ import annotations
 import signal
 import sys
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from thor_wbc.ros.env import apply_local_ros_defaults
 
+if TYPE_CHECKING:
+    import rclpy.node
 
-def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> None:  # noqa: F821
+
+def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> None:
     """Create the node from ``factory`` and spin it until shutdown.
 
     SIGTERM is handled like Ctrl-C, so the runner's shutdown is orderly: the node is

@@ -37,23 +37,31 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
     return tree
 
 
-def declare_node_params(node: Node, section: str | None = None, file: str | None = None) -> dict[str, Any]:
+def declare_node_params(node: Node, section: str | None = None, file: str | None = None,
+                        descriptions: dict[str, str] | None = None) -> dict[str, Any]:
     """Declare every parameter of ``params/<section>.yaml`` on ``node``; return the values nested.
 
     Args:
         node: the node (its name is the default section).
         section: params section, defaults to the node's name.
         file: params file, defaults to ``params/<section>.yaml``.
+        descriptions: dotted name → description; when given, every parameter must have one
+            (an undocumented parameter raises ``KeyError``).
     """
     section = section or node.get_name()
     defaults = _flatten(load_params(section, file))
     source = file or f"params/{section}.yaml"
+    if descriptions is not None:
+        undocumented = sorted(set(defaults) - set(descriptions))
+        if undocumented:
+            raise KeyError(f"{source} has undocumented parameters {undocumented}")
     values = {}
     for name, default in defaults.items():
         if isinstance(default, list) and not default:
             continue  # an empty list has no type for rcl: leave it to the core's default
         value = default.copy() if isinstance(default, list) else default
-        node.declare_parameter(name, value, ParameterDescriptor(description=f"see {source}"))
+        text = descriptions[name] if descriptions is not None else f"see {source}"
+        node.declare_parameter(name, value, ParameterDescriptor(description=text))
         got = node.get_parameter(name).value
         values[name] = list(got) if isinstance(got, (list, tuple)) or hasattr(got, "tolist") else got
     return _nest(values)

@@ -1,0 +1,86 @@
+"""Stand-behaviour settings read from ``params/behavior.yaml`` (section ``behavior``)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+from thor_wbc.params import load_params
+
+
+class BehaviorConfigError(ValueError):
+    """A behaviour parameter is missing, not finite or out of range."""
+
+
+@dataclass(frozen=True)
+class BehaviorConfig:
+    """Timings and thresholds of the stand behaviour (meanings: ``params/behavior.yaml``).
+
+    Attributes:
+        com_height: DCM height above the support [m]; 0 keeps the height measured at start.
+        weight_shift_duration, settle_duration, settle_timeout: DCM moves and settling [s].
+        stance_offset_x, stance_offset_y: DCM target on the stance sole (forward, inward) [m].
+        lift_duration, lower_duration: swing-foot moves [s]; hover_height, touchdown_depth [m].
+        touchdown_force: sole normal force of a touchdown [N];
+        touchdown_min_fraction: fraction of ``lower_duration`` before touchdown is accepted;
+        touchdown_timeout: time after the lowering without touchdown before going safe [s].
+        max_dcm_error: largest |ξ − ξ_r| for a support switch [m].
+        invalid_estimate_ticks: consecutive invalid estimates before going safe.
+    """
+
+    com_height: float
+    weight_shift_duration: float
+    settle_duration: float
+    settle_timeout: float
+    stance_offset_x: float
+    stance_offset_y: float
+    lift_duration: float
+    hover_height: float
+    lower_duration: float
+    touchdown_depth: float
+    touchdown_force: float
+    touchdown_min_fraction: float
+    touchdown_timeout: float
+    max_dcm_error: float
+    invalid_estimate_ticks: int
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any] | None = None,
+                    path: str | Path | None = None) -> "BehaviorConfig":
+        """Build from the ``behavior`` parameters (loaded from ``path`` if not given).
+
+        Raises:
+            BehaviorConfigError: missing, non-finite or out-of-range values.
+        """
+        p = dict(params if params is not None else load_params("behavior", path))
+        try:
+            offset = [float(v) for v in p.pop("stance_offset")]
+            if len(offset) != 2:
+                raise BehaviorConfigError(f"behavior.stance_offset must have 2 entries, got {offset}")
+            values = {f.name: p[f.name] for f in fields(cls) if not f.name.startswith("stance_offset")}
+        except KeyError as exc:
+            raise BehaviorConfigError(f"behavior params: missing key {exc}") from None
+        cfg = cls(stance_offset_x=offset[0], stance_offset_y=offset[1],
+                  **{k: (int(v) if k == "invalid_estimate_ticks" else float(v)) for k, v in values.items()})
+        cfg._validate()
+        return cfg
+
+    def _validate(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not math.isfinite(v):
+                raise BehaviorConfigError(f"behavior.{f.name} must be finite, got {v}")
+        positive = ("weight_shift_duration", "lift_duration", "lower_duration", "touchdown_force",
+                    "max_dcm_error", "hover_height", "settle_timeout", "touchdown_timeout")
+        for name in positive:
+            if getattr(self, name) <= 0.0:
+                raise BehaviorConfigError(f"behavior.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("com_height", "settle_duration", "touchdown_depth"):
+            if getattr(self, name) < 0.0:
+                raise BehaviorConfigError(f"behavior.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.touchdown_min_fraction <= 1.0:
+            raise BehaviorConfigError(f"behavior.touchdown_min_fraction must be in [0, 1], got "
+                                      f"{self.touchdown_min_fraction}")
+        if self.invalid_estimate_ticks < 1:
+            raise BehaviorConfigError("behavior.invalid_estimate_ticks must be >= 1")

@@ -1,0 +1,315 @@
+"""The stand behaviour (Sec. 4.1) in double and single support, with weight shifts (Sec. 4.2).
+
+States (``BehaviorStatus.state``)::
+
+    double_support ──stand_left──▶ shifting_to_left ──(DCM settled)──▶ lifting_right
+          ▲                                                               │ (lift done)
+          │ (DCM back)                                                    ▼
+    shifting_to_center ◀──(touchdown: F/T force)── lowering_right ◀──stand_double── single_support_left
+
+(and mirrored for ``stand_right``); ``safe`` from anywhere (request, invalid estimates, no
+touchdown). Weight shift: the DCM reference moves with a minimum-jerk profile from the
+support-polygon centre onto the stance sole; once the DCM has settled the swing foot's four
+contacts are removed (8 → 4 QP contacts) and the foot is lifted to a hover pose; back: the
+foot is lowered (target slightly below its ground pose) until the sole F/T normal force
+exceeds ``touchdown_force`` (the paper's heel-strike detection), then its contacts are added
+and the DCM moves back to the centre.
+
+Requests that are unknown, arrive during a transition, skip a state (left ↔ right) or would
+switch support while |ξ − ξ_r| > ``max_dcm_error`` are rejected with a reason and change
+nothing. The behaviour's output is one immutable :class:`TaskReferences` (new object with a
+higher revision only on change) and a :class:`BehaviorStatus`.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from thor_wbc.behavior.config import BehaviorConfig
+from thor_wbc.controller.references import DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.estimation.contacts import CONTACT_NAMES
+from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES
+from thor_wbc.trajectories import (MinJerkOrientation, MinJerkTrajectory, matrix_to_quat, quat_to_matrix,
+                                   yaw_rotation)
+
+Vector = NDArray[np.float64]
+
+REQUESTS = ("stand_double", "stand_left", "stand_right", "safe")
+OTHER = {"left": "right", "right": "left"}
+_UPPER = np.array([JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS])
+
+
+@dataclass
+class BehaviorInput:
+    """What the behaviour reads each tick (all from the state estimate; world frame, SI).
+
+    Attributes:
+        t: time [s]; valid: the estimate is usable.
+        dcm: (3,) ξ [m]; support_height: z of the support [m].
+        foot_normal_force: (2,) left, right sole normal force [N] (F/T sensors).
+        contact_positions: (8, 3) sole corners of :data:`CONTACT_NAMES` [m].
+        pelvis_quat: (4,) x y z w; joint_position: (30,) [rad].
+    """
+
+    t: float
+    valid: bool
+    dcm: Vector
+    support_height: float
+    foot_normal_force: Vector
+    contact_positions: Vector
+    pelvis_quat: Vector
+    joint_position: Vector
+
+    @classmethod
+    def from_estimate(cls, est, t: float | None = None) -> "BehaviorInput":
+        """View of a :class:`~thor_wbc.estimation.StateEstimate` (arrays are not copied)."""
+        return cls(est.stamp_ns * 1e-9 if t is None else float(t), bool(est.valid), est.dcm,
+                   float(est.support_height), est.foot_normal_force, est.contact_positions,
+                   est.pelvis_quat, est.joint_position)
+
+
+@dataclass(frozen=True)
+class BehaviorStatus:
+    """``thor_msgs/BehaviorStatus`` content."""
+
+    behavior: str
+    state: str
+    time_in_state: float
+    ok: bool
+    message: str
+
+
+@dataclass(frozen=True)
+class RequestResult:
+    """``SetBehavior`` response: accepted, and why not / what will happen."""
+
+    accepted: bool
+    reason: str
+
+
+def foot_pose(contact_positions: Vector, side: str) -> tuple[Vector, float]:
+    """Sole-centre position (mean of its 4 corners) and yaw of one foot from its corner points."""
+    idx = [CONTACT_NAMES.index(c) for c in CONTACT_SITES[side]]
+    corners = contact_positions[idx]                       # toe_outer, toe_inner, heel_outer, heel_inner
+    forward = corners[:2].mean(axis=0) - corners[2:].mean(axis=0)
+    return corners.mean(axis=0), float(math.atan2(forward[1], forward[0]))
+
+
+def _yaw_of(quat: Vector) -> float:
+    R = quat_to_matrix(quat)
+    return float(math.atan2(R[1, 0], R[0, 0]))
+
+
+class StandBehavior:
+    """State machine of the stand behaviour (see the module docstring).
+
+    Args:
+        config: :class:`BehaviorConfig`.
+        upper_body_posture: (18,) joint targets of :data:`UPPER_BODY_JOINTS` [rad]
+            (default: the current joint angles at start).
+    """
+
+    name = "stand"
+
+    def __init__(self, config: BehaviorConfig, upper_body_posture: Sequence[float] | None = None) -> None:
+        self.config = config
+        self._posture = None if upper_body_posture is None else np.asarray(upper_body_posture, dtype=float)
+        if self._posture is not None and self._posture.shape != (len(UPPER_BODY_JOINTS),):
+            raise ValueError(f"upper_body_posture must have {len(UPPER_BODY_JOINTS)} entries")
+        self.refs: TaskReferences | None = None
+        self.state = "init"
+        self._entered = 0.0
+        self._t = 0.0
+        self._ok = True
+        self._message = "not started"
+        self._invalid = 0
+        self._dcm_height = 0.0
+        self._stance = ""
+        self._ground: dict[str, tuple[Vector, float]] = {}
+        self._last: BehaviorInput | None = None
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def status(self) -> BehaviorStatus:
+        return BehaviorStatus(self.name, self.state, self._t - self._entered, self._ok, self._message)
+
+    def dcm_error(self) -> float:
+        """|ξ − ξ_r| at the last input [m] (inf before the first input)."""
+        if self._last is None or self.refs is None:
+            return math.inf
+        xi_r, _, _ = self.refs.dcm.sample(self._last.t)
+        return float(np.linalg.norm(self._last.dcm - xi_r))
+
+    # ------------------------------------------------------------------ helpers
+    def _enter(self, state: str, message: str) -> None:
+        self.state, self._entered, self._message = state, self._t, message
+
+    def _publish(self, **changes) -> None:
+        self.refs = replace(self.refs, revision=self.refs.revision + 1, **changes)
+
+    def _dcm_target(self, stance: str) -> Vector:
+        """DCM target: support-polygon centre (stance "") or the stance sole (+ offset)."""
+        if stance:
+            centre, yaw = self._ground[stance]
+            inward = -1.0 if stance == "left" else 1.0
+            offset = yaw_rotation(yaw) @ np.array([self.config.stance_offset_x,
+                                                   inward * self.config.stance_offset_y, 0.0])
+            target = centre + offset
+        else:
+            target = 0.5 * (self._ground["left"][0] + self._ground["right"][0])
+        return np.array([target[0], target[1], self._dcm_height])
+
+    def _move_dcm(self, stance: str) -> None:
+        start, _, _ = self.refs.dcm.sample(self._t)
+        self._publish(dcm=MinJerkTrajectory.move(start, self._dcm_target(stance), self._t,
+                                                 self.config.weight_shift_duration))
+
+    def _foot_quat(self, side: str) -> Vector:
+        return matrix_to_quat(yaw_rotation(self._ground[side][1]))
+
+    # ------------------------------------------------------------------ start
+    def start(self, inp: BehaviorInput) -> TaskReferences:
+        """Initialise in double support from the first valid estimate and return the references."""
+        if not inp.valid:
+            raise ValueError("the stand behaviour must start from a valid estimate")
+        self._t = inp.t
+        self._last = inp
+        for side in ("left", "right"):
+            self._ground[side] = foot_pose(inp.contact_positions, side)
+        cfg = self.config
+        self._dcm_height = (inp.support_height + cfg.com_height) if cfg.com_height > 0.0 else float(inp.dcm[2])
+        posture = self._posture if self._posture is not None else inp.joint_position[_UPPER].copy()
+        yaw = 0.5 * (self._ground["left"][1] + self._ground["right"][1])
+        start = np.array([inp.dcm[0], inp.dcm[1], self._dcm_height])
+        self.refs = TaskReferences(
+            revision=1, contacts=CONTACT_NAMES, dcm_mode=DCM_HOLD,
+            dcm=MinJerkTrajectory.move(start, self._dcm_target(""), inp.t, cfg.weight_shift_duration),
+            pelvis_orientation=MinJerkOrientation.move(inp.pelvis_quat, matrix_to_quat(yaw_rotation(yaw)),
+                                                       inp.t, cfg.weight_shift_duration),
+            upper_body=MinJerkTrajectory.hold(posture, inp.t))
+        self._ok = True
+        self._enter("double_support", "started in double support")
+        return self.refs
+
+    # ------------------------------------------------------------------ requests
+    def request(self, name: str) -> RequestResult:
+        """Handle a ``SetBehavior`` request (nothing changes when it is rejected)."""
+        if self.refs is None:
+            return self._reject(name, "behaviour not started (no valid state estimate yet)")
+        if name not in REQUESTS:
+            return self._reject(name, f"unknown behaviour {name!r}; the stand behaviour accepts {list(REQUESTS)}")
+        if name == "safe":
+            self._go_safe("safe requested")
+            return RequestResult(True, "safe damping")
+        if self.state == "safe":
+            return self._reject(name, "in safe mode: reset the robot first")
+        stance = name.removeprefix("stand_")
+        if self.state == "double_support":
+            if stance == "double":
+                return RequestResult(True, "already in double support")
+            err = self.dcm_error()
+            if err > self.config.max_dcm_error:
+                return self._reject(name, f"DCM error {err:.3f} m > max_dcm_error {self.config.max_dcm_error} m: "
+                                          "not switching support now")
+            self._stance = stance
+            self._move_dcm(stance)
+            self._enter(f"shifting_to_{stance}", f"{name}: shifting the DCM onto the {stance} foot")
+            return RequestResult(True, f"shifting the weight onto the {stance} foot, then lifting the "
+                                       f"{OTHER[stance]} foot")
+        if self.state.startswith("single_support_"):
+            if stance == self._stance:
+                return RequestResult(True, f"already standing on the {stance} foot")
+            if stance != "double":
+                return self._reject(name, f"standing on the {self._stance} foot: request stand_double first")
+            err = self.dcm_error()
+            if err > self.config.max_dcm_error:
+                return self._reject(name, f"DCM error {err:.3f} m > max_dcm_error {self.config.max_dcm_error} m: "
+                                          "not lowering the foot now")
+            self._start_lowering()
+            return RequestResult(True, f"lowering the {OTHER[self._stance]} foot, then shifting back")
+        return self._reject(name, f"transition '{self.state}' in progress")
+
+    def _reject(self, name: str, why: str) -> RequestResult:
+        self._message = f"rejected {name!r}: {why}"
+        return RequestResult(False, why)
+
+    def _go_safe(self, why: str) -> None:
+        if self.refs is not None and not self.refs.safe:
+            self._publish(safe=True)
+        self._ok = False
+        self._enter("safe", why)
+
+    # ------------------------------------------------------------------ transitions
+    def _lift(self, inp: BehaviorInput) -> None:
+        cfg, swing = self.config, OTHER[self._stance]
+        self._ground[swing] = foot_pose(inp.contact_positions, swing)
+        ground, _ = self._ground[swing]
+        hover = ground + np.array([0.0, 0.0, cfg.hover_height])
+        quat = self._foot_quat(swing)
+        contacts = tuple(c for c in CONTACT_NAMES if c in CONTACT_SITES[self._stance])
+        self._publish(contacts=contacts, swing_side=swing,
+                      swing_position=MinJerkTrajectory.move(ground, hover, self._t, cfg.lift_duration),
+                      swing_orientation=MinJerkOrientation.hold(quat, self._t))
+        self._enter(f"lifting_{swing}", f"contacts of the {swing} foot removed, lifting it")
+
+    def _start_lowering(self) -> None:
+        cfg, swing = self.config, OTHER[self._stance]
+        start, _, _ = self.refs.swing_position.sample(self._t)
+        ground, _ = self._ground[swing]
+        self._publish(swing_position=MinJerkTrajectory.move(
+            start, ground - np.array([0.0, 0.0, cfg.touchdown_depth]), self._t, cfg.lower_duration))
+        self._enter(f"lowering_{swing}", f"lowering the {swing} foot until touchdown")
+
+    def _touchdown(self) -> None:
+        self._publish(contacts=CONTACT_NAMES, swing_side="", swing_position=None, swing_orientation=None)
+        self._stance = ""
+        self._move_dcm("")
+        self._enter("shifting_to_center", "touchdown detected: contacts added, DCM back to the centre")
+
+    def step(self, inp: BehaviorInput) -> TaskReferences:
+        """Advance the state machine by one tick; returns the (possibly new) references."""
+        if self.refs is None:
+            raise RuntimeError("call start() first")
+        self._t, self._last = inp.t, inp
+        cfg = self.config
+        if not inp.valid:
+            self._invalid += 1
+            if self._invalid >= cfg.invalid_estimate_ticks and self.state != "safe":
+                self._go_safe(f"{self._invalid} consecutive invalid state estimates")
+            return self.refs
+        self._invalid = 0
+        elapsed = self._t - self._entered
+        state = self.state
+        if state.startswith("shifting_to_") and state != "shifting_to_center":
+            settled_at = cfg.weight_shift_duration + cfg.settle_duration
+            if elapsed >= settled_at:
+                if self.dcm_error() <= cfg.max_dcm_error:
+                    self._lift(inp)
+                elif elapsed >= settled_at + cfg.settle_timeout:
+                    self._stance = ""
+                    self._move_dcm("")
+                    self._enter("shifting_to_center", f"DCM did not settle within {cfg.max_dcm_error} m of "
+                                                      "the stance foot: shift aborted")
+        elif state.startswith("lifting_"):
+            if elapsed >= cfg.lift_duration:
+                self._enter(f"single_support_{self._stance}", f"standing on the {self._stance} foot")
+        elif state.startswith("lowering_"):
+            swing = OTHER[self._stance]
+            force = inp.foot_normal_force[0 if swing == "left" else 1]
+            if elapsed >= cfg.touchdown_min_fraction * cfg.lower_duration and force >= cfg.touchdown_force:
+                self._touchdown()
+            elif elapsed >= cfg.lower_duration + cfg.touchdown_timeout:
+                self._go_safe(f"no touchdown of the {swing} foot ({force:.0f} N < {cfg.touchdown_force} N)")
+        elif state == "shifting_to_center":
+            if elapsed >= cfg.weight_shift_duration:
+                for side in ("left", "right"):
+                    self._ground[side] = foot_pose(inp.contact_positions, side)
+                self._enter("double_support", "back in double support")
+        return self.refs
+
+    def __repr__(self) -> str:
+        return f"StandBehavior(state={self.state!r}, revision={self.refs.revision if self.refs else 0})"

@@ -1,0 +1,188 @@
+"""In-process closed loop for tests and benchmarks (no ROS):
+
+    SimCore (MuJoCo, drives, sensors) → StateEstimator → StandBehavior → WholeBodyController → SimCore
+
+at the simulator's control rate. The controller only sees sensor data through the estimator;
+the simulator's ground truth is read for evaluation only (:class:`LoopStats`). This is the
+same data flow as the ROS graph (sim_bridge → state_estimator → behaviour → controller), with
+messages replaced by function calls.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from sim_bridge.actuation import JointCommandData
+from sim_bridge.core import SimCore, default_drive_params, default_params
+from thor_wbc.behavior import BehaviorConfig, BehaviorInput, RequestResult, StandBehavior
+from thor_wbc.controller.controller import WholeBodyController
+from thor_wbc.controller.references import UPPER_BODY_JOINTS
+from thor_wbc.dynamics.model import RobotDynamics
+from thor_wbc.estimation import CONTACT_NAMES, EstimatorConfig, SensorInput, StateEstimator
+from thor_wbc.params import load_params
+from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.trajectories import quat_to_matrix
+
+FALL_PELVIS_HEIGHT = 0.75
+"""Pelvis below this height [m] (nominal 1.0 m) counts as a fall."""
+FALL_TILT = 0.6
+"""Pelvis tilt from upright above this [rad] counts as a fall."""
+
+
+@dataclass
+class LoopStats:
+    """Evaluation figures of a run (ground truth vs estimate; SI units).
+
+    Attributes:
+        ticks: control ticks run; sim_time: simulated time [s]; wall_time [s].
+        fell: a fall was detected (pelvis height < :data:`FALL_PELVIS_HEIGHT` or tilt > :data:`FALL_TILT`).
+        fall_time: sim time of the fall [s] (nan if none).
+        com_start, com_end: true CoM at start / end [m]; com_drift_xy: max horizontal distance of
+            the true CoM from its start [m].
+        est_pelvis_err_max, est_com_err_max: max |estimate − truth| of pelvis position / CoM [m];
+        est_pelvis_vel_err_rms: RMS |estimated − true| pelvis linear velocity [m/s].
+        dcm_err_max: max |ξ_est − ξ_r| [m]; fallback_ticks: ticks with a controller fallback;
+        qp_time_median: median QP solve time [s]; min_pelvis_height [m].
+    """
+
+    ticks: int = 0
+    sim_time: float = 0.0
+    wall_time: float = 0.0
+    fell: bool = False
+    fall_time: float = math.nan
+    com_start: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    com_end: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    com_drift_xy: float = 0.0
+    est_pelvis_err_max: float = 0.0
+    est_com_err_max: float = 0.0
+    est_pelvis_vel_err_rms: float = 0.0
+    dcm_err_max: float = 0.0
+    fallback_ticks: int = 0
+    qp_time_median: float = math.nan
+    min_pelvis_height: float = math.inf
+
+
+class ClosedLoop:
+    """The simulated robot with the full estimation/behaviour/control chain in one process.
+
+    Args:
+        drive_mode: "ideal" or "sea" (SEA drives; ``sea_transport`` from the sim params, default CAN).
+        sim_overrides: entries replacing ``params/sim_bridge.yaml`` values (e.g. ``{"seed": 3}``).
+        behavior_params, controller_path: optional parameter overrides.
+    """
+
+    def __init__(self, drive_mode: str = "ideal", sim_overrides: dict[str, Any] | None = None,
+                 behavior_params: dict[str, Any] | None = None, controller_path: str | None = None) -> None:
+        p = default_params()
+        p["drive_mode"] = drive_mode
+        p.update(sim_overrides or {})
+        self.sim = SimCore(p, default_drive_params() if drive_mode == "sea" else None)
+        self.estimator = StateEstimator(EstimatorConfig.from_params(load_params("state_estimator")),
+                                        RobotDynamics.from_mjcf())
+        self.controller = WholeBodyController.from_params(RobotDynamics.from_mjcf(), controller_path)
+        nominal = self.controller.dyn.q_nominal[7:]
+        posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
+        self.behavior = StandBehavior(BehaviorConfig.from_params(behavior_params), posture)
+        self._input = SensorInput.zeros()
+        self._revision = -1
+        self.stats = LoopStats()
+        self._qp_times: list[float] = []
+        self._vel_sq = 0.0
+        self._started = False
+
+    # ------------------------------------------------------------------ one tick
+    def _sensor_input(self) -> SensorInput:
+        s, si = self.sim.sample, self._input
+        si.stamp_ns = s.stamp_ns
+        np.copyto(si.joint_position, s.q)
+        np.copyto(si.joint_velocity, s.qd)
+        si.imu_quat[:3], si.imu_quat[3] = s.imu_quat[1:], s.imu_quat[0]      # w x y z → x y z w
+        np.copyto(si.imu_gyro, s.imu_gyro)
+        np.copyto(si.ft_left, s.ft_left)
+        np.copyto(si.ft_right, s.ft_right)
+        return si
+
+    def step(self) -> None:
+        """One control period: estimate, behaviour, controller, simulator."""
+        sim = self.sim
+        est = self.estimator.step(self._sensor_input())
+        inp = BehaviorInput.from_estimate(est)
+        if not self._started:
+            refs = self.behavior.start(inp)
+            self._started = True
+            self.stats.com_start = sim.sample.com.copy()
+        else:
+            refs = self.behavior.step(inp)
+        if refs.revision != self._revision:
+            self.controller.set_references(refs)
+            self.estimator.set_contacts(CONTACT_NAMES, refs.contact_mask())
+            self._revision = refs.revision
+        cmd, diag = self.controller.tick(est)
+        if diag.qp_ok:
+            self.estimator.set_acceleration_input(diag.qdd_admissible, est.stamp_ns)
+            self._qp_times.append(diag.solve_time)
+        else:
+            self.stats.fallback_ticks += 1
+        sim.step(JointCommandData(cmd.mode, cmd.effort, cmd.velocity, cmd.position, cmd.stiffness,
+                                  cmd.damping, cmd.sensor_stamp_ns))
+        self._evaluate(est)
+
+    def _evaluate(self, est) -> None:
+        s, st = self.sim.sample, self.stats
+        st.ticks += 1
+        st.sim_time = self.sim.time
+        if est.valid:
+            st.est_pelvis_err_max = max(st.est_pelvis_err_max, float(np.linalg.norm(est.pelvis_position - s.base_pos)))
+            st.est_com_err_max = max(st.est_com_err_max, float(np.linalg.norm(est.com - s.com)))
+            R = quat_to_matrix(np.r_[s.base_quat[1:], s.base_quat[0]])
+            self._vel_sq += float(np.sum((est.pelvis_linear_velocity - R @ s.base_linvel) ** 2))
+            st.dcm_err_max = max(st.dcm_err_max, float(np.linalg.norm(
+                self.controller.diagnostics.dcm_reference - est.dcm)))
+        st.est_pelvis_vel_err_rms = math.sqrt(self._vel_sq / st.ticks)
+        st.com_drift_xy = max(st.com_drift_xy, float(np.linalg.norm(s.com[:2] - st.com_start[:2])))
+        st.com_end = s.com.copy()
+        st.min_pelvis_height = min(st.min_pelvis_height, float(s.base_pos[2]))
+        tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (s.base_quat[1] ** 2 + s.base_quat[2] ** 2))))
+        if not st.fell and (s.base_pos[2] < FALL_PELVIS_HEIGHT or tilt > FALL_TILT):
+            st.fell, st.fall_time = True, self.sim.time
+        if self._qp_times:
+            st.qp_time_median = float(np.median(self._qp_times[-2000:]))
+
+    # ------------------------------------------------------------------ runs
+    def run(self, duration: float, stop_on_fall: bool = True,
+            on_tick: Callable[["ClosedLoop"], None] | None = None) -> LoopStats:
+        """Run ``duration`` seconds of sim time (stops early after a fall when asked)."""
+        t_end = self.sim.time + duration - 0.5 * self.sim.period
+        wall = time.perf_counter()
+        while self.sim.time < t_end:
+            self.step()
+            if on_tick is not None:
+                on_tick(self)
+            if stop_on_fall and self.stats.fell:
+                break
+        self.stats.wall_time += time.perf_counter() - wall
+        return self.stats
+
+    def run_until_state(self, state: str, timeout: float) -> bool:
+        """Run until the behaviour is in ``state`` (True) or ``timeout`` sim seconds pass (False)."""
+        t_end = self.sim.time + timeout
+        while self.sim.time < t_end and not self.stats.fell:
+            if self.behavior.state == state:
+                return True
+            self.step()
+        return self.behavior.state == state
+
+    def request(self, name: str) -> RequestResult:
+        """A behaviour request (``SetBehavior``)."""
+        return self.behavior.request(name)
+
+    def push(self, force: Any, duration: float, body: str = "pelvis", point: Any = (0.0, 0.0, 0.0)) -> None:
+        """Apply a world-frame force [N] for ``duration`` [s] at ``point`` (body frame) of ``body``."""
+        self.sim.request_push(body, point, force, duration)
+
+    def close(self) -> None:
+        self.sim.close()

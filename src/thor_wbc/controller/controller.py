@@ -1,0 +1,297 @@
+"""The whole-body controller tick (Sec. 4.1, 3, 5.1.1): estimate + references → joint command.
+
+One :meth:`WholeBodyController.tick`:
+
+1. DCM PI law, Eq. (19), and momentum rate, Eq. (20) (:class:`~thor_wbc.dynamics.dcm.DCMTracker`):
+   l̇_d = m(ω² − ω̇)(x − r_vrp), k̇_d = 0 → ``momentum_rate`` task (weights 10 / 1, Table 2);
+2. pelvis orientation PID, Eq. (22) angular part → ``pelvis`` task (linear rows weight 0);
+3. upper-body joint PD, Eq. (21) → ``waist``, ``arms``, ``neck`` tasks;
+4. swing foot PID, Eq. (22), when a foot is lifted → ``swing[<frame>]`` task (weight 1000),
+   the other swing task weighted 0; contact points get the automatic no-slip task (1e4);
+5. the QP, Eqs. (12)-(18) → q̈_a, τ_a (:class:`~thor_wbc.wbc.WholeBodyQP`, exact re-solve
+   when OSQP's answer fails the accuracy check);
+6. output filters, Sec. 5.1.1: notch Eq. (23) on τ_a → τ*_a, leaky integrator Eq. (24) on
+   q̈_a → q̇*_a.
+
+Fallback policy (a tick whose QP is not OK after the exact re-solve, whose estimate is invalid
+or whose DCM reference is not controllable): repeat the last good command for at most
+``fallback.hold_ticks`` ticks, then send safe damping (``MODE_DAMPING``) until a tick solves
+again (the filters restart from the new solution). Every such tick is counted and reported.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from thor_wbc.controller.config import ControllerConfig
+from thor_wbc.controller.laws import OrientationPID, PositionPID
+from thor_wbc.controller.outputs import (MODE_DAMPING, MODE_IMPEDANCE, STATUS_FAILED, STATUS_INACCURATE,
+                                         STATUS_INFEASIBLE, STATUS_OK, ControllerDiagnostics, JointCommand)
+from thor_wbc.controller.references import DCM_FOLLOW_PLAN, SIDES, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.drives.filters import LeakyIntegrator, NotchFilter
+from thor_wbc.dynamics.dcm import DCMFrequencyError, DCMInputError, DCMTracker, DCMTrackerGains
+from thor_wbc.dynamics.model import RobotDynamics
+from thor_wbc.params import load_params
+from thor_wbc.robot import JOINT_NAMES, SEA_JOINTS
+from thor_wbc.trajectories import quat_to_matrix
+from thor_wbc.wbc import WbcConfig, WbcInputError, WbcStatus, WholeBodyQP
+from thor_wbc.wbc.defaults import JOINT_GROUPS, default_tasks, joint_indices
+
+_STATUS = {WbcStatus.OK: STATUS_OK, WbcStatus.INACCURATE: STATUS_INACCURATE,
+           WbcStatus.INFEASIBLE: STATUS_INFEASIBLE, WbcStatus.MAX_ITER: STATUS_FAILED,
+           WbcStatus.FAILED: STATUS_FAILED}
+
+
+class ControllerError(RuntimeError):
+    """The controller was used out of order (e.g. ticked before any reference was set)."""
+
+
+class WholeBodyController:
+    """Stand/balance controller around the whole-body QP (ROS-free core of the controller node).
+
+    Args:
+        dynamics: the controller's own robot model (updated by the QP at every tick).
+        config: :class:`ControllerConfig`.
+        qp_params: the ``wbc_controller`` parameters (QP weights and solver settings).
+        backend: QP backend override ("osqp" / "daqp").
+    """
+
+    def __init__(self, dynamics: RobotDynamics, config: ControllerConfig, qp_params: dict,
+                 backend: str | None = None) -> None:
+        self.dyn, self.config = dynamics, config
+        dyn, n = dynamics, dynamics.n
+        if tuple(dyn.joint_names) != JOINT_NAMES:
+            raise ControllerError("the model's joints differ from thor_wbc.robot.JOINT_NAMES")
+        frames = config.swing_frames
+        self.qp = WholeBodyQP(dyn, WbcConfig.from_params(qp_params),
+                              default_tasks(dyn, qp_params, swing_feet=(frames["left"], frames["right"]),
+                                            pelvis=config.pelvis_frame),
+                              backend=backend)
+        w = qp_params["qp"]["weights"]
+        self._swing_weights = np.r_[w["swing_foot_linear"], w["swing_foot_angular"]].astype(float)
+        self._swing_task = {side: self.qp.task(f"swing[{frames[side]}]") for side in SIDES}
+        for task in self._swing_task.values():
+            task.weights = 0.0
+        self._momentum = self.qp.task("momentum_rate")
+        self._pelvis_task = self.qp.task("pelvis")
+        # Eq. (21) tasks: which of the 18 upper-body joints feed which task, with their gains
+        upper = [JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]
+        self._joint_tasks = []
+        self._kp_upper, self._kd_upper = np.zeros(len(upper)), np.zeros(len(upper))
+        for group, fragments in JOINT_GROUPS.items():
+            idx = joint_indices(JOINT_NAMES, fragments)
+            sel = np.array([upper.index(i) for i in idx])
+            self._kp_upper[sel], self._kd_upper[sel] = config.joint_kp[group], config.joint_kd[group]
+            self._joint_tasks.append((self.qp.task(group), sel))
+        self._upper = np.array(upper)
+        self.tracker = DCMTracker(DCMTrackerGains.from_params(config.dcm), dyn.mass)
+        self.gravity = float(qp_params["gravity"])
+        self.pelvis_pid = OrientationPID(config.pelvis, config.dt)
+        self.swing_lin = PositionPID(config.swing_linear, config.dt)
+        self.swing_ang = OrientationPID(config.swing_angular, config.dt)
+        self._fk = dyn.model.createData()
+        self._swing_fid = {side: dyn.frame_id(frames[side]) for side in SIDES}
+        # output filters, Sec. 5.1.1
+        sea = np.array([j in SEA_JOINTS for j in JOINT_NAMES])
+        self.notch = NotchFilter(config.notch_hz, config.notch_q, config.dt, n)
+        self.leaky = LeakyIntegrator(np.where(sea, config.leak_lower, config.leak_upper), config.dt, n)
+        self.command = JointCommand()
+        self._last_good = JointCommand()
+        self.diagnostics = ControllerDiagnostics()
+        self._refs: TaskReferences | None = None
+        self._plan = None
+        self._filters_fresh = True
+        self._have_good = False
+        self.failures = 0
+        self._pelvis_target = np.zeros(6)
+        self._swing_target = np.zeros(6)
+
+    @classmethod
+    def from_params(cls, dynamics: RobotDynamics | None = None, path: str | Path | None = None,
+                    backend: str | None = None) -> "WholeBodyController":
+        """Controller with the parameters of ``params/wbc_controller.yaml`` (or ``path``)."""
+        params = load_params("wbc_controller", path)
+        return cls(dynamics or RobotDynamics.from_mjcf(), ControllerConfig.from_params(params), params, backend)
+
+    # ------------------------------------------------------------------ inputs
+    @property
+    def references(self) -> TaskReferences | None:
+        return self._refs
+
+    def set_references(self, refs: TaskReferences) -> None:
+        """New task references (only on change): contacts, swing task and integrators follow."""
+        old = self._refs
+        if old is None or old.contacts != refs.contacts:
+            self.qp.set_contacts(refs.contacts)
+        if old is None or old.swing_side != refs.swing_side:
+            for side, task in self._swing_task.items():
+                task.weights = self._swing_weights if side == refs.swing_side else 0.0
+            self.swing_lin.reset()
+            self.swing_ang.reset()
+        if old is None:
+            self.tracker.reset()
+            self.pelvis_pid.reset()
+        self._refs = refs
+
+    def set_dcm_plan(self, trajectory) -> None:
+        """The planner's :class:`~thor_wbc.planning.DCMTrajectory` (used in ``follow_plan`` mode)."""
+        self._plan = trajectory
+
+    # ------------------------------------------------------------------ the tick
+    def tick(self, est, t: float | None = None) -> tuple[JointCommand, ControllerDiagnostics]:
+        """One control period.
+
+        Args:
+            est: :class:`~thor_wbc.estimation.StateEstimate` of the current sample.
+            t: time at which references are sampled [s] (default: the estimate's stamp).
+
+        Returns:
+            The command and diagnostics (internal objects, overwritten by the next tick).
+
+        Raises:
+            ControllerError: no references set yet.
+        """
+        refs = self._refs
+        if refs is None:
+            raise ControllerError("set_references() must be called before tick()")
+        t = est.stamp_ns * 1e-9 if t is None else float(t)
+        diag = self.diagnostics
+        diag.sensor_stamp_ns = self.command.sensor_stamp_ns = est.stamp_ns
+        np.copyto(diag.dcm, est.dcm)
+        if refs.safe:
+            self._damping()
+            self._filters_fresh = True
+            diag.status, diag.status_text, diag.action, diag.qp_ok = STATUS_OK, "safe requested", "safe", False
+            return self.command, diag
+        if not est.valid:
+            return self._fail(STATUS_FAILED, f"estimate invalid: {est.reason}")
+        try:
+            self._set_targets(est, refs, t)
+        except (DCMFrequencyError, DCMInputError, WbcInputError) as exc:
+            return self._fail(STATUS_FAILED, f"task targets: {exc}")
+        try:
+            res = self.qp.solve(est.q, est.v, raise_on_failure=False)
+        except WbcInputError as exc:
+            return self._fail(STATUS_FAILED, f"QP input: {exc}")
+        diag.solve_time = res.timing.total_ns * 1e-9
+        diag.iterations = res.iterations
+        acc = res.accuracy
+        diag.equality_residual = max(acc.centroidal_force, acc.centroidal_moment)
+        if not res.ok:
+            return self._fail(_STATUS[res.status], res.message)
+        self._success(est, res)
+        if res.fallback_used:
+            diag.fallback_count += 1
+            diag.status, diag.status_text = STATUS_INACCURATE, res.message
+        else:
+            diag.status, diag.status_text = STATUS_OK, "ok"
+        return self.command, diag
+
+    def _set_targets(self, est, refs: TaskReferences, t: float) -> None:
+        diag = self.diagnostics
+        # 1. DCM law, Eqs. (19)-(20)
+        if refs.dcm_mode == DCM_FOLLOW_PLAN:
+            if self._plan is None:
+                raise DCMInputError("dcm_mode follow_plan but no DCM trajectory received")
+            s = self._plan.sample(t)
+            xi_r, xi_r_dot, omega, omega_dot = s.xi, s.xi_dot, s.omega, s.omega_dot
+        else:
+            xi_r, xi_r_dot, _ = refs.dcm.sample(t)
+            height = xi_r[2] - est.support_height
+            if not height > 0.0:
+                raise DCMFrequencyError(f"DCM reference {height:.3f} m above the support: omega undefined")
+            omega, omega_dot = math.sqrt(self.gravity / height), 0.0
+        cmd = self.tracker.update(est.dcm, est.com, xi_r, xi_r_dot, omega, omega_dot)
+        self._momentum.set_target(cmd.h_dot)
+        np.copyto(diag.dcm_reference, xi_r)
+        np.copyto(diag.vrp_command, cmd.r_vrp)
+        np.copyto(diag.momentum_rate_desired, cmd.h_dot[:3])
+        # 2. pelvis orientation, Eq. (22) angular part (linear rows have weight 0)
+        R_r, w_r, dw_r = refs.pelvis_orientation.sample(t)
+        R = quat_to_matrix(est.pelvis_quat)
+        self._pelvis_target[3:] = self.pelvis_pid.update(R_r, w_r, dw_r, R, est.pelvis_angular_velocity)
+        self._pelvis_task.set_target(self._pelvis_target)
+        # 3. upper-body joints, Eq. (21)
+        q_r, qd_r, qdd_r = refs.upper_body.sample(t)
+        up = self._upper
+        qdd_d = qdd_r + self._kp_upper * (q_r - est.joint_position[up]) + self._kd_upper * (qd_r - est.joint_velocity[up])
+        for task, sel in self._joint_tasks:
+            task.set_target(qdd_d[sel])
+        # 4. swing foot, Eq. (22)
+        if refs.swing_side:
+            model, data = self.dyn.model, self._fk
+            fid = self._swing_fid[refs.swing_side]
+            pin.forwardKinematics(model, data, est.q, est.v)
+            pin.updateFramePlacement(model, data, fid)
+            frame = data.oMf[fid]
+            twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            p_r, v_r, a_r = refs.swing_position.sample(t)
+            Rs_r, ws_r, dws_r = refs.swing_orientation.sample(t)
+            self._swing_target[:3] = self.swing_lin.update(p_r, v_r, a_r, frame.translation, twist.linear)
+            self._swing_target[3:] = self.swing_ang.update(Rs_r, ws_r, dws_r, frame.rotation, twist.angular)
+            self._swing_task[refs.swing_side].set_target(self._swing_target)
+
+    def _success(self, est, res) -> None:
+        cmd, diag = self.command, self.diagnostics
+        qdd_j = res.qdd[6:]
+        if self._filters_fresh:
+            self.notch.reset(res.tau)
+            self.leaky.reset(est.joint_velocity)
+            self._filters_fresh = False
+        np.copyto(cmd.effort, self.notch.step(res.tau))
+        np.copyto(cmd.velocity, self.leaky.step(qdd_j, est.joint_velocity))
+        np.copyto(cmd.position, est.joint_position)
+        np.copyto(cmd.stiffness, self.config.stiffness)
+        np.copyto(cmd.damping, self.config.damping)
+        cmd.mode = MODE_IMPEDANCE
+        self._last_good.copy_from(cmd)
+        self._have_good = True
+        self.failures = 0
+        diag.action, diag.qp_ok = "qp", True
+        np.copyto(diag.qdd_admissible, res.qdd)
+        np.copyto(diag.tau_admissible, res.tau)
+        if diag.contact_names != res.contact_frames:
+            diag.contact_names = res.contact_frames
+            diag.contact_forces = np.zeros((len(res.contact_frames), 3))
+        np.copyto(diag.contact_forces, res.forces)
+        fz = res.forces[:, 2]
+        total = float(fz.sum())
+        if total > 1e-6:
+            r = np.array([self.dyn.position(f) for f in res.contact_frames])
+            diag.cop_admissible[:] = fz @ r / total
+        else:
+            diag.cop_admissible[:] = np.nan
+
+    def _damping(self) -> None:
+        cmd = self.command
+        cmd.mode = MODE_DAMPING
+        for name in ("effort", "velocity", "position", "stiffness", "damping"):
+            getattr(cmd, name)[:] = 0.0
+
+    def _fail(self, status: int, why: str) -> tuple[JointCommand, ControllerDiagnostics]:
+        diag = self.diagnostics
+        self.failures += 1
+        diag.fallback_count += 1
+        diag.status, diag.qp_ok = status, False
+        stamp = self.command.sensor_stamp_ns
+        if self._have_good and self.failures <= self.config.hold_ticks:
+            self.command.copy_from(self._last_good)
+            self.command.sensor_stamp_ns = stamp
+            diag.action = "hold"
+            diag.status_text = f"{why}; holding the last good command ({self.failures}/{self.config.hold_ticks})"
+        else:
+            self._damping()
+            self._filters_fresh = True
+            diag.action = "damping"
+            diag.status_text = f"{why}; safe damping after {self.failures} failed ticks"
+        diag.qdd_admissible[:] = 0.0
+        return self.command, diag
+
+    def __repr__(self) -> str:
+        refs = self._refs
+        return (f"WholeBodyController(contacts={len(refs.contacts) if refs else 0}, "
+                f"swing={refs.swing_side if refs else ''!r}, failures={self.failures}, "
+                f"fallbacks={self.diagnostics.fallback_count})")
