@@ -5,6 +5,7 @@ sim_bridge:
     mode: lockstep            # lockstep | realtime
     control_rate_hz: 500.0    # control period = 4 physics steps of 0.5 ms
     drive_mode: ideal         # ideal | sea (CAN bus + SEA drive models at the physics rate)
+    drive_params_file: ""     # drive/CAN params when not given via --params-file ("" = params/drives.yaml)
     sea_transport: can        # sea only: can (host -> virtual CAN bus -> drive endpoint) | direct
     can_feedback_timeout: 0.02   # [s] host: a drive silent this long -> all drives latched in damping
     seed: 0                   # sensor-noise generator seed

@@ -12,6 +12,7 @@ topic is recorded into an MCAP bag; progress is printed while it runs.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -32,7 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
     parser.add_argument("--domain-id", type=int, default=None)
     args = parser.parse_args(argv)
-    env = apply_local_ros_defaults(args.domain_id)
+    if args.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    env = apply_local_ros_defaults()
     domain = int(env["ROS_DOMAIN_ID"])
     out = args.out or REPO_ROOT / "out" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)

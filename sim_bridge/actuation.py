@@ -10,7 +10,6 @@ every physics step; in safe damping ``tau = -b_safe qd``; disabled ``tau = 0``.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Protocol
 

@@ -10,14 +10,13 @@ A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``
   command older than ``command_timeout`` puts the drives into safe damping.
 
 Parameters: ``params/sim_bridge.yaml`` (defaults, overridable with ``--params-file`` /
-``-p``); drive and CAN parameters are read from ``drive_params_file`` (default
-``params/drives.yaml``, section ``sim_bridge``).
+``-p``); drive and CAN parameters (``drives.*``, ``can.*``) from ``params/drives.yaml`` given
+with ``--params-file``, else read from ``drive_params_file`` (default ``params/drives.yaml``).
 """
 from __future__ import annotations
 
 import array
 import importlib
-import math
 import time
 from typing import Any
 
@@ -76,8 +75,12 @@ class SimBridgeNode(Node):
     def __init__(self) -> None:
         super().__init__("sim_bridge", automatically_declare_parameters_from_overrides=True)
         params = node_parameters(self, default_params())
-        drive_file = params.get("drive_params_file") or str(PARAMS_DIR / "drives.yaml")
-        drive_params = load_params("sim_bridge", drive_file) if params["drive_mode"] == "sea" else {}
+        if "drives" in params and "can" in params:  # params/drives.yaml given with --params-file
+            drive_params = {"drives": params["drives"], "can": params["can"]}
+        elif params["drive_mode"] == "sea":
+            drive_params = load_params("sim_bridge", params["drive_params_file"] or PARAMS_DIR / "drives.yaml")
+        else:
+            drive_params = {}
         self.core = SimCore(params, drive_params)
         self.mode = str(params["mode"])
         if self.mode not in ("lockstep", "realtime"):
@@ -117,7 +120,6 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ messages
     def _make_messages(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: F401
         from geometry_msgs.msg import PointStamped, WrenchStamped
         from nav_msgs.msg import Odometry
         from rosgraph_msgs.msg import Clock

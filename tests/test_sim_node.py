@@ -29,16 +29,20 @@ def start_node(module: str, name: str, params: str, log: Path, *overrides: str) 
                             start_new_session=True)
 
 
-def stop(procs: list[subprocess.Popen]) -> None:
+def stop(procs: list[subprocess.Popen]) -> list[int | None]:
+    """SIGTERM, then SIGKILL after 10 s; return the exit codes (None: had to be killed)."""
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGTERM)
+    codes: list[int | None] = []
     for p in procs:
         try:
-            p.wait(timeout=10)
+            codes.append(p.wait(timeout=10))
         except subprocess.TimeoutExpired:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
+            codes.append(None)
+    return codes
 
 
 def stamp(msg) -> int:
@@ -101,12 +105,13 @@ def test_lockstep_hanging_robot_with_gravity_comp(probe, tmp_path):
         resp = call(probe, SetTerrain, "/sim/set_terrain", SetTerrain.Request(terrain="lava"))
         assert not resp.accepted and "unknown terrain" in resp.reason
 
-        stop(procs[1:])  # controller gone: sim time must stop
+        assert stop(procs[1:]) == [0], "gravity_comp exits cleanly on SIGTERM"  # sim time must stop now
         probe.spin_for(1.0)
         last = stamp(states[-1])
         probe.spin_for(1.0)
         assert stamp(states[-1]) == last, "lockstep: sim time advanced without commands"
         assert procs[0].poll() is None, "sim_bridge must keep running while waiting"
+        assert stop(procs[:1]) == [0], "sim_bridge exits cleanly on SIGTERM while waiting"
     finally:
         stop(procs)
 
@@ -128,5 +133,6 @@ def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, 
         assert 1.5 < t1 - t0 < 3.6, f"real time: {t1 - t0:.2f} s of sim time in 3 s wall"
         st = diags[-1].status[0]
         assert st.level == bytes([1]) and "no command" in st.message, st.message
+        assert stop(procs) == [0]
     finally:
         stop(procs)

@@ -31,6 +31,8 @@ FALL_PELVIS_HEIGHT = 0.75
 """Pelvis below this height [m] (nominal 1.0 m) counts as a fall."""
 FALL_TILT = 0.6
 """Pelvis tilt from upright above this [rad] counts as a fall."""
+PELVIS_BACK = (-0.1, 0.0, 0.0)
+"""Back of the pelvis in the pelvis frame [m] (push point of the paper's Sec. 6.1 experiment)."""
 
 
 @dataclass
@@ -175,6 +177,14 @@ class ClosedLoop:
                 return True
             self.step()
         return self.behavior.state == state
+
+    def reach_single_support(self, stance: str, settle: float = 0.5, timeout: float = 8.0) -> bool:
+        """Stand ``settle`` s in double support, request ``stand_<stance>`` and run until the other
+        foot hovers (True) — False if the request is rejected, the robot falls or it times out."""
+        self.run(settle)
+        if not self.request(f"stand_{stance}").accepted:
+            return False
+        return self.run_until_state(f"single_support_{stance}", timeout) and not self.stats.fell
 
     def request(self, name: str) -> RequestResult:
         """A behaviour request (``SetBehavior``)."""

@@ -182,12 +182,14 @@ class StackRunner:
                 spin_until(executor, lambda: False, 0.2)
             if problems:
                 raise RunnerError("topic contract not honoured:\n  " + "\n  ".join(map(str, problems)))
+            on_graph = sorted(n for n in probe.get_node_names() if n != probe.get_name())
             executor.shutdown()
             probe.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)
         self.say(f"[runner] all {len(self.specs)} nodes up and publishing on ROS_DOMAIN_ID={self.domain_id}; "
                  f"logs in {self.log_dir}")
+        self.say(f"[runner] on the ROS graph: {', '.join(on_graph)}")
 
     # -- supervision -----------------------------------------------------------------------------
     def _raise_if_dead(self) -> None:

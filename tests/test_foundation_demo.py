@@ -1,0 +1,24 @@
+"""The README's main command brings the stack up on the graph, records a bag and reports."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+DEMO = Path(__file__).resolve().parents[1] / "scripts" / "demo.py"
+
+
+def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, tmp_path):
+    res = subprocess.run([sys.executable, str(DEMO), "--sim-seconds", "1.5", "--out", str(tmp_path),
+                          "--domain-id", str(domain_id)], capture_output=True, text=True, timeout=240)
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out
+    graph = next(line for line in out.splitlines() if "on the ROS graph:" in line)
+    for node in ("sim_bridge", "state_estimator", "planner", "gravity_comp"):
+        assert node in graph, graph
+    assert "(no loss)" in out, out
+    assert (tmp_path / "bag" / "metadata.yaml").exists()
+    assert "sim t =" in out, "no progress was shown"
