@@ -9,26 +9,26 @@ A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``
 - ``mode: realtime``: a wall-clock timer steps the simulation with the newest command; a
   command older than ``command_timeout`` puts the drives into safe damping.
 
-Parameters: ``params/sim_bridge.yaml`` (defaults, overridable with ``--params-file`` /
-``-p``); drive and CAN parameters (``drives.*``, ``can.*``) from ``params/drives.yaml`` given
-with ``--params-file``, else read from ``drive_params_file`` (default ``params/drives.yaml``).
+Parameters: ``params/sim_bridge.yaml`` and, for the drive and CAN models (``drives.*``,
+``can.*``), ``params/drives.yaml``: their values are the declared defaults, overridable with
+``--params-file`` / ``-p``.
 """
 from __future__ import annotations
 
 import array
 import importlib
 import time
-from typing import Any
 
 import numpy as np
 
-from sim_bridge.core import SimCore, default_params
+from sim_bridge.core import SimCore
 from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
 from sim_bridge.sensors import SensorSample
-from thor_wbc.params import PARAMS_DIR, load_params
+from thor_wbc.params import PARAMS_DIR
 from thor_wbc.ros.interfaces import SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
+from thor_wbc.ros.params import declare_node_params
 
 from rclpy.node import Node  # noqa: E402  (after the ROS-free imports on purpose)
 from thor_wbc.ros.qos import qos  # noqa: E402
@@ -37,28 +37,6 @@ from thor_wbc.ros.qos import qos  # noqa: E402
 def _msg_class(type_name: str):
     pkg, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-
-
-def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in extra.items():
-        out[key] = _deep_merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
-    return out
-
-
-def node_parameters(node: Node, defaults: dict[str, Any]) -> dict[str, Any]:
-    """Defaults overridden by the node's ROS parameters (dotted names → nested dicts)."""
-    nested: dict[str, Any] = {}
-    for name, param in node.get_parameters_by_prefix("").items():
-        if name == "use_sim_time":
-            continue
-        *path, leaf = name.split(".")
-        d = nested
-        for key in path:
-            d = d.setdefault(key, {})
-        value = param.value
-        d[leaf] = list(value) if isinstance(value, (list, tuple, array.array)) else value
-    return _deep_merge(defaults, nested)
 
 
 class _Buffer:
@@ -73,14 +51,9 @@ class SimBridgeNode(Node):
     """MuJoCo simulation, sensors and drives on the ROS graph."""
 
     def __init__(self) -> None:
-        super().__init__("sim_bridge", automatically_declare_parameters_from_overrides=True)
-        params = node_parameters(self, default_params())
-        if "drives" in params and "can" in params:  # params/drives.yaml given with --params-file
-            drive_params = {"drives": params["drives"], "can": params["can"]}
-        elif params["drive_mode"] == "sea":
-            drive_params = load_params("sim_bridge", params["drive_params_file"] or PARAMS_DIR / "drives.yaml")
-        else:
-            drive_params = {}
+        super().__init__("sim_bridge")
+        params = declare_node_params(self, files=(PARAMS_DIR / "sim_bridge.yaml", PARAMS_DIR / "drives.yaml"))
+        drive_params = {"drives": params.pop("drives"), "can": params.pop("can")}
         self.core = SimCore(params, drive_params)
         self.mode = str(params["mode"])
         if self.mode not in ("lockstep", "realtime"):

@@ -29,7 +29,7 @@ from thor_wbc.trajectories import quat_to_matrix
 
 FALL_PELVIS_HEIGHT = 0.75
 """Pelvis below this height [m] (nominal 1.0 m) counts as a fall."""
-FALL_TILT = 0.6
+FALL_TILT = 1.0
 """Pelvis tilt from upright above this [rad] counts as a fall."""
 PELVIS_BACK = (-0.1, 0.0, 0.0)
 """Back of the pelvis in the pelvis frame [m] (push point of the paper's Sec. 6.1 experiment)."""

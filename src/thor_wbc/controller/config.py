@@ -64,6 +64,7 @@ class ControllerConfig:
         leak_lower, leak_upper: Eq. (24) α for SEA / stiff joints [1/s].
         damping: (n,) b_q of the command per joint [Nm s/rad]; stiffness: (n,) k_q [Nm/rad].
         hold_ticks: failed ticks that repeat the last good command before safe damping.
+        contact_inset: (along, across) the foot [m]: virtual contact points inside the sole corners.
     """
 
     dt: float
@@ -82,6 +83,7 @@ class ControllerConfig:
     damping: np.ndarray
     stiffness: np.ndarray
     hold_ticks: int
+    contact_inset: tuple[float, float] = (0.0, 0.0)
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None = None,
@@ -121,7 +123,8 @@ class ControllerConfig:
                 joint_kd={g: float(joints[g]["kd"]) for g in ("waist", "arms", "neck")},
                 notch_hz=float(of["torque_notch_hz"]), notch_q=float(of["torque_notch_q"]),
                 leak_lower=float(of["leak_rate_lower_body"]), leak_upper=float(of["leak_rate_upper_body"]),
-                damping=damping, stiffness=stiffness, hold_ticks=int(fb["hold_ticks"]))
+                damping=damping, stiffness=stiffness, hold_ticks=int(fb["hold_ticks"]),
+                contact_inset=(float(p["contact_points"]["inset_along"]), float(p["contact_points"]["inset_across"])))
         except KeyError as exc:
             raise ControllerConfigError(f"wbc_controller params: missing key {exc}") from None
         cfg._validate()

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from thor_wbc.controller.config import ControllerConfig
+from thor_wbc.controller.config import ControllerConfig, ControllerConfigError
 from thor_wbc.controller.laws import OrientationPID, PositionPID
 from thor_wbc.controller.outputs import (MODE_DAMPING, MODE_IMPEDANCE, STATUS_FAILED, STATUS_INACCURATE,
                                          STATUS_INFEASIBLE, STATUS_OK, ControllerDiagnostics, JointCommand)
@@ -35,7 +35,7 @@ from thor_wbc.drives.filters import LeakyIntegrator, NotchFilter
 from thor_wbc.dynamics.dcm import DCMFrequencyError, DCMInputError, DCMTracker, DCMTrackerGains
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.params import load_params
-from thor_wbc.robot import JOINT_NAMES, SEA_JOINTS
+from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES, MODEL_PATH, SEA_JOINTS, SOLE_SITES
 from thor_wbc.trajectories import quat_to_matrix
 from thor_wbc.wbc import WbcConfig, WbcInputError, WbcStatus, WholeBodyQP
 from thor_wbc.wbc.defaults import JOINT_GROUPS, default_tasks, joint_indices
@@ -49,11 +49,39 @@ class ControllerError(RuntimeError):
     """The controller was used out of order (e.g. ticked before any reference was set)."""
 
 
+VIRTUAL_SUFFIX = "_virtual"
+"""Name suffix of the virtual contact points (sole corners moved inwards)."""
+
+
+def controller_dynamics(inset_x: float, inset_y: float, path: str | Path = MODEL_PATH) -> RobotDynamics:
+    """The controller's robot model with virtual contact points ``<corner>_virtual``.
+
+    Each of the 8 sole corners gets a frame moved towards its sole centre by ``inset_x`` along
+    the foot and ``inset_y`` across it [m]: the QP's friction pyramids sit there, so the
+    admissible CoP keeps a margin from the real foot edges (the paper's "virtual toe and heel
+    contacts", Sec. 6.1) and the foot does not tip about an edge under model/estimation error.
+    """
+    if not (0.0 <= inset_x < 0.1 and 0.0 <= inset_y < 0.05):
+        raise ControllerConfigError(f"contact inset must be in [0, 0.1) x [0, 0.05) m, got {inset_x}, {inset_y}")
+    model = pin.buildModelFromMJCF(str(path))
+    for side in SIDES:
+        centre = model.frames[model.getFrameId(SOLE_SITES[side])].placement.translation
+        for name in CONTACT_SITES[side]:
+            corner = model.frames[model.getFrameId(name)]
+            p = np.array(corner.placement.translation)
+            p[0] -= inset_x * np.sign(p[0] - centre[0])
+            p[1] -= inset_y * np.sign(p[1] - centre[1])
+            model.addFrame(pin.Frame(name + VIRTUAL_SUFFIX, corner.parentJoint, corner.parentFrame,
+                                     pin.SE3(corner.placement.rotation, p), pin.FrameType.OP_FRAME))
+    return RobotDynamics(model)
+
+
 class WholeBodyController:
     """Stand/balance controller around the whole-body QP (ROS-free core of the controller node).
 
     Args:
-        dynamics: the controller's own robot model (updated by the QP at every tick).
+        dynamics: the controller's own robot model (updated by the QP at every tick); when it has
+            virtual contact frames (:func:`controller_dynamics`) the QP contacts are placed there.
         config: :class:`ControllerConfig`.
         qp_params: the ``wbc_controller`` parameters (QP weights and solver settings).
         backend: QP backend override ("osqp" / "daqp").
@@ -71,6 +99,8 @@ class WholeBodyController:
                                             pelvis=config.pelvis_frame),
                               backend=backend)
         w = qp_params["qp"]["weights"]
+        self._virtual = {c: (c + VIRTUAL_SUFFIX if dyn.model.existFrame(c + VIRTUAL_SUFFIX) else c)
+                         for side in SIDES for c in CONTACT_SITES[side]}
         self._swing_weights = np.r_[w["swing_foot_linear"], w["swing_foot_angular"]].astype(float)
         self._swing_task = {side: self.qp.task(f"swing[{frames[side]}]") for side in SIDES}
         for task in self._swing_task.values():
@@ -114,7 +144,10 @@ class WholeBodyController:
                     backend: str | None = None) -> "WholeBodyController":
         """Controller with the parameters of ``params/wbc_controller.yaml`` (or ``path``)."""
         params = load_params("wbc_controller", path)
-        return cls(dynamics or RobotDynamics.from_mjcf(), ControllerConfig.from_params(params), params, backend)
+        config = ControllerConfig.from_params(params)
+        if dynamics is None:
+            dynamics = controller_dynamics(config.contact_inset[0], config.contact_inset[1])
+        return cls(dynamics, config, params, backend)
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -125,7 +158,7 @@ class WholeBodyController:
         """New task references (only on change): contacts, swing task and integrators follow."""
         old = self._refs
         if old is None or old.contacts != refs.contacts:
-            self.qp.set_contacts(refs.contacts)
+            self.qp.set_contacts([self._virtual[c] for c in refs.contacts])
         if old is None or old.swing_side != refs.swing_side:
             for side, task in self._swing_task.items():
                 task.weights = self._swing_weights if side == refs.swing_side else 0.0
@@ -253,8 +286,8 @@ class WholeBodyController:
         diag.action, diag.qp_ok = "qp", True
         np.copyto(diag.qdd_admissible, res.qdd)
         np.copyto(diag.tau_admissible, res.tau)
-        if diag.contact_names != res.contact_frames:
-            diag.contact_names = res.contact_frames
+        if diag.contact_names != self._refs.contacts:
+            diag.contact_names = self._refs.contacts
             diag.contact_forces = np.zeros((len(res.contact_frames), 3))
         np.copyto(diag.contact_forces, res.forces)
         fz = res.forces[:, 2]

@@ -11,38 +11,17 @@ arrival order of the two topics. The torques come from
 from __future__ import annotations
 
 import array
-from typing import Any
 
 import numpy as np
 
 from thor_wbc.control.gravity_comp import GravityCompensator, GravityCompError
-from thor_wbc.params import load_params
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.interfaces import GRAVITY_COMP
 from thor_wbc.ros.node_main import run_node
+from thor_wbc.ros.params import declare_node_params
 
 from rclpy.node import Node  # noqa: E402
 from thor_wbc.ros.qos import qos  # noqa: E402
-
-
-def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in extra.items():
-        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
-    return out
-
-
-def _node_parameters(node: Node, defaults: dict[str, Any]) -> dict[str, Any]:
-    nested: dict[str, Any] = {}
-    for name, param in node.get_parameters_by_prefix("").items():
-        if name == "use_sim_time":
-            continue
-        *path, leaf = name.split(".")
-        d = nested
-        for key in path:
-            d = d.setdefault(key, {})
-        d[leaf] = param.value
-    return _merge(defaults, nested)
 
 
 def _stamp_ns(stamp) -> int:
@@ -53,11 +32,11 @@ class GravityCompNode(Node):
     """Answers each (JointState, Imu) sample pair with a gravity-compensation command."""
 
     def __init__(self) -> None:
-        super().__init__("gravity_comp", automatically_declare_parameters_from_overrides=True)
+        super().__init__("gravity_comp")
         from sensor_msgs.msg import Imu, JointState
         from thor_msgs.msg import JointCommand
 
-        params = _node_parameters(self, load_params("gravity_comp"))
+        params = declare_node_params(self)
         self.ctrl = GravityCompensator.from_params(params)
         topics = {t.name: t for t in (*GRAVITY_COMP.publishes, *GRAVITY_COMP.subscribes)}
         self._pub = self.create_publisher(JointCommand, "/joint_command", qos(topics["/joint_command"].qos))

@@ -9,7 +9,6 @@ and is started as ``python -m <module> --ros-args ...`` by ``scripts/run_stack.p
 """
 from __future__ import annotations
 
-import signal
 import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -23,16 +22,16 @@ if TYPE_CHECKING:
 def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> None:
     """Create the node from ``factory`` and spin it until shutdown.
 
-    SIGTERM is handled like Ctrl-C, so the runner's shutdown is orderly: the node is
-    destroyed and the process exits 0. Exceptions propagate (non-zero exit, traceback in
-    the node's log) so the runner reports the failure.
+    rclpy's own signal handlers turn SIGINT and SIGTERM into a shutdown of the context,
+    which wakes the executor even when no callback is due (a sim-time node whose clock
+    source died). The node is then destroyed and the process exits 0. Exceptions
+    propagate (non-zero exit, traceback in the node's log) so the runner reports them.
     """
     apply_local_ros_defaults()
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=sys.argv if args is None else args)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
     try:
         node = factory()

@@ -7,12 +7,14 @@ params file behaves like the documented configuration; values given with
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-from thor_wbc.params import load_params
+from thor_wbc.params import PARAMS_DIR, load_params
 
 
 def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -37,20 +39,24 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
     return tree
 
 
-def declare_node_params(node: Node, section: str | None = None, file: str | None = None,
+def declare_node_params(node: Node, section: str | None = None, files: Sequence[str | Path] | None = None,
                         descriptions: dict[str, str] | None = None) -> dict[str, Any]:
-    """Declare every parameter of ``params/<section>.yaml`` on ``node``; return the values nested.
+    """Declare every parameter of the node's params files on ``node``; return the values nested.
 
     Args:
         node: the node (its name is the default section).
         section: params section, defaults to the node's name.
-        file: params file, defaults to ``params/<section>.yaml``.
+        files: params files whose ``section`` is merged in order (later wins); defaults to
+            ``params/<section>.yaml``.
         descriptions: dotted name → description; when given, every parameter must have one
             (an undocumented parameter raises ``KeyError``).
     """
     section = section or node.get_name()
-    defaults = _flatten(load_params(section, file))
-    source = file or f"params/{section}.yaml"
+    sources = [Path(f) for f in files] if files else [PARAMS_DIR / f"{section}.yaml"]
+    defaults: dict[str, Any] = {}
+    for file in sources:
+        defaults.update(_flatten(load_params(section, file)))
+    source = ", ".join(f"params/{f.name}" for f in sources)
     if descriptions is not None:
         undocumented = sorted(set(defaults) - set(descriptions))
         if undocumented:

@@ -1,0 +1,135 @@
+"""Push recovery: the largest impulse the standing robot survives, per direction and support.
+
+Each trial is a fresh in-process closed loop (:class:`thor_wbc.controller.closed_loop.ClosedLoop`:
+SimCore → StateEstimator → StandBehavior → WholeBodyController at 500 Hz): settle (and, in
+single support, shift the weight and lift the other foot), push the pelvis horizontally with
+a constant force for ``--push-duration`` at the side facing the push (0.1 m from the pelvis
+origin), then watch ``--observe`` seconds. A trial is survived when no fall is detected
+(pelvis below 0.75 m or tilted more than 1 rad) and the behaviour is still ok.
+
+Search per direction (survival is assumed monotonic in the impulse): ``coarse`` steps the
+impulse up by ``--step`` until the first fall; ``fine`` then bisects between the last survived
+and the first failed impulse down to ``--resolution``. Goals (paper Sec. 6.1 reports 25 N s on
+one foot): ≥ 50 N s in double support and ≥ 30 N s in single support in every direction.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+
+from thor_wbc.bench import BenchResult
+from thor_wbc.controller.closed_loop import ClosedLoop
+
+DESCRIPTION = "push recovery: largest survived pelvis impulse per direction, double/single support"
+
+DIRECTIONS = {"+x": (1, 0), "-x": (-1, 0), "+y": (0, 1), "-y": (0, -1),
+              "+x+y": (1, 1), "+x-y": (1, -1), "-x+y": (-1, 1), "-x-y": (-1, -1)}
+GOALS = {"double": 50.0, "single": 30.0}
+PUSH_OFFSET = 0.1
+"""Distance of the push point from the pelvis origin, on the side the push comes from [m]."""
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--support", choices=("double", "single", "both"), default="both")
+    parser.add_argument("--stance", choices=("left", "right"), default="left", help="single-support foot")
+    parser.add_argument("--directions", default=",".join(DIRECTIONS),
+                        help=f"comma-separated subset of {list(DIRECTIONS)}")
+    parser.add_argument("--drive-mode", choices=("ideal", "sea"), default="ideal")
+    parser.add_argument("--search", choices=("coarse", "fine"), default="fine")
+    parser.add_argument("--step", type=float, default=10.0, help="coarse impulse step [N s]")
+    parser.add_argument("--resolution", type=float, default=2.5, help="fine bisection resolution [N s]")
+    parser.add_argument("--max-impulse", type=float, default=120.0, help="largest impulse tried [N s]")
+    parser.add_argument("--push-duration", type=float, default=0.1, help="push duration [s]")
+    parser.add_argument("--settle", type=float, default=0.5, help="double-support settling before the push [s]")
+    parser.add_argument("--observe", type=float, default=2.5, help="time watched after the push [s]")
+
+
+def trial(args, support: str, direction: np.ndarray, impulse: float) -> tuple[bool, dict]:
+    """One push; returns (survived, figures)."""
+    loop = ClosedLoop(args.drive_mode)
+    try:
+        if support == "single":
+            if not loop.reach_single_support(args.stance, settle=args.settle):
+                raise RuntimeError(f"could not reach single support: {loop.behavior.status}")
+            loop.run(0.3)
+        else:
+            loop.run(args.settle)
+        force = np.r_[direction * impulse / args.push_duration, 0.0]
+        loop.push(force, args.push_duration, point=np.r_[-PUSH_OFFSET * direction, 0.0])
+        st = loop.run(args.push_duration + args.observe)
+        ok = not st.fell and loop.behavior.status.ok
+        return ok, {"fell": st.fell, "fall_time": st.fall_time, "dcm_err_max": st.dcm_err_max,
+                    "fallback_ticks": st.fallback_ticks, "wall_time": st.wall_time, "state": loop.behavior.state}
+    finally:
+        loop.close()
+
+
+def search(args, support: str, name: str, log) -> tuple[float, float, int]:
+    """Largest survived and smallest failed impulse [N s] (inf: none failed) and the trial count."""
+    d = np.asarray(DIRECTIONS[name], dtype=float)
+    d /= np.linalg.norm(d)
+    trials = 0
+
+    def attempt(impulse: float) -> bool:
+        nonlocal trials
+        trials += 1
+        ok, fig = trial(args, support, d, impulse)
+        log(f"  {support:6s} {name:5s} {impulse:6.1f} N s: {'survived' if ok else 'FELL    '} "
+            f"(max DCM error {fig['dcm_err_max']:.3f} m, {fig['wall_time']:.1f} s wall)")
+        return ok
+
+    survived, failed = 0.0, math.inf
+    impulse = args.step
+    while impulse <= args.max_impulse + 1e-9:
+        if attempt(impulse):
+            survived = impulse
+            impulse += args.step
+        else:
+            failed = impulse
+            break
+    if args.search == "fine" and math.isfinite(failed):
+        while failed - survived > args.resolution + 1e-9:
+            mid = 0.5 * (survived + failed)
+            if attempt(mid):
+                survived = mid
+            else:
+                failed = mid
+    return survived, failed, trials
+
+
+def run(args) -> BenchResult:
+    names = [n.strip() for n in args.directions.split(",") if n.strip()]
+    unknown = [n for n in names if n not in DIRECTIONS]
+    if unknown:
+        raise SystemExit(f"unknown direction(s) {unknown}; choose from {list(DIRECTIONS)}")
+    supports = ("double", "single") if args.support == "both" else (args.support,)
+    for name in ("push_duration", "step", "resolution", "max_impulse", "observe"):
+        if not getattr(args, name) > 0:
+            raise SystemExit(f"--{name.replace('_', '-')} must be > 0")
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr, flush=True)
+
+    rows, figures, goals = [], {"drive_mode": args.drive_mode, "search": args.search}, {}
+    start = time.perf_counter()
+    for support in supports:
+        best: dict[str, float] = {}
+        for name in names:
+            log(f"[{time.perf_counter() - start:6.0f} s] {support} support, push {name}")
+            survived, failed, n = search(args, support, name, log)
+            best[name] = survived
+            rows.append([support, name, survived, failed, n])
+        figures[support] = best
+        worst = min(best.values())
+        goal = GOALS[support]
+        goals[f"{support} support >= {goal:g} N s in every direction"] = (
+            worst >= goal, f"worst {min(best, key=best.get)}: {worst:.1f} N s")
+    figures["wall_time_s"] = time.perf_counter() - start
+    return BenchResult(
+        title=f"Push recovery ({args.drive_mode} drives, {args.search} search, {args.push_duration:g} s pushes "
+              f"at the pelvis, single support on the {args.stance} foot)",
+        columns=["support", "direction", "largest survived [N s]", "first fall [N s]", "trials"],
+        rows=rows, figures=figures, goals=goals)
