@@ -26,12 +26,26 @@ SCENARIOS = {
 }
 
 
+def render(out: Path) -> None:
+    from thor_wbc.viz.video import VideoError, render_video
+
+    print("[demo] rendering the video off-screen ...", flush=True)
+    try:
+        path = render_video(out / "bag", out / "run.mp4",
+                            progress=lambda k, n: print(f"[demo]   frame {k}/{n}", flush=True) if k % 150 == 0 else None)
+    except VideoError as exc:
+        print(f"[demo] no video: {exc}", flush=True)
+        return
+    print(f"[demo] video: {path}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="hang")
     parser.add_argument("--sim-seconds", type=float, default=10.0)
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
     parser.add_argument("--domain-id", type=int, default=None)
+    parser.add_argument("--no-video", action="store_true", help="skip the off-screen MP4")
     args = parser.parse_args(argv)
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
@@ -91,6 +105,9 @@ def main(argv: list[str] | None = None) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        runner.stop()
+        if not args.no_video:
+            render(out)
     except RunnerError as exc:
         print(f"[demo] error: {exc}", file=sys.stderr)
         code = 1

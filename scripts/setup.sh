@@ -26,6 +26,18 @@ command -v g++ >/dev/null 2>&1 || die "g++ is required to build msgs/ (apt-get i
 command -v cmake >/dev/null 2>&1 || die "cmake is required to build msgs/ (apt-get install cmake)."
 "$PY" -c 'import venv, ensurepip' 2>/dev/null || die "the Python venv module is missing (apt-get install python3.11-venv)."
 
+# --- off-screen rendering (MP4 of runs): EGL + Mesa from Debian, installed when missing ------------
+if ! ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    log "installing Debian's EGL/Mesa libraries for off-screen rendering (libegl1 libgl1-mesa-dri)"
+    (apt-get install -y -qq libegl1 libgl1-mesa-dri >/dev/null 2>&1 \
+      || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq libegl1 libgl1-mesa-dri >/dev/null 2>&1; }) \
+      || log "warning: could not install libegl1/libgl1-mesa-dri: runs will have no video"
+  else
+    log "warning: libegl1/libgl1-mesa-dri missing and not root: runs will have no video (apt-get install them)"
+  fi
+fi
+
 # --- fast path: nothing changed -----------------------------------------------------------------
 inputs_hash() {
   (cd "$ROOT" && cat requirements.lock pyproject.toml scripts/setup.sh msgs/package.xml msgs/CMakeLists.txt \

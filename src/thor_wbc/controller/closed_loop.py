@@ -85,7 +85,7 @@ class ClosedLoop:
         self.sim = SimCore(p, default_drive_params() if drive_mode == "sea" else None)
         self.estimator = StateEstimator(EstimatorConfig.from_params(load_params("state_estimator")),
                                         RobotDynamics.from_mjcf())
-        self.controller = WholeBodyController.from_params(RobotDynamics.from_mjcf(), controller_path)
+        self.controller = WholeBodyController.from_params(path=controller_path)
         nominal = self.controller.dyn.q_nominal[7:]
         posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
         self.behavior = StandBehavior(BehaviorConfig.from_params(behavior_params), posture)
