@@ -49,8 +49,9 @@ wbc_controller:
     # ---- whole-body controller core (thor_wbc.controller, docs/controller.md) ----
     dt: 0.002                           # control period [s] (sim_bridge control_rate_hz 500)
     contact_points:                     # QP contacts = sole corners moved inwards ("virtual toe and heel
-      inset_along: 0.02                 # contacts", Sec. 6.1): CoP margin to the toe/heel edges [m]
-      inset_across: 0.01                # margin to the inner/outer edges [m]
+      inset_along: 0.0                  # contacts", Sec. 6.1): CoP margin to the toe/heel edges [m]
+      inset_across: 0.0                 # margin to the inner/outer edges [m] (0: the real corners; 0.02 m
+                                        # along cost ~3 N s of push recovery on one foot)
     dcm_tracker:                        # Eq. (19)-(20), gains of Sec. 6
       k_xi: [2.5, 2.5, 7.5]             # proportional k_xi [1/s] (horizontal, vertical)
       k_Xi: [0.75, 0.75, 0.75]          # integral k_Xi [1/s^2]

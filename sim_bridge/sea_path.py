@@ -24,7 +24,8 @@ from numpy.typing import NDArray
 from sim_bridge.actuation import MODE_DAMPING, MODE_DISABLED, MODE_IMPEDANCE, MODE_NAMES, JointCommandData
 from sim_bridge.errors import SimConfigError
 from thor_wbc.canbus.drive_endpoint import DriveEndpoint, FaultInjection
-from thor_wbc.canbus.host import CanHost, open_virtual_buses
+from thor_wbc.canbus.host import CanHost
+from thor_wbc.canbus.sim_bus import open_sim_buses
 from thor_wbc.canbus.layout import DriveLayout
 from thor_wbc.canbus.protocol import Scaling
 from thor_wbc.canbus.timing import worst_case_bits
@@ -120,10 +121,12 @@ class CanSeaDrives:
     """The full drive path inside the simulator process (Sec. 5.1.1).
 
     ``JointCommand`` → :class:`~thor_wbc.canbus.host.CanHost` (setpoint frames once per
-    control period, COMMAND frames on mode changes, heartbeats) → python-can virtual buses →
+    control period, COMMAND frames on mode changes, heartbeats) → in-process CAN buses →
     :class:`~thor_wbc.canbus.drive_endpoint.DriveEndpoint` → :class:`DriveBank` at the physics
     rate → joint torques; the drives' FEEDBACK_TORQUE frames, read by the host after each
-    control period, are the measured joint torques (NaN until the first one arrives).
+    control period, are the measured joint torques (NaN until the first one arrives). The buses
+    are in-process :class:`~thor_wbc.canbus.sim_bus.SimBus` channels (python-can interface,
+    no per-frame copy); the drives read them when a host frame can be waiting.
 
     Supervision on the host side: a drive whose state feedback is older than
     ``feedback_timeout`` or a FAULT frame from any drive latches every drive into safe damping
@@ -158,8 +161,8 @@ class CanSeaDrives:
     def _open(self) -> None:
         self.close()
         prefix = f"thor_sim_{self._instance}_{next(_INSTANCES)}_"
-        raw_host = open_virtual_buses(self.layout.n_buses, prefix)
-        raw_drive = open_virtual_buses(self.layout.n_buses, prefix)
+        raw_host = open_sim_buses(self.layout.n_buses, prefix)
+        raw_drive = open_sim_buses(self.layout.n_buses, prefix)
         self.bits[:] = 0
         self._finalizer = weakref.finalize(self, _shutdown, raw_host + raw_drive)
         host_buses = [_CountingBus(b, self.bits, k) for k, b in enumerate(raw_host)]
@@ -171,6 +174,7 @@ class CanSeaDrives:
         self.host = CanHost(host_buses, self.layout, self.scaling, clock=lambda: self._now)
         self.endpoint = DriveEndpoint(drive_buses, self.layout, self.bank, self.can_params, self.faults)
         self._step = 0
+        self._commanded = False
         self._cmd = JointCommandData.zeros(self.n)
         self._drive_mode = -1
         self._latched = ""
@@ -194,6 +198,7 @@ class CanSeaDrives:
         if mode != self._drive_mode:
             self.host.send_command(int(mode))
             self._drive_mode = mode
+            self._commanded = True
 
     def set_command(self, command: JointCommandData) -> None:
         if self._latched:
@@ -210,12 +215,17 @@ class CanSeaDrives:
     # ------------------------------------------------------------------ stepping
     def torque(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
         self._now = self._step * self.dt
-        if self._step % self.substeps == 0:
+        period_start = self._step % self.substeps == 0
+        if period_start:
             c = self._cmd
             self.host.send_setpoints(c.effort, c.velocity, c.position if np.any(c.stiffness) else None)
-        if self._step % self.heartbeat_steps == 0:
+        heartbeat = self._step % self.heartbeat_steps == 0
+        if heartbeat:
             self.host.send_heartbeat()
-        tau = self.endpoint.step(q, qd, self._now, self.dt)
+        # host frames are only sent here and between control periods (commands): the drives
+        # read the bus at the start of each period, and run their force loops every step
+        tau = self.endpoint.step(q, qd, self._now, self.dt, poll=period_start or heartbeat or self._commanded)
+        self._commanded = False
         self._step += 1
         return tau
 

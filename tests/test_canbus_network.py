@@ -9,6 +9,7 @@ from thor_wbc.canbus import protocol as p
 from thor_wbc.canbus.drive_endpoint import DriveEndpoint, FaultInjection
 from thor_wbc.canbus.host import CanHost, open_virtual_buses
 from thor_wbc.canbus.layout import DriveLayout
+from thor_wbc.canbus.sim_bus import SimBus, open_sim_buses
 from thor_wbc.drives.bank import DriveBank, DriveMode
 from thor_wbc.params import PARAMS_DIR, load_params
 from thor_wbc.robot import JOINT_NAMES
@@ -22,12 +23,12 @@ DT = 2e-3          # 500 Hz control period = 4 drive periods
 class Rig:
     """Host and endpoint on their own virtual buses, sharing a simulated clock."""
 
-    def __init__(self, model="ideal", faults=None):
+    def __init__(self, model="ideal", faults=None, open_buses=open_virtual_buses):
         self.t = 0.0
         layout = DriveLayout(CAN["drives"], JOINT_NAMES)
         name = f"t{uuid.uuid4().hex[:8]}_"
-        self.host_buses = open_virtual_buses(layout.n_buses, name)
-        self.drive_buses = open_virtual_buses(layout.n_buses, name)
+        self.host_buses = open_buses(layout.n_buses, name)
+        self.drive_buses = open_buses(layout.n_buses, name)
         self.host = CanHost(self.host_buses, layout, p.Scaling.from_params(CAN["scaling"]),
                             clock=lambda: self.t)
         self.bank = DriveBank(dict(PAR["drives"], model=model), JOINT_NAMES)
@@ -35,12 +36,15 @@ class Rig:
         self.q = np.linspace(-1.0, 1.0, N)
         self.qd = np.linspace(0.5, -0.5, N)
 
-    def tick(self, tau, qd_cmd, heartbeat=True, setpoints=True):
+    def tick(self, tau, qd_cmd, heartbeat=True, setpoints=True, substeps=1):
+        """One control period of ``DT``, the drives stepped ``substeps`` times in it (reading
+        the bus only at the first, as the simulator does)."""
         if heartbeat:
             self.host.send_heartbeat()
         if setpoints:
             self.host.send_setpoints(tau, qd_cmd)
-        out = self.ep.step(self.q, self.qd, self.t, DT)
+        for k in range(substeps):
+            out = self.ep.step(self.q, self.qd, self.t + k * DT / substeps, DT / substeps, poll=k == 0)
         self.host.poll()
         self.t += DT
         return out
@@ -170,3 +174,131 @@ def test_sea_drives_over_the_bus():
         np.testing.assert_allclose(rig.host.tau[:12], 40.0, atol=3.0)
     finally:
         rig.close()
+
+
+def _scenario(open_buses, substeps):
+    """SEA drives over the bus with frame loss, a silent drive, then a host that stops."""
+    rig = Rig(model="sea", faults=FaultInjection(loss_rate=0.05, silent_nodes={9}, seed=7), open_buses=open_buses)
+    try:
+        rig.q[:] = 0.0
+        rig.qd[:] = 0.0
+        rig.bank.reset(rig.q)
+        _enable(rig)
+        tau = np.zeros(N)
+        tau[:12] = 30.0
+        trace = []
+        for k in range(40):
+            out = rig.tick(tau, np.zeros(N), setpoints=k < 25, substeps=substeps)
+            trace.append(np.concatenate([out, rig.host.q, rig.host.qd, rig.host.tau, rig.bank.mode]))
+        counters = (rig.ep.rx_frames, rig.ep.rx_lost, rig.ep.tx_frames, rig.ep.tx_lost,
+                    [(f[1], f[2]) for f in rig.host.faults], sorted(rig.host.feedback_time.items()))
+        return np.array(trace), counters
+    finally:
+        rig.close()
+
+
+def test_sim_bus_gives_the_same_exchange_as_python_can_virtual():
+    """The copy-free in-process bus changes nothing: same frames, losses, faults, torques."""
+    ref, ref_counters = _scenario(open_virtual_buses, 1)
+    fast, fast_counters = _scenario(open_sim_buses, 1)
+    np.testing.assert_array_equal(np.nan_to_num(fast, nan=1e300), np.nan_to_num(ref, nan=1e300))
+    assert fast_counters == ref_counters
+    assert ref_counters[1] > 0 and ref_counters[3] > 0                     # losses happened
+    assert p.FaultCode.HOST_TIMEOUT in {code for _, code in ref_counters[4]}   # host stopped
+
+
+def test_polling_only_at_period_starts_keeps_supervision_timing():
+    """Reading the bus once per control period (poll=False on the other drive steps) keeps
+    timeouts, heartbeats and faults on the same drive steps as polling every step."""
+    def run(poll_every_step):
+        rig = Rig(model="sea", open_buses=open_sim_buses)
+        try:
+            rig.q[:] = 0.0
+            rig.qd[:] = 0.0
+            _enable(rig)
+            times = []
+            for k in range(60):
+                if k < 10:
+                    rig.host.send_heartbeat()
+                    rig.host.send_setpoints(np.zeros(N), np.zeros(N))
+                for s in range(4):
+                    now = rig.t + s * DT / 4
+                    rig.ep.step(rig.q, rig.qd, now, DT / 4, poll=poll_every_step or s == 0)
+                    if (rig.bank.mode == DriveMode.FAULT).any() and not times:
+                        times.append(now)
+                rig.host.poll()
+                rig.t += DT
+            return times, [(f[1], f[2]) for f in rig.host.faults], rig.ep.tx_frames
+        finally:
+            rig.close()
+    every, once = run(True), run(False)
+    assert every == once
+    assert every[0] and every[0][0] == pytest.approx(10 * DT + CAN["command_timeout_s"], abs=DT / 4 + 1e-12)
+
+
+def test_batched_frames_equal_the_per_frame_encoders():
+    rig = Rig(open_buses=open_sim_buses)
+    listen = open_sim_buses(rig.host.layout.n_buses, rig.host_buses[0].channel_id[:-1])
+    try:
+        rng = np.random.default_rng(3)
+        tau, qd, q = rng.uniform(-50, 50, N), rng.uniform(-5, 5, N), rng.uniform(-2, 2, N)
+        rig.host.send_setpoints(tau, qd, q)
+        S = rig.host.scaling
+        for d in rig.host.layout.drives:
+            j = list(d.joints)
+            got = [listen[d.bus].recv(0.0) for _ in range(2)]
+            want = [p.encode_setpoint(d.node, tau[j], qd[j], S), p.encode_position_setpoint(d.node, q[j], S)]
+            assert [(m.arbitration_id, bytes(m.data)) for m in got] == [(m.arbitration_id, bytes(m.data)) for m in want]
+        with pytest.raises(p.CanEncodeError, match="outside"):
+            rig.host.send_setpoints(np.full(N, 400.0), qd)
+        _enable(rig)                        # drive replies: compare with the single-frame encoders
+        for b in listen:
+            while b.recv(0.0) is not None:
+                pass
+        rig.tick(tau, qd)
+        modes = tuple(int(m) for m in rig.bank.mode)
+        frames = {}
+        for b in listen:
+            while (m := b.recv(0.0)) is not None:
+                frames[m.arbitration_id] = bytes(m.data)
+        torque_frames = 0
+        for d in rig.host.layout.drives:
+            j = list(d.joints)
+            st = p.encode_feedback_state(d.node, rig.q[j], rig.qd[j], S)
+            assert frames[st.arbitration_id] == bytes(st.data)
+            tq = p.encode_feedback_torque(d.node, rig.bank.tau_measured[j], [modes[k] for k in j], S)
+            if tq.arbitration_id in frames:
+                torque_frames += 1
+                assert frames[tq.arbitration_id] == bytes(tq.data)
+        assert torque_frames >= len(rig.host.layout.drives) // CAN["torque_feedback_divider"]
+    finally:
+        rig.close()
+        for b in listen:
+            b.shutdown()
+
+
+def test_quantise_array_rounds_like_the_frame_encoders():
+    x = np.array([0.005, 0.015, -0.025, 1.234567, -3.0])
+    assert p.quantise_array(x, 0.01, 16, "torque") == [round(v / 0.01) for v in x]
+    with pytest.raises(p.CanEncodeError, match="non-finite"):
+        p.quantise_array(np.array([0.0, np.inf]), 0.01, 16, "torque")
+    with pytest.raises(p.CanEncodeError, match="outside"):
+        p.quantise_array(np.array([327.68]), 0.01, 16, "torque")
+
+
+def test_sim_bus_delivers_to_every_other_connection_in_order():
+    a, b, c = SimBus("sb_test"), SimBus("sb_test"), SimBus("sb_test", receive_own_messages=True)
+    try:
+        msgs = [can.Message(arbitration_id=i, is_extended_id=False, data=bytes([i])) for i in range(3)]
+        for m in msgs:
+            a.send(m)
+        c.send(msgs[0])
+        assert a.recv(0.0) is msgs[0] and a.recv(0.0) is None        # only c's frame
+        assert [b.recv(0.0) for _ in range(4)] == msgs + [msgs[0]]
+        assert [c.recv(0.0) for _ in range(4)] == msgs + [msgs[0]]    # own frame back
+        assert b.recv(timeout=0.01) is None                           # waits, then gives up
+    finally:
+        for bus in (a, b, c):
+            bus.shutdown()
+    with pytest.raises(can.CanOperationError):
+        a.send(msgs[0])

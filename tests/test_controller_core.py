@@ -172,3 +172,22 @@ def test_config_errors_name_the_key():
     del p["command"]["damping"]["knee"]
     with pytest.raises(ControllerConfigError, match="knee"):
         ControllerConfig.from_params(p)
+
+
+def test_virtual_contacts_are_moved_inside_the_sole(dyn):
+    from thor_wbc.controller.controller import VIRTUAL_SUFFIX, controller_dynamics
+    virt = controller_dynamics(0.02, 0.01)
+    virt.update(virt.q_nominal, np.zeros(virt.nv))
+    dyn.update(dyn.q_nominal, np.zeros(dyn.nv))
+    for side in ("left", "right"):
+        centre = dyn.position(f"{side[0]}_sole_center")
+        for c in CONTACT_SITES[side]:
+            real, inner = dyn.position(c), virt.position(c + VIRTUAL_SUFFIX)
+            np.testing.assert_allclose(np.abs(real - inner)[:2], [0.02, 0.01], atol=1e-9)
+            assert np.all(np.abs(inner - centre)[:2] < np.abs(real - centre)[:2])
+    ctrl = WholeBodyController(virt, ControllerConfig.from_params(), load_params("wbc_controller"))
+    est = standing_estimate(virt)
+    ctrl.set_references(references(virt, est))
+    assert ctrl.qp.contacts[0].frame == CONTACT_NAMES[0] + VIRTUAL_SUFFIX
+    _, diag = ctrl.tick(est)
+    assert diag.qp_ok and diag.contact_names == CONTACT_NAMES                 # reported by the real names

@@ -44,6 +44,43 @@ def test_mechanism_jacobian_matches_finite_differences(bank):
         np.testing.assert_allclose((ell_p - ell_m) / (2 * h), jac[:, :, j], atol=1e-8)
 
 
+def test_mechanism_lengths_match_direct_rotation(bank):
+    """The folded (bilinear-form) kinematics equal ℓ = ‖Rot(e0,q0) Rot(e1,q1) p − a‖ − ℓ(0)
+    computed with scipy rotations, and J_ℓ = u · (ω × R p)."""
+    from scipy.spatial.transform import Rotation
+    mech = bank.parallel
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-0.6, 0.6, (4, 2))
+    ell, jac = mech.kinematics(q)
+    for m in range(4):
+        e0, e1 = mech.axes[m]
+        r0 = Rotation.from_rotvec(e0 * q[m, 0]).as_matrix()
+        rot = r0 @ Rotation.from_rotvec(e1 * q[m, 1]).as_matrix()
+        for i in range(2):
+            rp = rot @ mech.p[m, i]
+            d = rp - mech.a[m, i]
+            length = np.linalg.norm(d)
+            assert ell[m, i] == pytest.approx(length - np.linalg.norm(mech.p[m, i] - mech.a[m, i]), abs=1e-14)
+            u = d / length
+            np.testing.assert_allclose(jac[m, i], [u @ np.cross(e0, rp), u @ np.cross(r0 @ e1, rp)], atol=1e-14)
+
+
+def test_multi_period_step_equals_extrapolated_single_periods(bank):
+    """A step of k drive periods = k one-period steps along q + q̇ t, torques averaged."""
+    other = DriveBank(P, JOINT_NAMES)
+    rng = np.random.default_rng(6)
+    q, qd = rng.uniform(-0.3, 0.3, N), rng.uniform(-1, 1, N)
+    tau_cmd, qd_cmd = rng.uniform(-30, 30, N), rng.uniform(-1, 1, N)
+    bank.reset(q)
+    other.reset(q)
+    tau4 = bank.step(q, qd, tau_cmd, qd_cmd, q, 4 * DT).copy()
+    acc = np.zeros(N)
+    for k in range(4):
+        acc += other.step(q + qd * (k * DT), qd, tau_cmd, qd_cmd, q, DT)
+    np.testing.assert_allclose(tau4[:12], acc[:12] / 4, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(bank.plant.x, other.plant.x, rtol=1e-12, atol=1e-15)
+
+
 def test_inverse_statics_round_trip_and_power(bank):
     rng = np.random.default_rng(1)
     q = rng.uniform(-0.5, 0.5, (4, 2))

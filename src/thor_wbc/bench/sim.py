@@ -5,7 +5,9 @@ a fixed command (the gravity-compensation torques of the standing pose, hanging 
 feedback: the limbs slowly drift, which does not matter for throughput) for ``--sim-seconds``; every drive path is measured: ideal torques, SEA drive models fed
 directly, and the full path (CAN host → virtual bus → drive endpoint → SEA drives). The
 node is then run in ``mode: realtime`` as a separate process and its ``/clock`` is compared
-with the wall clock (RTF 1 = keeps up).
+with the wall clock (RTF 1 = keeps up). The core is also reported per CPU second of this
+process (``RTF (CPU time)``), which does not depend on what else runs on a shared machine;
+the goals are on the wall-clock RTF.
 """
 from __future__ import annotations
 
@@ -30,7 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--domain-id", type=int, default=188, help="ROS_DOMAIN_ID of the node run")
 
 
-def _core_rtf(drive_mode: str, transport: str, sim_seconds: float) -> float:
+def _core_rtf(drive_mode: str, transport: str, sim_seconds: float) -> tuple[float, float]:
+    """(wall-clock RTF, CPU-time RTF) of the core; the second is robust to a shared machine."""
     from sim_bridge.core import SimCore, default_drive_params, default_params
     from thor_wbc.control.gravity_comp import GravityCompensator
     from thor_wbc.params import load_params
@@ -44,12 +47,12 @@ def _core_rtf(drive_mode: str, transport: str, sim_seconds: float) -> float:
     cmd = core.decode(0, core.joint_names, c.effort, c.velocity, c.position, c.stiffness, c.damping, s.stamp_ns)
     periods = int(round(sim_seconds / core.period))
     core.step(cmd)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(periods):
         core.step()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     core.close()
-    return periods * core.period / wall
+    return periods * core.period / wall, periods * core.period / cpu
 
 
 def _node_rtf(seconds: float, domain_id: int, drive_mode: str) -> tuple[float, str]:
@@ -108,13 +111,14 @@ def run(args: argparse.Namespace) -> BenchResult:
     rows, figures = [], {}
     for drive_mode, transport, label in (("ideal", "can", "ideal"), ("sea", "direct", "sea_direct"),
                                          ("sea", "can", "sea_can")):
-        rtf = _core_rtf(drive_mode, transport, args.sim_seconds)
-        rows.append([f"core, {label}", args.sim_seconds, rtf, ""])
+        rtf, rtf_cpu = _core_rtf(drive_mode, transport, args.sim_seconds)
+        rows.append([f"core, {label}", args.sim_seconds, rtf, rtf_cpu, ""])
         figures[f"core_rtf_{label}"] = rtf
+        figures[f"core_rtf_cpu_{label}"] = rtf_cpu
     if args.node_seconds > 0:
         for drive_mode in ("ideal", "sea"):
             rtf, diag = _node_rtf(args.node_seconds, args.domain_id, drive_mode)
-            rows.append([f"node realtime, {drive_mode}", args.node_seconds, rtf, diag])
+            rows.append([f"node realtime, {drive_mode}", args.node_seconds, rtf, "", diag])
             figures[f"node_realtime_rtf_{drive_mode}"] = rtf
     goals = {
         "core RTF with SEA drives + CAN >= 2": (figures["core_rtf_sea_can"] >= GOAL_RTF_SEA,
@@ -123,4 +127,4 @@ def run(args: argparse.Namespace) -> BenchResult:
                                                    f"{figures['core_rtf_sea_direct']:.2f}"),
     }
     return BenchResult("sim_bridge real-time factor (sim s / wall s)",
-                       ["run", "seconds", "RTF", "node diagnostics"], rows, figures, goals)
+                       ["run", "seconds", "RTF", "RTF (CPU time)", "node diagnostics"], rows, figures, goals)

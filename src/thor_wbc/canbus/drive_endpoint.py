@@ -19,6 +19,7 @@ transmitter is silent; they still receive and run).
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -91,35 +92,43 @@ class DriveEndpoint:
         self._enabled_at = -np.inf
         self._tx_queue: list[tuple[float, int, can.Message]] = []
         self.rx_frames = self.rx_lost = self.tx_frames = self.tx_lost = self.decode_errors = 0
+        # supervision and heartbeats run only once a deadline can have passed
+        self._oldest_setpoint = -np.inf      # min over drives of last_setpoint
+        self._next_heartbeat = -np.inf       # min over drives of next_heartbeat
+        self._any_q_cmd = False
+        self._setpoint_ids = {p.arbitration_id(p.MessageKind.SETPOINT, d.node): self.state[d.node]
+                              for d in layout.drives}
+        self._host_hb_id = p.arbitration_id(p.MessageKind.HOST_HEARTBEAT, 0)
+        self._state_fmt = {1: "<2h", 2: "<4h"}
         bank.set_mode(slice(None), DriveMode.DISABLED)
 
     # ------------------------------------------------------------------ public
-    def step(self, q: NDArray, qd: NDArray, now: float, dt: float) -> NDArray:
+    def step(self, q: NDArray, qd: NDArray, now: float, dt: float, poll: bool = True) -> NDArray:
         """One simulator step: receive, supervise, run the drives, answer.
 
         Args:
             q, qd: joint positions (rad) and velocities (rad/s) (n,).
             now: simulation time (s). dt: step (s), a multiple of the drive period.
+            poll: read the buses first. A simulator that knows no host frame can be waiting
+                (all host frames are sent at the start of a control period) passes ``False``
+                on the other steps; supervision, heartbeats and delayed transmissions still
+                run at ``now``.
 
         Returns:
             Joint torques applied by the actuators (n,) (Nm).
         """
-        replies = self._receive(now)
-        self._supervise(now)
-        q_cmd = np.where(self._q_cmd_set, self.q_cmd, q)
+        replies = self._receive(now) if poll else ()
+        if (now - self._oldest_setpoint > self.command_timeout
+                or now - self.last_host_heartbeat > self.heartbeat_timeout):
+            self._supervise(now)
+        q_cmd = np.where(self._q_cmd_set, self.q_cmd, q) if self._any_q_cmd else q
         tau = self.bank.step(q, qd, self.tau_cmd, self.qd_cmd, q_cmd, dt)
-        for node in replies:
-            self._reply(self.state[node], q, qd, now)
-        for st in self.state.values():      # heartbeats staggered by node over the period
-            if now >= st.next_heartbeat:
-                if st.next_heartbeat == -np.inf:
-                    st.next_heartbeat = now + self.heartbeat_period * st.info.node / (p.MAX_NODE + 1)
-                    continue
-                st.next_heartbeat += self.heartbeat_period
-                self._send(st.info, p.encode_drive_heartbeat(st.info.node, self._modes(st.info),
-                                                             st.fault, st.hb_counter), now)
-                st.hb_counter = (st.hb_counter + 1) & 0xFF
-        self._flush(now)
+        if replies:
+            self._reply_all(replies, q, qd, now)
+        if now >= self._next_heartbeat:
+            self._heartbeats(now)
+        if self._tx_queue:
+            self._flush(now)
         return tau
 
     def modes(self, node: int) -> tuple[int, ...]:
@@ -129,17 +138,44 @@ class DriveEndpoint:
     # ------------------------------------------------------------------ receive
     def _receive(self, now: float) -> list[int]:
         replies: list[int] = []
+        setpoints, loss = self._setpoint_ids, self.faults.loss_rate
         for bus in self.buses:
             while (msg := bus.recv(timeout=0.0)) is not None:
-                if self.faults.loss_rate > 0.0 and self._rng.random() < self.faults.loss_rate:
+                if loss > 0.0 and self._rng.random() < loss:
                     self.rx_lost += 1
                     continue
                 self.rx_frames += 1
+                st = None if msg.is_extended_id else setpoints.get(msg.arbitration_id)
+                if st is not None and self._fast_setpoint(st, msg, now):
+                    replies.append(st.info.node)
+                    continue
+                if msg.arbitration_id == self._host_hb_id and not msg.is_extended_id:
+                    self.last_host_heartbeat = now
+                    continue
                 try:
                     self._handle(msg, now, replies)
                 except p.CanDecodeError:
                     self.decode_errors += 1
+        self._oldest_setpoint = min(st.last_setpoint for st in self.state.values())
         return replies
+
+    def _fast_setpoint(self, st: _DriveState, msg: can.Message, now: float) -> bool:
+        """A well-formed SETPOINT, applied directly; ``False`` leaves anything else to
+        :meth:`_handle` (which reports malformed frames exactly as the decoder does)."""
+        j = st.info.joints
+        n = len(j)
+        if msg.dlc != 4 * n:
+            return False
+        vals = struct.unpack_from(self._state_fmt[n], msg.data)
+        if p.INT16_INVALID in vals:
+            return False
+        lt, lv = self.scaling.torque, self.scaling.velocity
+        for k in range(n):
+            self.tau_cmd[j[k]] = vals[2 * k] * lt
+            self.qd_cmd[j[k]] = vals[2 * k + 1] * lv
+        st.last_setpoint = now
+        st.setpoints += 1
+        return True
 
     def _handle(self, msg: can.Message, now: float, replies: list[int]) -> None:
         kind, node = p.parse_id(msg.arbitration_id)
@@ -180,19 +216,36 @@ class DriveEndpoint:
                     raise p.CanDecodeError(f"SETPOINT_POSITION for {st.info.name}: wrong axis count")
                 self.q_cmd[j] = q
                 self._q_cmd_set[j] = True
+                self._any_q_cmd = True
         except p.CanDecodeError:
             self._trip(st, p.FaultCode.INVALID_SETPOINT, now)
             raise
 
     # ------------------------------------------------------------------ supervise
     def _supervise(self, now: float) -> None:
+        """Trip enabled drives whose setpoints or host heartbeats timed out (called only
+        once a timeout can have passed, see :meth:`step`)."""
+        mode = self.bank.mode.tolist()
         for st in self.state.values():
-            if not np.any(self.bank.mode[list(st.info.joints)] == DriveMode.ENABLED):
+            if not any(mode[k] == DriveMode.ENABLED for k in st.info.joints):
                 continue
             if now - st.last_setpoint > self.command_timeout:
                 self._trip(st, p.FaultCode.HOST_TIMEOUT, now)
             elif now - self.last_host_heartbeat > self.heartbeat_timeout:
                 self._trip(st, p.FaultCode.HEARTBEAT_LOST, now)
+
+    def _heartbeats(self, now: float) -> None:
+        """Drive heartbeats, staggered by node over the heartbeat period."""
+        for st in self.state.values():
+            if now >= st.next_heartbeat:
+                if st.next_heartbeat == -np.inf:
+                    st.next_heartbeat = now + self.heartbeat_period * st.info.node / (p.MAX_NODE + 1)
+                    continue
+                st.next_heartbeat += self.heartbeat_period
+                self._send(st.info, p.encode_drive_heartbeat(st.info.node, self._modes(st.info),
+                                                             st.fault, st.hb_counter), now)
+                st.hb_counter = (st.hb_counter + 1) & 0xFF
+        self._next_heartbeat = min(st.next_heartbeat for st in self.state.values())
 
     def _trip(self, st: _DriveState, code: p.FaultCode, now: float) -> None:
         j = list(st.info.joints)
@@ -213,6 +266,32 @@ class DriveEndpoint:
             self._send(st.info, p.encode_feedback_torque(st.info.node, self.bank.tau_measured[j],
                                                          self._modes(st.info), self.scaling), now)
         st.replied += 1
+
+    def _reply_all(self, nodes: Sequence[int], q: NDArray, qd: NDArray, now: float) -> None:
+        """:meth:`_reply` for every drive that received a setpoint, with the joint vectors
+        quantised at once (same frames; any value out of range takes the per-frame path,
+        which raises :class:`~thor_wbc.canbus.protocol.CanEncodeError` as before)."""
+        sc = self.scaling
+        try:
+            pos = p.quantise_array(q, sc.position, 16, "position")
+            vel = p.quantise_array(qd, sc.velocity, 16, "velocity")
+            trq = p.quantise_array(self.bank.tau_measured, sc.torque, 16, "measured torque")
+        except p.CanEncodeError:
+            for node in nodes:
+                self._reply(self.state[node], q, qd, now)
+            return
+        mode = self.bank.mode.tolist()
+        for node in nodes:
+            st = self.state[node]
+            info = st.info
+            j = info.joints
+            self._send(info, p.frame(p.MessageKind.FEEDBACK_STATE, node,
+                                     p.pack_axes("h", [x for k in j for x in (pos[k], vel[k])])), now)
+            if (st.replied + node) % self.torque_divider == 0:   # staggered across drives
+                self._send(info, p.frame(p.MessageKind.FEEDBACK_TORQUE, node,
+                                         p.pack_axes("h", [trq[k] for k in j]) + bytes(mode[k] for k in j)),
+                           now)
+            st.replied += 1
 
     def _send(self, info: DriveInfo, msg: can.Message, now: float) -> None:
         if info.node in self.faults.silent_nodes:

@@ -5,6 +5,7 @@ tests and simulation). One bus object per physical bus, indexed as in the drive 
 """
 from __future__ import annotations
 
+import struct
 import time
 from typing import Any, Callable, Sequence
 
@@ -47,6 +48,11 @@ class CanHost:
         self.faults: list[tuple[float, int, p.FaultCode, int]] = []
         self.decode_errors = 0
         self._hb_counter = 0
+        # feedback frames of known drives by arbitration id, for the fast path of poll()
+        self._feedback_ids: dict[int, tuple[p.MessageKind, Any]] = {}
+        for d in layout.drives:
+            for kind in (p.MessageKind.FEEDBACK_STATE, p.MessageKind.FEEDBACK_TORQUE):
+                self._feedback_ids[p.arbitration_id(kind, d.node)] = (kind, d)
 
     def _check(self, name: str, x: NDArray) -> NDArray:
         x = np.asarray(x, dtype=float)
@@ -65,12 +71,18 @@ class CanHost:
         """
         tau, qd = self._check("tau", tau), self._check("qd", qd)
         q = None if q is None else self._check("q", q)
+        sc = self.scaling
+        t = p.quantise_array(tau, sc.torque, 16, "torque")
+        v = p.quantise_array(qd, sc.velocity, 16, "velocity")
+        x = None if q is None else p.quantise_array(q, sc.position_setpoint, 32, "position setpoint")
         msgs = []
         for d in self.layout.drives:
-            j = list(d.joints)
-            msgs.append((d.bus, p.encode_setpoint(d.node, tau[j], qd[j], self.scaling)))
-            if q is not None:
-                msgs.append((d.bus, p.encode_position_setpoint(d.node, q[j], self.scaling)))
+            j = d.joints
+            msgs.append((d.bus, p.frame(p.MessageKind.SETPOINT, d.node,
+                                        p.pack_axes("h", [y for k in j for y in (t[k], v[k])]))))
+            if x is not None:
+                msgs.append((d.bus, p.frame(p.MessageKind.SETPOINT_POSITION, d.node,
+                                            p.pack_axes("i", [x[k] for k in j]))))
         for bus, m in msgs:
             self.buses[bus].send(m)
         return len(msgs)
@@ -98,11 +110,43 @@ class CanHost:
         for bus in self.buses:
             while (msg := bus.recv(timeout=0.0)) is not None:
                 count += 1
+                if self._fast_feedback(msg):
+                    continue
                 try:
                     self._handle(msg)
                 except p.CanDecodeError:
                     self.decode_errors += 1
         return count
+
+    def _fast_feedback(self, msg: can.Message) -> bool:
+        """Apply a well-formed FEEDBACK_STATE/FEEDBACK_TORQUE frame of a known drive; ``False``
+        leaves anything else to :meth:`_handle` (and its decoders' error reporting)."""
+        entry = None if msg.is_extended_id else self._feedback_ids.get(msg.arbitration_id)
+        if entry is None:
+            return False
+        kind, drive = entry
+        j, n, data = drive.joints, len(drive.joints), msg.data
+        sc = self.scaling
+        if kind == p.MessageKind.FEEDBACK_STATE:
+            if msg.dlc != 4 * n:
+                return False
+            vals = struct.unpack_from(f"<{2 * n}h", data)
+            if p.INT16_INVALID in vals:
+                return False
+            for k in range(n):
+                self.q[j[k]] = vals[2 * k] * sc.position
+                self.qd[j[k]] = vals[2 * k + 1] * sc.velocity
+            self.feedback_time[drive.node] = self.clock()
+            return True
+        if msg.dlc != 3 * n:
+            return False
+        vals = struct.unpack_from(f"<{n}h", data)
+        if p.INT16_INVALID in vals:
+            return False
+        for k in range(n):
+            self.tau[j[k]] = vals[k] * sc.torque
+            self.modes[j[k]] = data[2 * n + k]
+        return True
 
     def _handle(self, msg: can.Message) -> None:
         kind, node = p.parse_id(msg.arbitration_id)

@@ -115,8 +115,44 @@ def _quantise(values: Sequence[float], lsb: float, bits: int, what: str) -> list
     return out
 
 
-def _msg(kind: MessageKind, node: int, data: bytes) -> can.Message:
+def quantise_array(values: np.ndarray, lsb: float, bits: int, what: str) -> list[int]:
+    """Fixed-point values ``round(x / lsb)`` of a whole vector at once, as Python ints.
+
+    The same rounding (half to even) and the same errors as the per-frame encoders, so
+    a host or drive can quantise every joint once and pack the frames from the result.
+
+    Raises:
+        CanEncodeError: a value is non-finite or outside the signed ``bits``-bit range
+            (the reserved minimum excluded).
+    """
+    x = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(x)):
+        raise CanEncodeError(f"{what}: non-finite value {x[~np.isfinite(x)][0]}")
+    k = np.rint(x / lsb)
+    lim = (1 << (bits - 1)) - 1
+    bad = np.abs(k) > lim
+    if bad.any():
+        raise CanEncodeError(f"{what}: {x[bad][0]} outside ±{lim * lsb:g}")
+    return k.astype(np.int64).tolist()
+
+
+_STRUCTS: dict[tuple[str, int], struct.Struct] = {}
+
+
+def pack_axes(code: str, values: Sequence[int]) -> bytes:
+    """Little-endian payload of ``values`` all of struct type ``code`` (e.g. ``"h"``)."""
+    key = (code, len(values))
+    st = _STRUCTS.get(key)
+    if st is None:
+        st = _STRUCTS[key] = struct.Struct(f"<{len(values)}{code}")
+    return st.pack(*values)
+
+
+def frame(kind: MessageKind, node: int, data: bytes) -> can.Message:
+    """A classic-CAN data frame of this protocol (11-bit ID ``kind << 5 | node``)."""
     return can.Message(arbitration_id=arbitration_id(kind, node), is_extended_id=False, data=data)
+
+
 
 
 def _axes_count(msg: can.Message, per_axis: int, extra: int, kind: MessageKind) -> int:
@@ -150,7 +186,7 @@ def encode_setpoint(node: int, torque: Sequence[float], velocity: Sequence[float
     v = _quantise(velocity, scaling.velocity, 16, "velocity")
     if len(t) != len(v) or len(t) not in (1, 2):
         raise CanEncodeError("setpoint needs 1 or 2 axes of torque and velocity")
-    return _msg(MessageKind.SETPOINT, node, struct.pack(f"<{2 * len(t)}h", *[x for p in zip(t, v) for x in p]))
+    return frame(MessageKind.SETPOINT, node, struct.pack(f"<{2 * len(t)}h", *[x for p in zip(t, v) for x in p]))
 
 
 def decode_setpoint(msg: can.Message, scaling: Scaling) -> tuple[int, np.ndarray, np.ndarray]:
@@ -166,7 +202,7 @@ def encode_position_setpoint(node: int, position: Sequence[float], scaling: Scal
     p = _quantise(position, scaling.position_setpoint, 32, "position setpoint")
     if len(p) not in (1, 2):
         raise CanEncodeError("position setpoint needs 1 or 2 axes")
-    return _msg(MessageKind.SETPOINT_POSITION, node, struct.pack(f"<{len(p)}i", *p))
+    return frame(MessageKind.SETPOINT_POSITION, node, struct.pack(f"<{len(p)}i", *p))
 
 
 def decode_position_setpoint(msg: can.Message, scaling: Scaling) -> tuple[int, np.ndarray]:
@@ -183,7 +219,7 @@ def encode_feedback_state(node: int, position: Sequence[float], velocity: Sequen
     v = _quantise(velocity, scaling.velocity, 16, "velocity")
     if len(p) != len(v) or len(p) not in (1, 2):
         raise CanEncodeError("feedback needs 1 or 2 axes of position and velocity")
-    return _msg(MessageKind.FEEDBACK_STATE, node, struct.pack(f"<{2 * len(p)}h", *[x for q in zip(p, v) for x in q]))
+    return frame(MessageKind.FEEDBACK_STATE, node, struct.pack(f"<{2 * len(p)}h", *[x for q in zip(p, v) for x in q]))
 
 
 def decode_feedback_state(msg: can.Message, scaling: Scaling) -> tuple[int, np.ndarray, np.ndarray]:
@@ -200,7 +236,7 @@ def encode_feedback_torque(node: int, torque: Sequence[float], modes: Sequence[i
     t = _quantise(torque, scaling.torque, 16, "measured torque")
     if len(modes) != len(t) or len(t) not in (1, 2):
         raise CanEncodeError("torque feedback needs 1 or 2 axes of torque and mode")
-    return _msg(MessageKind.FEEDBACK_TORQUE, node,
+    return frame(MessageKind.FEEDBACK_TORQUE, node,
                 struct.pack(f"<{len(t)}h{len(t)}B", *t, *[int(m) for m in modes]))
 
 
@@ -217,7 +253,7 @@ def encode_command(node: int, modes: Sequence[int]) -> can.Message:
     """COMMAND: requested mode per axis (0 disabled, 1 enabled, 2 damping)."""
     if len(modes) not in (1, 2) or any(int(m) not in (0, 1, 2) for m in modes):
         raise CanEncodeError(f"command modes must be 1-2 values in (0, 1, 2), got {modes}")
-    return _msg(MessageKind.COMMAND, node, bytes(int(m) for m in modes))
+    return frame(MessageKind.COMMAND, node, bytes(int(m) for m in modes))
 
 
 def decode_command(msg: can.Message) -> tuple[int, tuple[int, ...]]:
@@ -229,18 +265,18 @@ def decode_command(msg: can.Message) -> tuple[int, tuple[int, ...]]:
 
 def encode_estop(reason: int = 0) -> can.Message:
     """ESTOP broadcast (highest priority, ID 0x000)."""
-    return _msg(MessageKind.ESTOP, 0, bytes([reason & 0xFF]))
+    return frame(MessageKind.ESTOP, 0, bytes([reason & 0xFF]))
 
 
 def encode_host_heartbeat(counter: int, state: int = 0) -> can.Message:
     """HOST_HEARTBEAT broadcast: rolling counter, host state."""
-    return _msg(MessageKind.HOST_HEARTBEAT, 0, bytes([counter & 0xFF, state & 0xFF]))
+    return frame(MessageKind.HOST_HEARTBEAT, 0, bytes([counter & 0xFF, state & 0xFF]))
 
 
 def encode_drive_heartbeat(node: int, modes: Sequence[int], fault: int, counter: int) -> can.Message:
     """DRIVE_HEARTBEAT: axis modes, latched fault code, rolling counter."""
     m = list(modes) + [0] * (2 - len(modes))
-    return _msg(MessageKind.DRIVE_HEARTBEAT, node, bytes([m[0], m[1], fault & 0xFF, counter & 0xFF]))
+    return frame(MessageKind.DRIVE_HEARTBEAT, node, bytes([m[0], m[1], fault & 0xFF, counter & 0xFF]))
 
 
 def decode_drive_heartbeat(msg: can.Message) -> tuple[int, tuple[int, int], int, int]:
@@ -254,7 +290,7 @@ def decode_drive_heartbeat(msg: can.Message) -> tuple[int, tuple[int, int], int,
 def encode_fault(node: int, code: FaultCode, axis_mask: int, modes: Sequence[int]) -> can.Message:
     """FAULT: fault code, affected axes (bit mask), resulting axis modes."""
     m = list(modes) + [0] * (2 - len(modes))
-    return _msg(MessageKind.FAULT, node, bytes([int(code), axis_mask & 0x3, m[0], m[1]]))
+    return frame(MessageKind.FAULT, node, bytes([int(code), axis_mask & 0x3, m[0], m[1]]))
 
 
 def decode_fault(msg: can.Message) -> tuple[int, FaultCode, int, tuple[int, int]]:

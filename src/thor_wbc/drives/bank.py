@@ -21,13 +21,14 @@ command), DAMPING or FAULT (safe damping ``τ* = −b q̇``, velocity setpoint 0
 from __future__ import annotations
 
 import enum
+import math
 from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from thor_wbc.drives.force_control import ForceController, ForceGains, NominalPlant
-from thor_wbc.drives.mechanisms import LinearMechanism, ParallelMechanism, inverse_statics
+from thor_wbc.drives.mechanisms import LinearMechanism, MechanismError, ParallelMechanism, inverse_statics
 from thor_wbc.drives.sea import SeaPlant, SeaSpec
 
 
@@ -135,9 +136,35 @@ class DriveBank:
         self.tau = np.zeros(self.n)            # torque applied to the joints (Nm)
         self.tau_measured = np.zeros(self.n)   # drive-side torque measurement (Nm)
         self.f_ref = np.zeros(self.n_sea)      # actuator force references f_a (N)
-        self._jac = np.zeros((len(pairs), 2, 2))
-        self._tau_acc = np.zeros(self.n)
+        self._alloc_work()
         self.reset(np.zeros(self.n))
+
+    def _alloc_work(self) -> None:
+        """Preallocate the per-step work arrays (SEA arrays in ``sea_joints`` order)."""
+        n, m, M = self.n, self.n_sea, self.parallel.M
+        self._mode_key = b""                   # bytes of ``mode`` the gains below belong to
+        self._g_en = np.zeros(n)               # 1 where ENABLED, else 0
+        self._g_damp = np.zeros(n)             # −b_safe where DAMPING/FAULT, else 0
+        self._sea_off = np.zeros(m, dtype=bool)
+        self._any_off = False
+        self._rot_fb = np.zeros(len(self.rot_idx))   # K_v where ENABLED, else 0
+        self._tau_eff, self._qd_eff, self._tmp, self._kq_err = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        self._tau_sea = np.zeros(m)            # clipped joint torque setpoints of the SEA joints
+        self._q_sea0, self._q_sea, self._qd_sea = np.zeros(m), np.zeros(m), np.zeros(m)
+        self._ell, self._f_meas, self._f_tmp = np.zeros(m), np.zeros(m), np.zeros(m)
+        self._jac = np.zeros((M, 2, 2))
+        self._det = np.zeros(M)
+        self._det_abs = np.zeros(M)
+        # rates: row 0 ℓ̇ = J_ℓ q̇, row 1 ℓ̇* = J_ℓ q̇*_a; (M,2,2) views [mechanism, SEA, row]
+        self._rates = np.zeros((2, m))
+        self._rates_par = self._rates[:, : self.n_par].reshape(2, M, 2).transpose(1, 2, 0)
+        self._qd_pair = np.zeros((M, 2, 2))    # [mechanism, joint, (q̇, q̇*_a)]
+        # rows (f, f_meas) and (τ, τ_meas) per SEA; (M,2,2) views [mechanism, SEA/joint, row]
+        self._forces = np.zeros((2, m))
+        self._forces_par = self._forces[:, : self.n_par].reshape(2, M, 2).transpose(1, 2, 0)
+        self._torques = np.zeros((2, m))
+        self._torques_par = self._torques[:, : self.n_par].reshape(2, M, 2).transpose(1, 2, 0)
+        self._tau_acc = np.zeros(n)
 
     # ------------------------------------------------------------------ state
     def reset(self, q: NDArray, tau: NDArray | None = None) -> None:
@@ -167,7 +194,7 @@ class DriveBank:
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n,):
             raise DriveInputError(f"{name}: expected shape ({self.n},), got {x.shape}")
-        if not np.all(np.isfinite(x)):
+        if not math.isfinite(x.sum()) and not np.all(np.isfinite(x)):   # fast path: a finite sum
             bad = [self.joint_names[k] for k in np.flatnonzero(~np.isfinite(x))]
             raise DriveInputError(f"{name}: non-finite values for {bad}")
         return x
@@ -176,6 +203,19 @@ class DriveBank:
         ell_par, jac_par = self.parallel.kinematics(q[self.par_idx])
         ell_lin, _ = self.linear.kinematics(q[self.lin_idx])
         return np.concatenate([ell_par.ravel(), ell_lin]), jac_par
+
+    def _update_mode_gains(self) -> None:
+        """Recompute the mode-dependent gains when ``mode`` changed since the last step."""
+        key = self.mode.tobytes()
+        if key == self._mode_key:
+            return
+        self._mode_key = key
+        enabled = self.mode == DriveMode.ENABLED
+        self._g_en[:] = enabled
+        self._g_damp[:] = np.where(self.mode >= DriveMode.DAMPING, -self.b_safe, 0.0)
+        self._sea_off[:] = self.mode[self.sea_joints] == DriveMode.DISABLED
+        self._any_off = bool(self._sea_off.any())
+        self._rot_fb[:] = np.where(enabled[self.rot_idx], self.k_v, 0.0)
 
     def step(self, q: NDArray, qd: NDArray, tau_cmd: NDArray, qd_cmd: NDArray,
              q_cmd: NDArray, dt: float) -> NDArray:
@@ -188,7 +228,8 @@ class DriveBank:
             dt: step (s); the joint state is extrapolated with ``qd`` inside it.
 
         Returns:
-            Joint torques applied by the actuators, averaged over the step (n,) (Nm).
+            Joint torques applied by the actuators, averaged over the step (n,) (Nm)
+            (:attr:`tau`, updated in place).
 
         Raises:
             DriveInputError: non-finite or mis-shaped input, or ``dt`` is not a multiple
@@ -200,59 +241,114 @@ class DriveBank:
         ticks = int(round(dt / self.dt))
         if ticks < 1 or abs(ticks * self.dt - dt) > 1e-9:
             raise DriveInputError(f"dt={dt} s is not a multiple of the drive period {self.dt} s")
-        enabled = self.mode == DriveMode.ENABLED
-        damping = self.mode >= DriveMode.DAMPING
-        tau_eff = np.where(enabled, tau_cmd, np.where(damping, -self.b_safe * qd, 0.0))
-        qd_eff = np.where(enabled, qd_cmd, 0.0)
-        kq_err = np.where(enabled, self.k_q * (q_cmd - q), 0.0)
+        self._update_mode_gains()
+        # effective setpoints: ENABLED → command; DAMPING/FAULT → −b_safe q̇, q̇* = 0; DISABLED → 0
+        tau_eff, qd_eff, tmp = self._tau_eff, self._qd_eff, self._tmp
+        np.multiply(self._g_en, tau_cmd, out=tau_eff)
+        np.multiply(self._g_damp, qd, out=tmp)
+        tau_eff += tmp
+        np.multiply(self._g_en, qd_cmd, out=qd_eff)
         if self.ideal:
-            np.clip(tau_eff, -self.tau_max, self.tau_max, out=self.tau)
+            np.minimum(tau_eff, self.tau_max, out=self.tau)
+            np.maximum(self.tau, -self.tau_max, out=self.tau)
             self.tau_measured[:] = self.tau
+            return self.tau
+        self._step_setpoints(q, qd, q_cmd)
+        if ticks == 1:
+            self._tick(self.tau)
             return self.tau
         self._tau_acc[:] = 0.0
         for k in range(ticks):
-            self._tick(q + qd * (k * self.dt), qd, tau_eff, qd_eff, kq_err)
+            if k:
+                np.multiply(self._qd_sea, k * self.dt, out=self._q_sea)
+                self._q_sea += self._q_sea0
+            self._tick(self.tau)
             self._tau_acc += self.tau
-        self.tau[:] = self._tau_acc / ticks
+        np.divide(self._tau_acc, ticks, out=self.tau)
         return self.tau
 
-    def _tick(self, q: NDArray, qd: NDArray, tau_eff: NDArray, qd_eff: NDArray,
-              kq_err: NDArray) -> None:
-        """One drive period: impedance law, force loops, SEA plants, rotary drives."""
-        ell, jac = self._kinematics(q)
-        r = self.linear.r
-        qd_par = qd[self.par_idx]
-        ell_dot = np.concatenate([np.einsum("mij,mj->mi", jac, qd_par).ravel(), r * qd[self.lin_idx]])
-        tau_j = tau_eff + kq_err
+    def _step_setpoints(self, q: NDArray, qd: NDArray, q_cmd: NDArray) -> None:
+        """What stays constant over the drive periods of one step: the SEA joints' torque
+        setpoints (Eq. (27)/(26) before the inverse statics), the joint and setpoint
+        rates of the SEA joints, and the rotary drives' velocity loops."""
+        sea, tau_eff, qd_eff, tmp = self.sea_joints, self._tau_eff, self._qd_eff, self._tmp
+        tau_j = tmp
+        tau_j[:] = tau_eff
+        if self.k_q != 0.0:
+            kq_err = np.subtract(q_cmd, q, out=self._kq_err)
+            kq_err *= self.k_q
+            kq_err *= self._g_en
+            tau_j += kq_err
         if not self.actuator_damping:
-            tau_j = tau_j + self.b_q * (self.eta * qd_eff - qd)
-        np.clip(tau_j, -self.tau_max, self.tau_max, out=tau_j)
-        f_ref = self.f_ref
-        f_ref[: self.n_par] = inverse_statics(jac, tau_j[self.par_idx]).ravel()
-        f_ref[self.n_par:] = tau_j[self.lin_idx] / r
-        if self.actuator_damping:
-            ell_dot_star = np.concatenate([np.einsum("mij,mj->mi", jac, qd_eff[self.par_idx]).ravel(),
-                                           r * qd_eff[self.lin_idx]])
-            f_ref += self.b_l * (self.eta * ell_dot_star - self.plant.xd)
-        np.clip(f_ref, -self.spec.peak_force, self.spec.peak_force, out=f_ref)
-        f_meas = self.plant.measured_force()
-        off = self.mode[self.sea_joints] == DriveMode.DISABLED
-        current = self.force_control.step(f_ref, f_meas, self.plant.current)
-        if off.any():
-            current[off] = 0.0
-            self.force_control.reset(off, f_meas)
-        f = self.plant.step(current, ell, ell_dot, self.dt)
-        self._joint_torque(jac, f, self.tau)
-        self._joint_torque(jac, f_meas, self.tau_measured)
+            tau_j += self.b_q * (self.eta * qd_eff - qd)
+        np.take(tau_j, sea, out=self._tau_sea)
+        ts = self._tau_sea
+        np.minimum(ts, self.tau_max[sea], out=ts)
+        np.maximum(ts, -self.tau_max[sea], out=ts)
+        np.take(q, sea, out=self._q_sea0)
+        self._q_sea[:] = self._q_sea0
+        np.take(qd, sea, out=self._qd_sea)
+        npar, M = self.n_par, self.parallel.M
+        self._qd_pair[:, :, 0] = self._qd_sea[:npar].reshape(M, 2)
+        self._qd_pair[:, :, 1] = qd_eff[self.par_idx]
+        r = self.linear.r
+        np.multiply(r, self._qd_sea[npar:], out=self._rates[0, npar:])
+        np.multiply(r, qd_eff[self.lin_idx], out=self._rates[1, npar:])
+        # rotary drives: τ = sat(τ*_a + K_v (q̇*_a − q̇)), K_v = 0 unless ENABLED
         rot = self.rot_idx
-        mode = self.mode[rot]
-        fb = np.where(mode == DriveMode.ENABLED, self.k_v * (qd_eff[rot] - qd[rot]), 0.0)
-        t = np.clip(tau_eff[rot] + fb, -self.tau_max[rot], self.tau_max[rot])
+        t = (qd_eff[rot] - qd[rot]) * self._rot_fb
+        t += tau_eff[rot]
+        np.minimum(t, self.tau_max[rot], out=t)
+        np.maximum(t, -self.tau_max[rot], out=t)
         self.tau[rot] = t
         self.tau_measured[rot] = t
 
-    def _joint_torque(self, jac: NDArray, f: NDArray, out: NDArray) -> None:
-        """``τ = J_ℓᵀ f`` for the SEA joints, written into ``out``."""
-        fp = f[: self.n_par].reshape(-1, 2)
-        out[self.par_idx] = np.einsum("mij,mi->mj", jac, fp)
-        out[self.lin_idx] = self.linear.r * f[self.n_par:]
+    def _tick(self, tau_out: NDArray) -> None:
+        """One drive period of the SEA joints at ``_q_sea``: Eq. (27) impedance, inverse
+        statics, force loops, SEA plants; joint torques into ``tau_out`` and
+        :attr:`tau_measured` (the rotary joints were set by :meth:`_step_setpoints`)."""
+        npar, M = self.n_par, self.parallel.M
+        ell, jac, rates, f_ref = self._ell, self._jac, self._rates, self.f_ref
+        r = self.linear.r
+        self.parallel.kinematics_into(self._q_sea[:npar].reshape(M, 2), ell[:npar].reshape(M, 2), jac)
+        np.multiply(r, self._q_sea[npar:], out=ell[npar:])
+        np.matmul(jac, self._qd_pair, out=self._rates_par)              # ℓ̇, ℓ̇* of the pairs
+        # f_a = J_ℓ^{-T} τ (explicit 2×2 inverse), f_a = τ / r on the single-SEA joints
+        det, ts = self._det, self._tau_sea
+        j00, j01, j10, j11 = jac[:, 0, 0], jac[:, 0, 1], jac[:, 1, 0], jac[:, 1, 1]
+        np.multiply(j00, j11, out=det)
+        det -= j01 * j10
+        if np.abs(det, out=self._det_abs).min() < 1e-8:
+            raise MechanismError(f"singular mechanism Jacobian (det = {det})")
+        t0, t1 = ts[0:npar:2], ts[1:npar:2]
+        f0, f1 = f_ref[0:npar:2], f_ref[1:npar:2]
+        np.multiply(j11, t0, out=f0)
+        f0 -= j10 * t1
+        f0 /= det
+        np.multiply(j00, t1, out=f1)
+        f1 -= j01 * t0
+        f1 /= det
+        np.divide(ts[npar:], r, out=f_ref[npar:])
+        x_dot, tmp = self.plant.xd, self._f_tmp
+        if self.actuator_damping:            # + b_ℓ (η ℓ̇* − ẋ), an actuator-space force
+            np.multiply(rates[1], self.eta, out=tmp)
+            tmp -= x_dot
+            tmp *= self.b_l
+            f_ref += tmp
+        pk = self.spec.peak_force
+        np.minimum(f_ref, pk, out=f_ref)
+        np.maximum(f_ref, -pk, out=f_ref)
+        f_meas = self.plant.measured_force(out=self._f_meas)
+        current = self.force_control.step(f_ref, f_meas, self.plant.current)
+        if self._any_off:
+            current[self._sea_off] = 0.0
+            self.force_control.reset(self._sea_off, f_meas)
+        f = self.plant.step(current, ell, rates[0], self.dt)
+        # τ = J_ℓᵀ f for the true and the measured forces
+        fr, tq = self._forces, self._torques
+        fr[0] = f
+        fr[1] = f_meas
+        np.matmul(jac.transpose(0, 2, 1), self._forces_par, out=self._torques_par)
+        np.multiply(r, fr[:, npar:], out=tq[:, npar:])
+        tau_out[self.sea_joints] = tq[0]
+        self.tau_measured[self.sea_joints] = tq[1]

@@ -79,6 +79,7 @@ class Biquad:
         self._z1 = np.zeros(n)
         self._z2 = np.zeros(n)
         self._y = np.zeros(n)
+        self._tmp = np.zeros(n)
 
     @property
     def dc_gain(self) -> NDArray:
@@ -101,15 +102,17 @@ class Biquad:
 
     def step(self, x: NDArray) -> NDArray:
         """Filter one sample ``x`` (n,) and return the output (a view reused next call)."""
-        y = self._y
+        y, z1, z2, tmp = self._y, self._z1, self._z2, self._tmp
         np.multiply(self.b0, x, out=y)
-        y += self._z1
-        # z1 <- b1 x - a1 y + z2 ; z2 <- b2 x - a2 y
-        np.multiply(self.b1, x, out=self._z1)
-        self._z1 -= self.a1 * y
-        self._z1 += self._z2
-        np.multiply(self.b2, x, out=self._z2)
-        self._z2 -= self.a2 * y
+        y += z1
+        # z1 <- b1 x - a1 y + z2 ; z2 <- b2 x - a2 y   (in place: no temporaries)
+        np.multiply(self.b1, x, out=z1)
+        np.multiply(self.a1, y, out=tmp)
+        z1 -= tmp
+        z1 += z2
+        np.multiply(self.b2, x, out=z2)
+        np.multiply(self.a2, y, out=tmp)
+        z2 -= tmp
         return y
 
 

@@ -81,6 +81,11 @@ class ForceController:
         dt: sample period (s). m: number of actuators.
         dob: whether the DOB path is active, scalar or (m,) bool (changeable via
             :attr:`dob_enabled`).
+
+    The three filters fed by measured signals — the PID derivative ``K_d s/(τ_d s+1)`` of
+    ``e``, ``Q_d P_n⁻¹`` of ``f`` and ``Q_d`` of ``i`` — are stacked into one
+    :class:`~thor_wbc.drives.filters.Biquad` of ``3m`` channels (rows in that order), so a
+    sample costs a fixed, small number of in-place array operations.
     """
 
     def __init__(self, gains: ForceGains, plant: NominalPlant, current_limit: float,
@@ -88,18 +93,23 @@ class ForceController:
         self.gains, self.plant, self.dt, self.m = gains, plant, float(dt), int(m)
         self.current_limit = float(current_limit)
         self.dob_enabled = np.broadcast_to(np.asarray(dob, dtype=bool), (m,)).copy()
+        tau_d = 1.0 / (2.0 * math.pi * gains.derivative_filter_hz)
+        b_d, a_d = tustin([gains.kd, 0.0], [tau_d, 1.0], dt)                       # K_d s/(τ_d s+1)
         wq = 2.0 * math.pi * gains.q_filter_hz
         den_q = [1.0, 2.0 * gains.q_filter_zeta * wq, wq * wq]
         g = wq * wq / (plant.dc_gain * plant.stiffness)
-        b, a = tustin([g * plant.mass, g * plant.damping, g * plant.stiffness], den_q, dt,
-                      prewarp_hz=gains.q_filter_hz)
-        self._q_inv_plant = Biquad(b, a, m)          # Q_d P_n^-1 : force -> current
-        self._q_current = LowPass2(gains.q_filter_hz, gains.q_filter_zeta, dt, m)  # Q_d
-        tau_d = 1.0 / (2.0 * math.pi * gains.derivative_filter_hz)
-        b, a = tustin([gains.kd, 0.0], [tau_d, 1.0], dt)
-        self._deriv = Biquad(b, a, m)
+        b_p, a_p = tustin([g * plant.mass, g * plant.damping, g * plant.stiffness], den_q, dt,
+                          prewarp_hz=gains.q_filter_hz)                            # Q_d P_n^-1: force -> current
+        q_d = LowPass2(gains.q_filter_hz, gains.q_filter_zeta, dt, 1)               # Q_d
+        b_q = [q_d.b0[0], q_d.b1[0], q_d.b2[0]]
+        a_q = [1.0, q_d.a1[0], q_d.a2[0]]
+        self._filters = Biquad(np.repeat([b_d, b_p, b_q], m, axis=0),
+                               np.repeat([a_d, a_p, a_q], m, axis=0), 3 * m)
+        self._filter_in = np.zeros(3 * m)     # [e, f, i_applied]
         self._notch = NotchFilter(gains.notch_hz, gains.notch_q, dt, m)
         self._integral = np.zeros(m)
+        self._u = np.zeros(m)
+        self._tmp = np.zeros(m)
         self.current = np.zeros(m)       # last commanded (saturated) current (A)
         self.disturbance = np.zeros(m)   # last DOB estimate d̂ (A)
 
@@ -111,9 +121,8 @@ class ForceController:
         """
         sel = slice(None) if mask is None else mask
         force = np.broadcast_to(np.asarray(force, dtype=float), (self.m,))
-        self._q_inv_plant.reset(force, mask)
-        self._q_current.reset(force / self.plant.dc_gain, mask)
-        self._deriv.reset(0.0, mask)
+        x0 = np.concatenate([np.zeros(self.m), force, force / self.plant.dc_gain])
+        self._filters.reset(x0, None if mask is None else np.tile(np.asarray(mask, dtype=bool), 3))
         self._notch.reset(0.0, mask)
         self._integral[sel] = 0.0
         self.current[sel] = 0.0
@@ -129,17 +138,27 @@ class ForceController:
                 to this controller's own saturated output.
 
         Returns:
-            Commanded motor currents (m,) (A), saturated to the current limit.
+            Commanded motor currents (m,) (A), saturated to the current limit (an internal
+            array, overwritten by the next call).
         """
-        g = self.gains
-        e = f_ref - f_meas
-        self._integral += (g.ki * self.dt) * e
-        np.clip(self._integral, -self.current_limit, self.current_limit, out=self._integral)
-        u = f_ref / self.plant.dc_gain + g.kp * e + self._integral + self._deriv.step(e)
-        i_prev = self.current if applied_current is None else applied_current
-        d_hat = self._q_inv_plant.step(f_meas) - self._q_current.step(i_prev)
-        self.disturbance[:] = d_hat
-        u = np.where(self.dob_enabled, u - d_hat, u)
+        g, m, lim = self.gains, self.m, self.current_limit
+        x, u, tmp = self._filter_in, self._u, self._tmp
+        e = np.subtract(f_ref, f_meas, out=x[:m])
+        x[m:2 * m] = f_meas
+        x[2 * m:] = self.current if applied_current is None else applied_current
+        np.multiply(e, g.ki * self.dt, out=tmp)
+        self._integral += tmp
+        np.minimum(self._integral, lim, out=self._integral)
+        np.maximum(self._integral, -lim, out=self._integral)
+        y = self._filters.step(x)                      # [derivative, Q_d P_n^-1 f, Q_d i]
+        np.divide(f_ref, self.plant.dc_gain, out=u)    # unity feed-forward f_a / γ_n
+        np.multiply(e, g.kp, out=tmp)
+        u += tmp
+        u += self._integral
+        u += y[:m]
+        d_hat = np.subtract(y[m:2 * m], y[2 * m:], out=self.disturbance)
+        np.subtract(u, d_hat, out=u, where=self.dob_enabled)
         i = self._notch.step(u)
-        np.clip(i, -self.current_limit, self.current_limit, out=self.current)
+        np.minimum(i, lim, out=self.current)
+        np.maximum(self.current, -lim, out=self.current)
         return self.current

@@ -28,14 +28,18 @@ class MechanismError(ValueError):
     """Bad geometry, or a configuration where J_ℓ is singular."""
 
 
-def _rot(axis: NDArray, angle: NDArray) -> NDArray:
-    """Rodrigues rotation matrices (M,3,3) for unit axes (M,3) and angles (M,)."""
-    c, s = np.cos(angle)[:, None, None], np.sin(angle)[:, None, None]
-    k = np.zeros((len(angle), 3, 3))
-    k[:, 0, 1], k[:, 0, 2] = -axis[:, 2], axis[:, 1]
-    k[:, 1, 0], k[:, 1, 2] = axis[:, 2], -axis[:, 0]
-    k[:, 2, 0], k[:, 2, 1] = -axis[:, 1], axis[:, 0]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+def _rodrigues_terms(axis: NDArray, v: NDArray) -> NDArray:
+    """The three vectors of ``Rot(e, θ) v = v_∥ + v_⊥ cos θ + (e × v) sin θ`` (Rodrigues).
+
+    Args:
+        axis: unit axes e (..., 3); v: vectors (..., 3), broadcast against ``axis``.
+
+    Returns:
+        (..., 3, 3): ``[v_∥, v_⊥, e × v]`` along the second-to-last axis, so that
+        ``Rot(e, θ) v = Σ_i (1, cos θ, sin θ)_i out[..., i, :]``.
+    """
+    v_par = axis * np.sum(axis * v, axis=-1, keepdims=True)
+    return np.stack([v_par, v - v_par, np.cross(axis, v)], axis=-2)
 
 
 class ParallelMechanism:
@@ -45,6 +49,14 @@ class ParallelMechanism:
         axes: joint axes (M,2,3) (first in the parent frame, second in the first's child).
         moving_points: SEA attachments on the child p_i (M,2,3) (m).
         base_points: SEA attachments on the parent a_i (M,2,3) (m).
+
+    Every quantity the drives need is a bilinear form in ``u₀ = (1, cos q₀, sin q₀)`` and
+    ``u₁ = (1, cos q₁, sin q₁)`` (Rodrigues' formula applied twice), so the geometry is
+    folded once into coefficient tensors and each evaluation is one batched product:
+    ``R p_i = Σ_{jk} u₀_j u₁_k C_{ijk}``;
+    ``ℓ_i² = ‖R p_i − a_i‖² = ‖p_i‖² + ‖a_i‖² − 2 a_i·R p_i``;
+    ``J_ℓ[i, j] = u_i · (ω_j × R p_i) = ω_j · (a_i × R p_i)/ℓ_i`` (because ``R p_i × (R p_i − a_i)
+    = a_i × R p_i``), with ``ω₁ = Rot(e₀, q₀) e₁ = Σ_l u₀_l W_l``.
     """
 
     def __init__(self, axes: ArrayLike, moving_points: ArrayLike, base_points: ArrayLike) -> None:
@@ -56,9 +68,41 @@ class ParallelMechanism:
             raise MechanismError(f"expected (M,2,3) geometry, got {self.axes.shape}, {self.p.shape}, {self.a.shape}")
         self.axes = self.axes / np.linalg.norm(self.axes, axis=2, keepdims=True)
         self.M = self.axes.shape[0]
-        self.length0 = np.linalg.norm(self.p - self.a, axis=2)   # (M,2) rod lengths at q = 0 (m)
-        if np.any(self.length0 <= 0.0):
+        if np.any(np.linalg.norm(self.p - self.a, axis=2) <= 0.0):
             raise MechanismError("attachment points coincide")
+        e0, e1 = self.axes[:, None, 0], self.axes[:, None, 1]            # (M,1,3)
+        # R p = Σ_jk u0_j u1_k C[j,k]: Rodrigues about e1 (inner), then about e0 (outer).
+        inner = _rodrigues_terms(e1, self.p)                              # (M,2,k,3)
+        c_rp = _rodrigues_terms(e0[:, :, None], inner)                    # (M,2,k,j,3)
+        c_rp = np.swapaxes(c_rp, 2, 3).reshape(self.M, 2, 9, 3)         # basis index 3j + k
+        c_arp = np.cross(self.a[:, :, None], c_rp)                        # a × R p   (M,2,9,3)
+        w1 = _rodrigues_terms(self.axes[:, 0], self.axes[:, 1])           # ω1 = Σ_l u0_l W_l (M,3,3)
+        self._coef = np.empty((self.M, 10, 9))                            # rows: ℓ², J0·ℓ, (J1·ℓ)_l
+        self._coef[:, 0:2] = -2.0 * np.einsum("mki,mkbi->mkb", self.a, c_rp)
+        self._coef[:, 0:2, 0] += np.sum(self.p ** 2, axis=2) + np.sum(self.a ** 2, axis=2)
+        self._coef[:, 2:4] = np.einsum("mi,mkbi->mkb", self.axes[:, 0], c_arp)
+        self._coef[:, 4:10] = np.einsum("mli,mkbi->mklb", w1, c_arp).reshape(self.M, 6, 9)
+        self._u = np.ones((self.M, 2, 3))       # (1, cos q, sin q) per joint axis
+        self._basis = np.empty((self.M, 3, 3))
+        self._res = np.empty((self.M, 10, 1))
+        self._w1 = np.empty((self.M, 2, 3))
+        self.length0 = np.zeros((self.M, 2))
+        self.length0 = self.kinematics(np.zeros((self.M, 2)))[0]   # rod lengths at q = 0 (m)
+
+    def kinematics_into(self, q: NDArray, ell: NDArray, jac: NDArray) -> None:
+        """:meth:`kinematics` written into preallocated ``ell`` (M,2) and ``jac`` (M,2,2)."""
+        u = self._u
+        np.cos(q, out=u[:, :, 1])
+        np.sin(q, out=u[:, :, 2])
+        np.multiply(u[:, 0, :, None], u[:, 1, None, :], out=self._basis)
+        res = self._res
+        np.matmul(self._coef, self._basis.reshape(self.M, 9, 1), out=res)
+        length = np.sqrt(res[:, 0:2, 0], out=ell)
+        np.divide(res[:, 2:4, 0], length, out=jac[:, :, 0])
+        np.multiply(res[:, 4:10, 0].reshape(self.M, 2, 3), u[:, None, 0, :], out=self._w1)
+        np.add.reduce(self._w1, axis=2, out=jac[:, :, 1])
+        jac[:, :, 1] /= length
+        ell -= self.length0
 
     def kinematics(self, q: NDArray) -> tuple[NDArray, NDArray]:
         """Actuator length changes ``ℓ(q) − ℓ(0)`` (M,2) (m) and Jacobians J_ℓ (M,2,2) (m/rad).
@@ -66,24 +110,9 @@ class ParallelMechanism:
         Args:
             q: joint angles (M,2) (rad), columns ordered as ``axes``.
         """
-        r0 = _rot(self.axes[:, 0], q[:, 0])
-        r1 = _rot(self.axes[:, 1], q[:, 1])
-        rot = r0 @ r1
-        rp = np.einsum("mij,mkj->mki", rot, self.p)               # R p_i   (M,2,3)
-        d = rp - self.a
-        length = np.linalg.norm(d, axis=2)
-        u = d / length[:, :, None]
-        w0 = self.axes[:, 0]
-        w1 = np.einsum("mij,mj->mi", r0, self.axes[:, 1])
-        # u · (ω × Rp) = ω · (Rp × u): moment vector of each SEA's line of action.
-        mom = np.empty_like(rp)
-        mom[..., 0] = rp[..., 1] * u[..., 2] - rp[..., 2] * u[..., 1]
-        mom[..., 1] = rp[..., 2] * u[..., 0] - rp[..., 0] * u[..., 2]
-        mom[..., 2] = rp[..., 0] * u[..., 1] - rp[..., 1] * u[..., 0]
-        jac = np.empty((self.M, 2, 2))
-        jac[:, :, 0] = np.einsum("mki,mi->mk", mom, w0)
-        jac[:, :, 1] = np.einsum("mki,mi->mk", mom, w1)
-        return length - self.length0, jac
+        ell, jac = np.empty((self.M, 2)), np.empty((self.M, 2, 2))
+        self.kinematics_into(np.asarray(q, dtype=float), ell, jac)
+        return ell, jac
 
 
 class LinearMechanism:

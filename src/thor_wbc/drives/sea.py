@@ -124,6 +124,9 @@ class SeaPlant:
         self.friction = np.zeros(m)   # friction force applied last step (N)
         self.thermal = np.zeros(m)    # low-passed i² (A²)
         self._rng = np.random.default_rng(seed)
+        # |ẋ| up to which the force-speed line allows the full peak current (no clipping)
+        self._v_knee = spec.max_velocity * (1.0 - spec.peak_force / spec.stall_force)
+        self._w = np.zeros((4, m))    # work arrays of step()
 
     def reset(self, ell: NDArray | float = 0.0, force: NDArray | float = 0.0) -> None:
         """Start at rest with load length ``ell`` (m) and spring force ``force`` (N)."""
@@ -139,21 +142,42 @@ class SeaPlant:
         """True spring force on the load ``k_S (x − ℓ)`` (N)."""
         return self.spec.spring_stiffness * (self.x - self.ell)
 
-    def measured_force(self) -> NDArray:
-        """Spring-deflection force sensor reading (true force + Gaussian noise) (N)."""
-        f = self.force
-        if self.spec.force_noise > 0.0:
-            f = f + self._rng.normal(0.0, self.spec.force_noise, self.m)
-        return f
+    def measured_force(self, out: NDArray | None = None) -> NDArray:
+        """Spring-deflection force sensor reading (true force + Gaussian noise) (N).
 
-    def saturate(self, current: NDArray) -> NDArray:
-        """Apply the current limit (thermal derating) and the force-speed envelope (A)."""
+        Args:
+            out: (m,) array to write the reading into (a new array if ``None``).
+        """
+        out = np.empty(self.m) if out is None else out
+        np.subtract(self.x, self.ell, out=out)
+        out *= self.spec.spring_stiffness
+        if self.spec.force_noise > 0.0:
+            out += self._rng.normal(0.0, self.spec.force_noise, self.m)
+        return out
+
+    def saturate(self, current: NDArray, out: NDArray | None = None) -> NDArray:
+        """Apply the current limit (thermal derating) and the force-speed envelope (A).
+
+        Args:
+            current: requested currents (m,) (A).
+            out: (m,) array for the result (a new array if ``None``); may be ``current``.
+        """
         s = self.spec
-        i_lim = np.where(self.thermal > s.continuous_current ** 2, s.continuous_current, s.peak_current)
-        i = np.clip(current, -i_lim, i_lim)
-        motoring = i * self.xd > 0.0
-        env = s.stall_force / self.gamma * np.clip(1.0 - np.abs(self.xd) / s.max_velocity, 0.0, 1.0)
-        return np.where(motoring, np.clip(i, -env, env), i)
+        out = np.empty(self.m) if out is None else out
+        ci = s.continuous_current
+        if (self.thermal > ci * ci).any():
+            i_lim = np.where(self.thermal > ci * ci, ci, s.peak_current)
+            np.minimum(current, i_lim, out=out)
+            np.maximum(out, -i_lim, out=out)
+        else:
+            np.minimum(current, s.peak_current, out=out)
+            np.maximum(out, -s.peak_current, out=out)
+        speed = np.abs(self.xd)
+        if speed.max() > self._v_knee:          # the envelope can bind below the current limit
+            env = s.stall_force / self.gamma * np.clip(1.0 - speed / s.max_velocity, 0.0, 1.0)
+            motoring = out * self.xd > 0.0
+            np.copyto(out, np.clip(out, -env, env), where=motoring)
+        return out
 
     def step(self, current: NDArray, ell: NDArray, ell_dot: NDArray, dt: float) -> NDArray:
         """Advance by ``dt`` with motor current ``current`` (A) held.
@@ -168,17 +192,43 @@ class SeaPlant:
             Spring force on the load at the end of the step (m,) (N).
         """
         s = self.spec
-        i = self.saturate(current)
-        self.current[:] = i
-        self.thermal += (dt / s.thermal_time_constant) * (i * i - self.thermal)
-        ell_end = ell + ell_dot * dt
-        f_spring = s.spring_stiffness * (self.x - ell)
-        v = self.xd
-        v_free = v + (dt / s.sprung_mass) * (self.gamma * i - f_spring - s.transmission_damping * v)
-        f_lim = s.coulomb + (s.stiction - s.coulomb) * np.exp(-(v / s.stribeck_velocity) ** 2)
-        v_new = np.sign(v_free) * np.maximum(np.abs(v_free) - (dt / s.sprung_mass) * f_lim, 0.0)
-        self.friction[:] = (s.sprung_mass / dt) * (v_free - v_new)
-        self.xd[:] = v_new
-        self.x += dt * v_new
-        self.ell[:] = ell_end
+        i = self.saturate(current, out=self.current)
+        v, w, t = self.xd, self._w[0], self._w[1]
+        # thermal += dt/τ (i² − thermal)
+        np.multiply(i, i, out=t)
+        t -= self.thermal
+        t *= dt / s.thermal_time_constant
+        self.thermal += t
+        # v_free = v + dt/m (γ i − k_S (x − ℓ) − b_L v)
+        v_free = self._w[2]
+        np.subtract(self.x, ell, out=t)
+        t *= s.spring_stiffness
+        np.multiply(i, self.gamma, out=w)
+        w -= t
+        np.multiply(v, s.transmission_damping, out=t)
+        w -= t
+        w *= dt / s.sprung_mass
+        np.add(v, w, out=v_free)
+        # friction bound F_c + (F_s − F_c) exp(−(v/v_s)²), applied as an impulse
+        np.divide(v, s.stribeck_velocity, out=t)
+        np.square(t, out=t)
+        np.negative(t, out=t)
+        np.exp(t, out=t)
+        t *= s.stiction - s.coulomb
+        t += s.coulomb
+        t *= dt / s.sprung_mass
+        v_new = self._w[3]
+        np.abs(v_free, out=v_new)
+        v_new -= t
+        np.maximum(v_new, 0.0, out=v_new)
+        np.sign(v_free, out=t)
+        v_new *= t
+        np.subtract(v_free, v_new, out=self.friction)
+        self.friction *= s.sprung_mass / dt
+        v[:] = v_new
+        np.multiply(v_new, dt, out=t)
+        self.x += t
+        # ℓ at the end of the step
+        np.multiply(ell_dot, dt, out=t)
+        np.add(ell, t, out=self.ell)
         return self.force
