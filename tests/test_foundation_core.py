@@ -48,6 +48,36 @@ def test_params_files_parse_with_rcl(path):
     check_params_file(path)
 
 
+@pytest.mark.parametrize("path", sorted(PARAMS_DIR.glob("*.yaml")), ids=lambda p: p.name)
+def test_ros_free_loader_reads_the_same_values_as_rcl(path):
+    """A node (rcl's --params-file parser) and a core (load_params) see the same values and types."""
+    import rclpy
+    import yaml
+
+    from thor_wbc.ros.params import _flatten
+    for section in yaml.safe_load(path.read_text()):
+        if section == "/**":
+            continue
+        ours = _flatten(load_params(section, path))
+        context = rclpy.Context()
+        rclpy.init(context=context, args=["--ros-args", "--params-file", str(path)])
+        try:
+            node = rclpy.create_node(section, context=context, automatically_declare_parameters_from_overrides=True,
+                                     start_parameter_services=False)
+            theirs = {n: p.value for n, p in node.get_parameters_by_prefix("").items()}
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+        for name, value in ours.items():
+            if isinstance(value, list) and not value:
+                continue  # rcl cannot type an empty list; nodes pass it on undeclared
+            rcl = theirs[name]
+            rcl = list(rcl) if hasattr(rcl, "__len__") and not isinstance(rcl, str) else rcl
+            assert rcl == value and type(rcl) is type(value) or (
+                isinstance(value, list) and [type(v) for v in value] == [type(v) for v in rcl]
+                and rcl == value), f"{path.name}: {name}: load_params {value!r} vs rcl {rcl!r}"
+
+
 def test_rcl_rejection_names_the_file(tmp_path):
     from thor_wbc.ros.paramcheck import ParamsFileError, check_params_file
     bad = tmp_path / "bad.yaml"

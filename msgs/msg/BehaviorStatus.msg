@@ -1,6 +1,8 @@
 # State of the behaviour state machine (Sec. 4.1-4.2, Fig. 4), published by the behaviour node.
 
-std_msgs/Header header        # stamp: sim time
+std_msgs/Header header                 # stamp: sim time
+builtin_interfaces/Time sensor_stamp   # the state sample this status answers (lockstep key of the controller)
+uint32 reference_revision              # TaskReferences.revision in force after this sample
 string behavior               # active behaviour, e.g. "stand", "step"
 string state                  # state inside it, e.g. "double_support", "single_support_left", "safe"
 float64 time_in_state         # [s] since the state was entered

@@ -14,4 +14,6 @@ geometry_msgs/Point dcm                  # time-varying DCM xi = x + xdot/omega 
 float64 omega                            # DCM natural frequency omega used for dcm [1/s]
 geometry_msgs/Vector3 linear_momentum    # l, world frame [kg m/s]
 geometry_msgs/Vector3 angular_momentum   # k about the CoM, world frame [kg m^2/s]
+float64 support_height                   # z of the active support (mean of the active contact points) [m]
+float64[] foot_normal_force              # [left, right] sole normal force from the F/T sensors [N]
 ContactState contacts                    # contacts assumed by the estimator (latched positions)

@@ -7,6 +7,7 @@ and benchmarks read them with :func:`load_params`, so both see identical numbers
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,25 @@ import yaml
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 PARAMS_DIR = REPO_ROOT / "params"
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads ``1.0e4`` / ``2e-5`` as floats, as rcl's parser does.
+
+    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent; rcl reads
+    these as doubles. Without this, a node (``--params-file``) would see a double where a
+    ROS-free core sees a string.
+    """
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+                |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                |[-+]?\.(?:inf|Inf|INF)
+                |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
 
 
 class ParamsError(ValueError):
@@ -43,7 +63,7 @@ def load_params(node_name: str, path: str | Path | None = None) -> dict[str, Any
     file = Path(path) if path is not None else PARAMS_DIR / f"{node_name}.yaml"
     if not file.is_file():
         raise ParamsError(f"parameter file not found: {file}")
-    doc = yaml.safe_load(file.read_text()) or {}
+    doc = yaml.load(file.read_text(), Loader=_Loader) or {}
     shared = (doc.get("/**") or {}).get("ros__parameters", {})
     section = doc.get(node_name) or doc.get(f"/{node_name}")
     if section is None and not shared:

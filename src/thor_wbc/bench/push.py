@@ -5,7 +5,10 @@ SimCore → StateEstimator → StandBehavior → WholeBodyController at 500 Hz):
 single support, shift the weight and lift the other foot), push the pelvis horizontally with
 a constant force for ``--push-duration`` at the side facing the push (0.1 m from the pelvis
 origin), then watch ``--observe`` seconds. A trial is survived when no fall is detected
-(pelvis below 0.75 m or tilted more than 1 rad) and the behaviour is still ok.
+(:data:`~thor_wbc.controller.closed_loop.FALL_PELVIS_HEIGHT`,
+:data:`~thor_wbc.controller.closed_loop.FALL_TILT`), the behaviour is still ok *and* the robot
+has recovered at the end: |ξ − ξ_r| ≤ :data:`RECOVERED_DCM_ERROR` and pelvis tilt ≤
+:data:`RECOVERED_TILT` (a robot frozen in a deep bow has not recovered).
 
 Search per direction (survival is assumed monotonic in the impulse): ``coarse`` steps the
 impulse up by ``--step`` until the first fall; ``fine`` then bisects between the last survived
@@ -30,6 +33,10 @@ DIRECTIONS = {"+x": (1, 0), "-x": (-1, 0), "+y": (0, 1), "-y": (0, -1),
 GOALS = {"double": 50.0, "single": 30.0}
 PUSH_OFFSET = 0.1
 """Distance of the push point from the pelvis origin, on the side the push comes from [m]."""
+RECOVERED_DCM_ERROR = 0.05
+"""|ξ − ξ_r| at the end of the observation [m] below which the push counts as recovered."""
+RECOVERED_TILT = 0.35
+"""Pelvis tilt at the end of the observation [rad] below which the robot is upright again."""
 
 
 def add_arguments(parser) -> None:
@@ -44,12 +51,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--max-impulse", type=float, default=120.0, help="largest impulse tried [N s]")
     parser.add_argument("--push-duration", type=float, default=0.1, help="push duration [s]")
     parser.add_argument("--settle", type=float, default=0.5, help="double-support settling before the push [s]")
-    parser.add_argument("--observe", type=float, default=2.5, help="time watched after the push [s]")
+    parser.add_argument("--observe", type=float, default=3.0, help="time watched after the push [s]")
+    parser.add_argument("--controller-params", default=None,
+                        help="wbc_controller params file (default params/wbc_controller.yaml)")
 
 
 def trial(args, support: str, direction: np.ndarray, impulse: float) -> tuple[bool, dict]:
     """One push; returns (survived, figures)."""
-    loop = ClosedLoop(args.drive_mode)
+    loop = ClosedLoop(args.drive_mode, controller_path=args.controller_params)
     try:
         if support == "single":
             if not loop.reach_single_support(args.stance, settle=args.settle):
@@ -60,8 +69,10 @@ def trial(args, support: str, direction: np.ndarray, impulse: float) -> tuple[bo
         force = np.r_[direction * impulse / args.push_duration, 0.0]
         loop.push(force, args.push_duration, point=np.r_[-PUSH_OFFSET * direction, 0.0])
         st = loop.run(args.push_duration + args.observe)
-        ok = not st.fell and loop.behavior.status.ok
+        recovered = loop.behavior.dcm_error() <= RECOVERED_DCM_ERROR and st.pelvis_tilt <= RECOVERED_TILT
+        ok = not st.fell and loop.behavior.status.ok and recovered
         return ok, {"fell": st.fell, "fall_time": st.fall_time, "dcm_err_max": st.dcm_err_max,
+                    "recovered": recovered, "max_pelvis_tilt": st.max_pelvis_tilt,
                     "fallback_ticks": st.fallback_ticks, "wall_time": st.wall_time, "state": loop.behavior.state}
     finally:
         loop.close()
@@ -77,8 +88,10 @@ def search(args, support: str, name: str, log) -> tuple[float, float, int]:
         nonlocal trials
         trials += 1
         ok, fig = trial(args, support, d, impulse)
-        log(f"  {support:6s} {name:5s} {impulse:6.1f} N s: {'survived' if ok else 'FELL    '} "
-            f"(max DCM error {fig['dcm_err_max']:.3f} m, {fig['wall_time']:.1f} s wall)")
+        verdict = "survived" if ok else ("FELL    " if fig["fell"] else "NOT RECOVERED")
+        log(f"  {support:6s} {name:5s} {impulse:6.1f} N s: {verdict} "
+            f"(max DCM error {fig['dcm_err_max']:.3f} m, max pelvis tilt {fig['max_pelvis_tilt']:.2f} rad, "
+            f"{fig['wall_time']:.1f} s wall)")
         return ok
 
     survived, failed = 0.0, math.inf

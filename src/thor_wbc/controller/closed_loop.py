@@ -29,8 +29,12 @@ from thor_wbc.trajectories import quat_to_matrix
 
 FALL_PELVIS_HEIGHT = 0.75
 """Pelvis below this height [m] (nominal 1.0 m) counts as a fall."""
-FALL_TILT = 1.0
-"""Pelvis tilt from upright above this [rad] counts as a fall."""
+FALL_TILT = 1.4
+"""Pelvis tilt from upright above this [rad] (80°, trunk nearly horizontal) counts as a fall.
+
+Not lower: the hip strategy of Sec. 6.1 bows the pelvis forward by up to ~1.1 rad in pushes the
+robot then recovers from completely (upright again, DCM back on its reference); a 1.0 rad limit
+called those falls. Whether a push was *recovered* is judged separately by the push bench."""
 PELVIS_BACK = (-0.1, 0.0, 0.0)
 """Back of the pelvis in the pelvis frame [m] (push point of the paper's Sec. 6.1 experiment)."""
 
@@ -49,6 +53,7 @@ class LoopStats:
         est_pelvis_vel_err_rms: RMS |estimated − true| pelvis linear velocity [m/s].
         dcm_err_max: max |ξ_est − ξ_r| [m]; fallback_ticks: ticks with a controller fallback;
         qp_time_median: median QP solve time [s]; min_pelvis_height [m].
+        pelvis_tilt: true pelvis tilt from upright at the last tick [rad]; max_pelvis_tilt [rad].
     """
 
     ticks: int = 0
@@ -66,6 +71,8 @@ class LoopStats:
     fallback_ticks: int = 0
     qp_time_median: float = math.nan
     min_pelvis_height: float = math.inf
+    pelvis_tilt: float = 0.0
+    max_pelvis_tilt: float = 0.0
 
 
 class ClosedLoop:
@@ -149,6 +156,7 @@ class ClosedLoop:
         st.com_end = s.com.copy()
         st.min_pelvis_height = min(st.min_pelvis_height, float(s.base_pos[2]))
         tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (s.base_quat[1] ** 2 + s.base_quat[2] ** 2))))
+        st.pelvis_tilt, st.max_pelvis_tilt = tilt, max(st.max_pelvis_tilt, tilt)
         if not st.fell and (s.base_pos[2] < FALL_PELVIS_HEIGHT or tilt > FALL_TILT):
             st.fell, st.fall_time = True, self.sim.time
         if self._qp_times:

@@ -88,6 +88,7 @@ class StateEstimatorNode(Node):
 
         self._pending: dict[int, list] = {}
         self._last_answered = -1
+        self._last_published = -1
         self._joint_names: tuple[str, ...] | None = None
         self._perm = np.arange(len(JOINT_NAMES))
         self._input = SensorInput.zeros()
@@ -121,6 +122,12 @@ class StateEstimatorNode(Node):
 
     def _on_sensor(self, slot: int, msg) -> None:
         stamp = _stamp_ns(msg.header.stamp)
+        if stamp == self._last_published and slot == 0:
+            # sim_bridge republishes a sample nobody has answered yet (lockstep start-up): a
+            # subscriber of ours may have joined late, so answer it again, without re-filtering
+            self._pub_state.publish(self._state)
+            self._pub_odom.publish(self._odom)
+            return
         if stamp <= self._last_answered:
             self.get_logger().warn(f"{SENSOR_TOPICS[slot]} at t={stamp * 1e-9:.4f} s arrived after that sample "
                                    "was answered or dropped: ignored", throttle_duration_sec=2.0)
@@ -200,6 +207,8 @@ class StateEstimatorNode(Node):
         m.omega = e.omega
         _vec(m.linear_momentum, e.linear_momentum)
         _vec(m.angular_momentum, e.angular_momentum)
+        m.support_height = float(e.support_height)
+        m.foot_normal_force = [float(f) for f in e.foot_normal_force]
         c = m.contacts
         c.header.stamp = js.header.stamp
         c.phase = e.phase
@@ -208,6 +217,7 @@ class StateEstimatorNode(Node):
             _vec(point, p)
         c.friction_coefficient = self.estimator.friction_coefficient
         self._pub_state.publish(m)
+        self._last_published = stamp
 
         od = self._odom                               # nav_msgs convention: twist in the child (pelvis) frame
         od.header.stamp = js.header.stamp

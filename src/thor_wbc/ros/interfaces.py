@@ -93,8 +93,11 @@ PLANNER_STATUS = Topic("/planner/status", "thor_msgs/msg/BehaviorStatus", "latch
                        "outcome of the last goal or replan: planned, or rejected with the reason")
 CONTACTS = Topic("/behavior/contacts", "thor_msgs/msg/ContactState", "latched", "on change",
                  "support phase and active contact points requested by the behaviour")
-BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "status", "10 Hz",
-                        "behaviour state machine state and last request outcome")
+BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "stream", CONTROL_RATE,
+                        "state machine state, last request outcome; answers every state sample "
+                        "(sensor_stamp, reference revision in force)")
+REFERENCES = Topic("/behavior/references", "thor_msgs/msg/TaskReferences", "latched", "on change",
+                   "task references (contacts, DCM, pelvis, swing foot, upper body) sampled by time")
 WBC_DIAG = Topic("/wbc/diagnostics", "thor_msgs/msg/ControllerDiagnostics", "stream", CONTROL_RATE,
                  "QP status, timing, admissible accelerations/forces, DCM/VRP/CoP")
 
@@ -141,5 +144,26 @@ PLANNER = NodeInterface(
     ready_topic="/planner/status",
 )
 
-NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP, STATE_ESTIMATOR, PLANNER)}
+BEHAVIOR = NodeInterface(
+    name="behavior",
+    module="thor_wbc.nodes.behavior",
+    summary="stand behaviour in double and single support (Sec. 4.1): weight shift, lift, touchdown from the sole F/T",
+    publishes=(CONTACTS, REFERENCES, BEHAVIOR_STATUS),
+    subscribes=(ROBOT_STATE,),
+    services=(Service("/behavior/set", "thor_msgs/srv/SetBehavior",
+                      "switch stand_double / stand_left / stand_right / safe; rejected with a reason when unsafe"),),
+    ready_topic="/behavior/references",
+)
+
+WBC_CONTROLLER = NodeInterface(
+    name="wbc_controller",
+    module="thor_wbc.nodes.wbc_controller",
+    summary="DCM tracking (eqs. 19-20), task PD laws (21-22), whole-body QP (12-18), notch (23), leaky integrator (24)",
+    publishes=(JOINT_COMMAND, WBC_DIAG),
+    subscribes=(ROBOT_STATE, REFERENCES, BEHAVIOR_STATUS, DCM_TRAJECTORY),
+    ready_topic="/joint_command",
+)
+
+NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP, STATE_ESTIMATOR, PLANNER,
+                                                       BEHAVIOR, WBC_CONTROLLER)}
 """Every node of the stack by name (the runner's ``--nodes`` choices)."""

@@ -64,7 +64,8 @@ def declare_node_params(node: Node, section: str | None = None, files: Sequence[
     values = {}
     for name, default in defaults.items():
         if isinstance(default, list) and not default:
-            continue  # an empty list has no type for rcl: leave it to the core's default
+            values[name] = []  # an empty list has no rcl type: not declared, passed on as is
+            continue
         value = default.copy() if isinstance(default, list) else default
         text = descriptions[name] if descriptions is not None else f"see {source}"
         node.declare_parameter(name, value, ParameterDescriptor(description=text))

@@ -1,0 +1,21 @@
+# What the whole-body controller tracks (Sec. 4.1, Fig. 3), published by the behaviour node.
+# Latched and sent only when it changes; the controller samples it by time at every tick.
+# A trajectory is piecewise rest-to-rest minimum-jerk between waypoints (times absolute sim
+# time [s], strictly increasing), held before the first and after the last waypoint.
+# All positions and orientations are in the world frame.
+
+std_msgs/Header header                    # stamp: sim time it was made; frame_id: "world"
+uint32 revision                           # +1 for every new reference set
+ContactState contacts                     # support phase and active contact points (QP contacts, eq. 11)
+string dcm_mode                           # "hold": dcm_* below; "follow_plan": /planner/dcm_trajectory
+float64[] dcm_times                       # DCM reference xi_r waypoints [s]
+geometry_msgs/Point[] dcm_points          # [m]
+float64[] pelvis_times                    # pelvis orientation waypoints (eq. 22, angular part) [s]
+geometry_msgs/Quaternion[] pelvis_orientations
+string swing_side                         # "", "left" or "right": the lifted, tracked foot (eq. 22)
+float64[] swing_times                     # swing-foot sole-centre waypoints [s]
+geometry_msgs/Pose[] swing_poses          # [m, unit quaternion]
+string[] joint_names                      # the upper-body joints referenced (eq. 21)
+float64[] joint_times                     # [s]
+float64[] joint_positions                 # len(joint_times) x len(joint_names), row-major [rad]
+bool safe                                 # true: the controller sends MODE_DAMPING

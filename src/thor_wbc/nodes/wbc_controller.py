@@ -1,0 +1,158 @@
+"""Whole-body controller node (Sec. 3-4, 5.1.1): state + task references → joint command.
+
+Thin shell around :class:`thor_wbc.controller.controller.WholeBodyController` (rows
+``wbc_controller`` of docs/interfaces.md). One tick per ``/state/robot`` sample: the DCM
+law (eqs. 19-20), task PD laws (21-22), the QP (12-18), the torque notch (23) and the leaky
+integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample's) and
+``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only
+once ``/behavior/status`` has answered the same stamp and the references it names have
+arrived, so results do not depend on process timing. A failed tick never stalls the loop:
+the core's fallback (hold, then damping) is sent and reported in the diagnostics.
+"""
+from __future__ import annotations
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, DCMTrajectory, JointCommand, RobotState
+from thor_msgs.msg import TaskReferences as TaskReferencesMsg
+
+from thor_wbc.controller.config import ControllerConfig
+from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
+from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.ros import interfaces as itf
+from thor_wbc.ros.convert import vectors
+from thor_wbc.ros.messages import EstimateFromMsg, MessageError, dcm_trajectory_from_msg, references_from_msg
+from thor_wbc.ros.node_main import run_node
+from thor_wbc.ros.params import declare_node_params
+from thor_wbc.ros.qos import qos
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _point(target, v) -> None:
+    target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
+
+
+class WbcControllerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("wbc_controller")
+        params = declare_node_params(self)
+        self.wait_for_behavior = self.declare_parameter(
+            "wait_for_behavior", True, ParameterDescriptor(
+                description="tick a state sample only after /behavior/status answered it (deterministic lockstep); "
+                            "false: use the newest references at once (lower latency in real time)")).value
+        config = ControllerConfig.from_params(params)
+        self.core = WholeBodyController(controller_dynamics(*config.contact_inset), config, params)
+        self.read = EstimateFromMsg()
+        self.revision = -1
+        self.states: dict[int, RobotState] = {}
+        self.answered: dict[int, int] = {}           # stamp → reference revision the behaviour used
+        self.last_tick = -1
+        self.pub_cmd = self.create_publisher(JointCommand, itf.JOINT_COMMAND.name, qos(itf.JOINT_COMMAND.qos))
+        self.pub_diag = self.create_publisher(ControllerDiagnostics, itf.WBC_DIAG.name, qos(itf.WBC_DIAG.qos))
+        self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state, qos(itf.ROBOT_STATE.qos))
+        self.create_subscription(TaskReferencesMsg, itf.REFERENCES.name, self._on_references,
+                                 qos(itf.REFERENCES.qos))
+        self.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, self._on_status,
+                                 qos(itf.BEHAVIOR_STATUS.qos))
+        self.create_subscription(DCMTrajectory, itf.DCM_TRAJECTORY.name, self._on_plan, qos(itf.DCM_TRAJECTORY.qos))
+        self.cmd_msg = JointCommand(joint_names=list(JOINT_NAMES))
+        self.diag_msg = ControllerDiagnostics()
+
+    # -- inputs ----------------------------------------------------------------------------------
+    def _on_references(self, msg: TaskReferencesMsg) -> None:
+        try:
+            refs = references_from_msg(msg)
+        except (MessageError, ValueError) as exc:
+            self.get_logger().error(f"references rejected: {exc}")
+            return
+        self.core.set_references(refs)
+        self.revision = refs.revision
+        self._try_ticks()
+
+    def _on_plan(self, msg: DCMTrajectory) -> None:
+        try:
+            self.core.set_dcm_plan(dcm_trajectory_from_msg(msg))
+        except MessageError as exc:
+            self.get_logger().error(f"DCM trajectory rejected: {exc}")
+
+    def _on_status(self, msg: BehaviorStatus) -> None:
+        self.answered[_ns(msg.sensor_stamp)] = msg.reference_revision
+        self._try_ticks()
+
+    def _on_state(self, msg: RobotState) -> None:
+        self.states[_ns(msg.sensor_stamp)] = msg
+        self._try_ticks()
+
+    # -- ticking ---------------------------------------------------------------------------------
+    def _ready(self, stamp: int) -> bool:
+        if self.core.references is None:
+            return False
+        if not self.wait_for_behavior:
+            return True
+        revision = self.answered.get(stamp)
+        return revision is not None and self.revision >= revision
+
+    def _try_ticks(self) -> None:
+        for stamp in sorted(self.states):
+            if stamp <= self.last_tick:
+                if stamp == self.last_tick:  # the same sample again (start-up republish): answer again
+                    self.pub_cmd.publish(self.cmd_msg)
+                    self.pub_diag.publish(self.diag_msg)
+                del self.states[stamp]
+                continue
+            if not self._ready(stamp):
+                break
+            self._tick(self.states.pop(stamp))
+            self.last_tick = stamp
+        for stamp in [s for s in self.answered if s <= self.last_tick]:
+            del self.answered[stamp]
+
+    def _tick(self, msg: RobotState) -> None:
+        try:
+            est = self.read(msg)
+            cmd, diag = self.core.tick(est)
+        except (MessageError, ControllerError) as exc:
+            self.get_logger().error(f"tick at {_ns(msg.sensor_stamp) * 1e-9:.4f} s failed: {exc}",
+                                    throttle_duration_sec=2.0)
+            self.core.command.sensor_stamp_ns = _ns(msg.sensor_stamp)
+            cmd, diag = self.core.command, self.core.diagnostics
+            cmd.mode = JointCommand.MODE_DAMPING
+        self._publish(msg, cmd, diag)
+
+    def _publish(self, state: RobotState, cmd, diag) -> None:
+        stamp = state.sensor_stamp
+        c = self.cmd_msg
+        c.header.stamp = stamp
+        c.sensor_stamp = stamp
+        c.mode = int(cmd.mode)
+        c.effort, c.velocity, c.position = cmd.effort.tolist(), cmd.velocity.tolist(), cmd.position.tolist()
+        c.stiffness, c.damping = cmd.stiffness.tolist(), cmd.damping.tolist()
+        self.pub_cmd.publish(c)
+        d = self.diag_msg
+        d.header.stamp = stamp
+        d.sensor_stamp = stamp
+        d.status, d.status_text = int(diag.status), diag.status_text
+        d.fallback_count, d.solve_time, d.iterations = int(diag.fallback_count), float(diag.solve_time), \
+            int(diag.iterations)
+        d.equality_residual = float(diag.equality_residual)
+        for field, value in (("dcm", diag.dcm), ("dcm_reference", diag.dcm_reference),
+                             ("vrp_command", diag.vrp_command), ("cop_admissible", diag.cop_admissible)):
+            _point(getattr(d, field), value)
+        _point(d.momentum_rate_desired, diag.momentum_rate_desired)
+        # the estimator's Kalman filters take q̈_a as input only from ticks whose QP answer was used
+        d.qdd_admissible = diag.qdd_admissible.tolist() if diag.qp_ok else []
+        d.tau_admissible = diag.tau_admissible.tolist()
+        d.contact_names = list(diag.contact_names)
+        d.contact_forces = vectors(diag.contact_forces) if len(diag.contact_forces) else []
+        self.pub_diag.publish(d)
+
+
+def main() -> None:
+    run_node(WbcControllerNode)
+
+
+if __name__ == "__main__":
+    main()

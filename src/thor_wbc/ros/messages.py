@@ -1,0 +1,168 @@
+"""Message ↔ core conversions for the controller and behaviour nodes.
+
+* :class:`EstimateFromMsg`: ``thor_msgs/RobotState`` → the estimator core's
+  :class:`~thor_wbc.estimation.StateEstimate` (what the controller and behaviour cores read),
+  into one preallocated object.
+* :func:`references_to_msg` / :func:`references_from_msg`: the behaviour's
+  :class:`~thor_wbc.controller.references.TaskReferences` ↔ ``thor_msgs/TaskReferences``.
+* :func:`dcm_trajectory_from_msg`: ``thor_msgs/DCMTrajectory`` → a sampled
+  :class:`~thor_wbc.planning.DCMTrajectory`.
+"""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, Quaternion
+from thor_msgs.msg import RobotState
+from thor_msgs.msg import TaskReferences as TaskReferencesMsg
+
+from thor_wbc.controller.references import TaskReferences
+from thor_wbc.estimation import StateEstimate
+from thor_wbc.estimation.contacts import CONTACT_NAMES
+from thor_wbc.planning import DCMTrajectory
+from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.ros.convert import stamp_to_sec
+from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, quat_to_matrix
+
+
+class MessageError(ValueError):
+    """A message that cannot be turned into core data (wrong names, sizes, non-finite values)."""
+
+
+def _xyz(v) -> tuple[float, float, float]:
+    return v.x, v.y, v.z
+
+
+class EstimateFromMsg:
+    """Fills one :class:`StateEstimate` from ``RobotState`` messages (joint order by name)."""
+
+    def __init__(self) -> None:
+        self.estimate = StateEstimate()
+        self._names: list[str] | None = None
+        self._perm = np.arange(len(JOINT_NAMES))
+
+    def __call__(self, msg: RobotState) -> StateEstimate:
+        if list(msg.joint_names) != self._names:
+            index = {n: i for i, n in enumerate(msg.joint_names)}
+            missing = [n for n in JOINT_NAMES if n not in index]
+            if missing:
+                raise MessageError(f"RobotState lacks joints {missing}")
+            self._perm = np.array([index[n] for n in JOINT_NAMES])
+            self._names = list(msg.joint_names)
+        e = self.estimate
+        e.stamp_ns = msg.sensor_stamp.sec * 1_000_000_000 + msg.sensor_stamp.nanosec
+        p, o = msg.pelvis_pose.position, msg.pelvis_pose.orientation
+        e.pelvis_position[:] = (p.x, p.y, p.z)
+        e.pelvis_quat[:] = (o.x, o.y, o.z, o.w)
+        e.pelvis_linear_velocity[:] = _xyz(msg.pelvis_twist.linear)
+        e.pelvis_angular_velocity[:] = _xyz(msg.pelvis_twist.angular)
+        e.joint_position[:] = np.asarray(msg.position)[self._perm]
+        e.joint_velocity[:] = np.asarray(msg.velocity)[self._perm]
+        R = quat_to_matrix(e.pelvis_quat)
+        e.q[:3], e.q[3:7], e.q[7:] = e.pelvis_position, e.pelvis_quat, e.joint_position
+        e.v[:3], e.v[3:6], e.v[6:] = R.T @ e.pelvis_linear_velocity, R.T @ e.pelvis_angular_velocity, e.joint_velocity
+        e.com[:], e.com_velocity[:], e.dcm[:] = _xyz(msg.com), _xyz(msg.com_velocity), _xyz(msg.dcm)
+        e.omega = msg.omega
+        e.support_height = msg.support_height
+        e.linear_momentum[:], e.angular_momentum[:] = _xyz(msg.linear_momentum), _xyz(msg.angular_momentum)
+        if len(msg.foot_normal_force) == 2:
+            e.foot_normal_force[:] = msg.foot_normal_force
+        c = msg.contacts
+        if list(c.names) != list(CONTACT_NAMES) or len(c.positions) != len(CONTACT_NAMES):
+            raise MessageError(f"RobotState contacts must name {CONTACT_NAMES} in order, got {list(c.names)}")
+        e.contact_active[:] = c.active
+        e.contact_positions[:] = [_xyz(q) for q in c.positions]
+        e.phase = c.phase
+        finite = all(np.all(np.isfinite(a)) for a in (e.q, e.v, e.com, e.dcm))
+        e.valid, e.reason = (True, "") if finite else (False, "non-finite values in RobotState")
+        return e
+
+
+def _points(a) -> list[Point]:
+    return [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(a)]
+
+
+def _quats(a) -> list[Quaternion]:
+    return [Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)) for x, y, z, w in np.asarray(a)]
+
+
+def references_to_msg(refs: TaskReferences, msg: TaskReferencesMsg | None = None) -> TaskReferencesMsg:
+    """Encode ``refs`` (the caller sets ``header.stamp``)."""
+    from thor_wbc.controller.references import UPPER_BODY_JOINTS
+
+    m = msg or TaskReferencesMsg()
+    m.header.frame_id = "world"
+    m.revision = int(refs.revision)
+    m.contacts.phase = refs.phase
+    m.contacts.names = list(CONTACT_NAMES)
+    m.contacts.active = [bool(a) for a in refs.contact_mask()]
+    m.dcm_mode = refs.dcm_mode
+    m.dcm_times, m.dcm_points = refs.dcm.times.tolist(), _points(refs.dcm.points)
+    m.pelvis_times = refs.pelvis_orientation.times.tolist()
+    m.pelvis_orientations = _quats(refs.pelvis_orientation.quats)
+    m.swing_side = refs.swing_side
+    if refs.swing_side:
+        m.swing_times = refs.swing_position.times.tolist()
+        pos = refs.swing_position.points
+        quat = _swing_quats_at(refs.swing_orientation, refs.swing_position.times)
+        m.swing_poses = [Pose(position=p, orientation=q) for p, q in zip(_points(pos), _quats(quat))]
+    else:
+        m.swing_times, m.swing_poses = [], []
+    m.joint_names = list(UPPER_BODY_JOINTS)
+    m.joint_times = refs.upper_body.times.tolist()
+    m.joint_positions = refs.upper_body.points.reshape(-1).tolist()
+    m.safe = bool(refs.safe)
+    return m
+
+
+def _swing_quats_at(orientation: MinJerkOrientation, times: np.ndarray) -> np.ndarray:
+    """The swing orientation at the position waypoints (one pose per waypoint in the message)."""
+    if len(orientation.times) == len(times) and np.allclose(orientation.times, times):
+        return orientation.quats
+    raise MessageError("swing position and orientation waypoints must share their times to be sent as poses")
+
+
+def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
+    """Decode a ``TaskReferences`` message.
+
+    Raises:
+        MessageError: sizes or names do not fit (the core's own checks raise ``ReferenceError``).
+    """
+    from thor_wbc.controller.references import UPPER_BODY_JOINTS
+
+    if list(m.contacts.names) != list(CONTACT_NAMES) or len(m.contacts.active) != len(CONTACT_NAMES):
+        raise MessageError(f"contacts must name {CONTACT_NAMES} in order")
+    if list(m.joint_names) != list(UPPER_BODY_JOINTS):
+        raise MessageError(f"joint_names must be the upper-body joints {UPPER_BODY_JOINTS}")
+    n_t, n_j = len(m.joint_times), len(m.joint_names)
+    if len(m.joint_positions) != n_t * n_j:
+        raise MessageError(f"joint_positions has {len(m.joint_positions)} values, expected {n_t} x {n_j}")
+    contacts = tuple(n for n, a in zip(CONTACT_NAMES, m.contacts.active) if a)
+    swing_pos = swing_rot = None
+    if m.swing_side:
+        swing_pos = MinJerkTrajectory(np.array(m.swing_times), np.array([_xyz(p.position) for p in m.swing_poses]))
+        swing_rot = MinJerkOrientation(np.array(m.swing_times), np.array(
+            [(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w) for p in m.swing_poses]))
+    return TaskReferences(
+        revision=int(m.revision), contacts=contacts, dcm_mode=m.dcm_mode,
+        dcm=MinJerkTrajectory(np.array(m.dcm_times), np.array([_xyz(p) for p in m.dcm_points])),
+        pelvis_orientation=MinJerkOrientation(np.array(m.pelvis_times), np.array(
+            [(q.x, q.y, q.z, q.w) for q in m.pelvis_orientations])),
+        upper_body=MinJerkTrajectory(np.array(m.joint_times), np.array(m.joint_positions).reshape(n_t, n_j)),
+        swing_side=m.swing_side, swing_position=swing_pos, swing_orientation=swing_rot, safe=bool(m.safe))
+
+
+def dcm_trajectory_from_msg(m) -> DCMTrajectory:
+    """A :class:`DCMTrajectory` (sampling only: no footstep plan attached) from its message."""
+    n = len(m.dcm)
+    if n == 0 or not (len(m.dcm_velocity) == len(m.vrp) == len(m.cop) == len(m.com) == len(m.omega)
+                      == len(m.omega_dot) == n):
+        raise MessageError("DCMTrajectory arrays are empty or of different lengths")
+    arr = lambda seq: np.array([_xyz(v) for v in seq])  # noqa: E731
+    t = stamp_to_sec(m.t0) + m.dt * np.arange(n)
+    xi, com, omega = arr(m.dcm), arr(m.com), np.array(m.omega)
+    phase = np.asarray(m.phase, dtype=int)
+    changes = np.flatnonzero(np.diff(phase)) + 1 if len(phase) == n else np.array([], dtype=int)
+    return DCMTrajectory(t=t, xi=xi, xi_dot=arr(m.dcm_velocity), omega=omega, omega_dot=np.array(m.omega_dot),
+                         vrp=arr(m.vrp), cop=arr(m.cop), com=com, com_velocity=omega[:, None] * (xi - com),
+                         com_height=com[:, 2].copy(), xi_nominal=xi, vrp_nominal=arr(m.vrp),
+                         phase_times=np.concatenate([[t[0]], t[changes], [t[-1]]]), footstep_plan=None)
