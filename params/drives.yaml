@@ -54,10 +54,13 @@ sim_bridge:
         b_l_Nspm: 10000.0          # Eq. (27) actuator damping
         eta: 0.625
       mechanisms:                  # left leg; the right leg mirrors y. docs/drives.md
-        hip_yaw_roll:              # Rot(z, q_yaw) Rot(x, q_roll); arms 0.020 / 0.0405 m
+        # hip_yaw_roll: Rot(z, q_yaw) Rot(x, q_roll); arms 0.020 (yaw) / 0.070 m (roll): lateral
+        # lever 72.8 mm, SEAs inclined 15.9 deg. The roll arm is sized for one-leg stance: the stance
+        # hip roll holds ~66 Nm, i.e. ~540 N per SEA (< 640 N continuous). docs/drives.md
+        hip_yaw_roll:
           axes: [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]
-          moving_points_m: [0.03, 0.0451691, 0.0, -0.03, 0.0451691, 0.0]
-          base_points_m: [0.1406951, 0.0451691, 0.2241575, -0.1406951, 0.0451691, 0.2241575]
+          moving_points_m: [0.03, 0.0728011, 0.0, -0.03, 0.0728011, 0.0]
+          base_points_m: [0.0986803, 0.0728011, 0.240381, -0.0986803, 0.0728011, 0.240381]
         ankle_pitch_roll:          # Rot(y, q_pitch) Rot(x, q_roll); arms 0.0405 / 0.0405 m
           axes: [0.0, 1.0, 0.0, 1.0, 0.0, 0.0]
           moving_points_m: [-0.0405, 0.0405, 0.0, -0.0405, -0.0405, 0.0]
@@ -66,7 +69,8 @@ sim_bridge:
         knee_pitch_moment_arm_m: 0.054
       # Per-joint values are looked up by the joint name without its l_/r_ prefix, first
       # as a whole (hip_yaw) and then by its first word (shoulder).
-      torque_limits_Nm: {hip_yaw: 89.0, hip_roll: 180.0, hip_pitch: 120.0, knee: 120.0,
+      # Parallel joints: 2 x 2225 N x arm (hip yaw 89, hip roll 311, ankle 180 Nm).
+      torque_limits_Nm: {hip_yaw: 89.0, hip_roll: 311.0, hip_pitch: 120.0, knee: 120.0,
                          ankle: 180.0, waist: 150.0, shoulder: 80.0, elbow: 60.0,
                          wrist: 20.0, neck: 10.0}
       velocity_gains_Nmsprad: {waist: 40.0, shoulder: 20.0, elbow: 10.0, wrist: 2.0, neck: 1.0}

@@ -53,7 +53,10 @@ wbc_controller:
       inset_across: 0.0                 # margin to the inner/outer edges [m] (0: the real corners; 0.02 m
                                         # along cost ~3 N s of push recovery on one foot)
     dcm_tracker:                        # Eq. (19)-(20), gains of Sec. 6
-      k_xi: [2.5, 2.5, 7.5]             # proportional k_xi [1/s] (horizontal, vertical)
+      # proportional k_xi [1/s] (horizontal, vertical). Paper: 2.5, 2.5, 7.5. Horizontal 6 here: when
+      # the CoP saturates after a push, the larger VRP demand makes the QP trade more angular momentum
+      # (hip/arm strategy, Sec. 6.1) for linear momentum; +5 N s single support (docs/controller.md)
+      k_xi: [6.0, 6.0, 7.5]
       k_Xi: [0.75, 0.75, 0.75]          # integral k_Xi [1/s^2]
       integral_limit: [0.05, 0.05, 0.05]  # anti-windup |int(xi_r - xi) dt| [m s]
     pelvis:                             # Eq. (22) angular part, Table 2 omega_pelvis

@@ -10,7 +10,6 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${THOR_VENV:-$ROOT/.venv}"
 WS="$ROOT/ros2_ws"
-STAMP="$VENV/.thor-setup-stamp"
 log() { printf '[setup] %s\n' "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
 
@@ -38,28 +37,36 @@ if ! ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0'; then
   fi
 fi
 
-# --- fast path: nothing changed -----------------------------------------------------------------
-inputs_hash() {
-  (cd "$ROOT" && cat requirements.lock pyproject.toml scripts/setup.sh msgs/package.xml msgs/CMakeLists.txt \
-     msgs/msg/*.msg msgs/srv/*.srv | sha256sum | cut -d' ' -f1)
-}
-HASH="$(inputs_hash)"
-if [ "${1:-}" != "--force" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$HASH" ] \
-   && [ -f "$WS/install/setup.bash" ]; then
+# --- fast path: nothing changed --------------------------------------------------------------------
+# Two stamps: the Python environment (requirements.lock, pyproject.toml, this script) and the
+# interface build (msgs/); a message change rebuilds only msgs/.
+hash_of() { (cd "$ROOT" && cat "$@" | sha256sum | cut -d' ' -f1); }
+PY_HASH="$(hash_of requirements.lock pyproject.toml scripts/setup.sh)"
+MSG_HASH="$(hash_of msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg msgs/srv/*.srv)"
+PY_STAMP="$VENV/.thor-python-stamp"
+MSG_STAMP="$WS/.thor-msgs-stamp"
+py_done() { [ -f "$PY_STAMP" ] && [ "$(cat "$PY_STAMP")" = "$PY_HASH" ]; }
+msg_done() { [ -f "$MSG_STAMP" ] && [ "$(cat "$MSG_STAMP")" = "$MSG_HASH" ] && [ -f "$WS/install/setup.bash" ]; }
+if [ "${1:-}" = "--force" ]; then rm -f "$PY_STAMP" "$MSG_STAMP"; fi
+if py_done && msg_done; then
   exit 0
 fi
 START=$SECONDS
 
 # --- 1. venv with pinned packages -----------------------------------------------------------------
-if [ ! -x "$VENV/bin/python" ]; then
-  log "creating venv $VENV"
-  "$PY" -m venv "$VENV"
+if ! py_done; then
+  if [ ! -x "$VENV/bin/python" ]; then
+    log "creating venv $VENV"
+    "$PY" -m venv "$VENV"
+  fi
+  log "installing pinned Python packages (requirements.lock)"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -U "pip>=24"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements.lock"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT" >"$VENV/.thor-editable.log" 2>&1 \
+    || { cat "$VENV/.thor-editable.log" >&2; die "installing this repository into the venv failed"; }
+  echo "$PY_HASH" > "$PY_STAMP"
+  rm -f "$MSG_STAMP"  # new wheels: rebuild the interfaces against them
 fi
-log "installing pinned Python packages (requirements.lock)"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check -U "pip>=24"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements.lock"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT" >"$VENV/.thor-editable.log" 2>&1 \
-  || { cat "$VENV/.thor-editable.log" >&2; die "installing this repository into the venv failed"; }
 
 # --- 2. the wheels' hard-coded include paths --------------------------------------------------------
 # The ROS wheels were built in a manylinux container; their exported CMake targets name that
@@ -76,6 +83,10 @@ if [ "${#BAD[@]}" -gt 0 ]; then
 fi
 
 # --- 3. build msgs/ with colcon ---------------------------------------------------------------------
+if msg_done; then
+  log "done in $((SECONDS - START)) s"
+  exit 0
+fi
 log "building thor_msgs with colcon in ros2_ws/"
 mkdir -p "$WS"
 (
@@ -88,5 +99,5 @@ mkdir -p "$WS"
     --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF >"$WS/colcon-build.log" 2>&1 \
     || { tail -n 40 "$WS/colcon-build.log" >&2; die "colcon build of msgs/ failed (full log: $WS/colcon-build.log)"; }
 )
-echo "$HASH" > "$STAMP"
+echo "$MSG_HASH" > "$MSG_STAMP"
 log "done in $((SECONDS - START)) s"

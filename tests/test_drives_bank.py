@@ -21,13 +21,14 @@ def bank():
 def test_moment_arms_at_zero_match_contract(bank):
     _, jac = bank.parallel.kinematics(np.zeros((4, 2)))
     # mechanisms: l hip, l ankle, r hip, r ankle; columns (yaw|pitch, roll)
-    for m, (a0, a1) in enumerate([(0.020, 0.0405), (0.0405, 0.0405)] * 2):
+    for m, (a0, a1) in enumerate([(0.020, 0.070), (0.0405, 0.0405)] * 2):
         np.testing.assert_allclose(np.abs(jac[m][:, 0]), a0, atol=1e-6)
         np.testing.assert_allclose(np.abs(jac[m][:, 1]), a1, atol=1e-6)
     np.testing.assert_allclose(bank.linear.r, 0.054)
     # peak torques of the contract from 2225 N per SEA
     f = np.full(2, 2225.0)
     assert 2225.0 * np.abs(jac[0][:, 0]).sum() == pytest.approx(89.0, abs=0.1)
+    assert 2225.0 * np.abs(jac[0][:, 1]).sum() == pytest.approx(311.5, abs=0.1)     # hip roll
     assert (np.abs(jac[1]).T @ f) == pytest.approx([180.2, 180.2], abs=0.1)
 
 

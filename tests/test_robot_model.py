@@ -13,7 +13,7 @@ from thor_wbc.robot import (CONTACT_SITES, FT_SENSORS, FT_SITES, HAND_SITES, IMU
                             JOINT_NAMES, MODEL_PATH, PELVIS, SEA_JOINTS, SOLE_SITES, STAND_KEYFRAME)
 
 # Peak torque limits of the contract (Nm), by joint name suffix.
-CONTRACT_TORQUE = {"hip_yaw": 89, "hip_roll": 180, "hip_pitch": 120, "knee_pitch": 120, "ankle_pitch": 180,
+CONTRACT_TORQUE = {"hip_yaw": 89, "hip_roll": 311, "hip_pitch": 120, "knee_pitch": 120, "ankle_pitch": 180,
                    "ankle_roll": 180, "waist_yaw": 150, "waist_pitch": 150, "shoulder_pitch": 80,
                    "shoulder_roll": 80, "shoulder_yaw": 80, "elbow_pitch": 60, "wrist_yaw": 20, "wrist_roll": 20,
                    "wrist_pitch": 20, "neck_yaw": 10, "neck_pitch": 10}

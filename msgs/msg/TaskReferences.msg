@@ -13,8 +13,10 @@ geometry_msgs/Point[] dcm_points          # [m]
 float64[] pelvis_times                    # pelvis orientation waypoints (eq. 22, angular part) [s]
 geometry_msgs/Quaternion[] pelvis_orientations
 string swing_side                         # "", "left" or "right": the lifted, tracked foot (eq. 22)
-float64[] swing_times                     # swing-foot sole-centre waypoints [s]
-geometry_msgs/Pose[] swing_poses          # [m, unit quaternion]
+float64[] swing_times                     # swing-foot sole-centre position waypoints [s]
+geometry_msgs/Point[] swing_positions     # [m]
+float64[] swing_orientation_times         # swing-foot sole orientation waypoints [s]
+geometry_msgs/Quaternion[] swing_orientations
 string[] joint_names                      # the upper-body joints referenced (eq. 21)
 float64[] joint_times                     # [s]
 float64[] joint_positions                 # len(joint_times) x len(joint_names), row-major [rad]

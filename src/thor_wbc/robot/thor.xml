@@ -46,7 +46,7 @@
         <inertial pos="0 0 -0.025" mass="0.6" diaginertia="0.0005 0.0005 0.00064"/>  <!-- box 0.08x0.08x0.06 -->
         <geom class="visual" type="box" size="0.04 0.04 0.03" pos="0 0 -0.025"/>
         <body name="l_hip_roll_link" pos="0 0 -0.05">
-          <joint name="l_hip_roll" class="sea" axis="1 0 0" range="-0.35 0.6" actuatorfrcrange="-180 180"/>
+          <joint name="l_hip_roll" class="sea" axis="1 0 0" range="-0.35 0.6" actuatorfrcrange="-311 311"/>
           <inertial pos="0 0 0" mass="0.6" diaginertia="0.00064 0.00064 0.00064"/>  <!-- box 0.08x0.08x0.08 -->
           <geom class="visual" type="box" size="0.04 0.04 0.04"/>
           <body name="l_thigh">
@@ -90,7 +90,7 @@
         <inertial pos="0 0 -0.025" mass="0.6" diaginertia="0.0005 0.0005 0.00064"/>  <!-- box 0.08x0.08x0.06 -->
         <geom class="visual" type="box" size="0.04 0.04 0.03" pos="0 0 -0.025"/>
         <body name="r_hip_roll_link" pos="0 0 -0.05">
-          <joint name="r_hip_roll" class="sea" axis="1 0 0" range="-0.6 0.35" actuatorfrcrange="-180 180"/>
+          <joint name="r_hip_roll" class="sea" axis="1 0 0" range="-0.6 0.35" actuatorfrcrange="-311 311"/>
           <inertial pos="0 0 0" mass="0.6" diaginertia="0.00064 0.00064 0.00064"/>  <!-- box 0.08x0.08x0.08 -->
           <geom class="visual" type="box" size="0.04 0.04 0.04"/>
           <body name="r_thigh">
@@ -219,13 +219,13 @@
   </worldbody>
   <actuator>
     <motor name="l_hip_yaw" joint="l_hip_yaw" gear="1" ctrlrange="-89 89"/>
-    <motor name="l_hip_roll" joint="l_hip_roll" gear="1" ctrlrange="-180 180"/>
+    <motor name="l_hip_roll" joint="l_hip_roll" gear="1" ctrlrange="-311 311"/>
     <motor name="l_hip_pitch" joint="l_hip_pitch" gear="1" ctrlrange="-120 120"/>
     <motor name="l_knee_pitch" joint="l_knee_pitch" gear="1" ctrlrange="-120 120"/>
     <motor name="l_ankle_pitch" joint="l_ankle_pitch" gear="1" ctrlrange="-180 180"/>
     <motor name="l_ankle_roll" joint="l_ankle_roll" gear="1" ctrlrange="-180 180"/>
     <motor name="r_hip_yaw" joint="r_hip_yaw" gear="1" ctrlrange="-89 89"/>
-    <motor name="r_hip_roll" joint="r_hip_roll" gear="1" ctrlrange="-180 180"/>
+    <motor name="r_hip_roll" joint="r_hip_roll" gear="1" ctrlrange="-311 311"/>
     <motor name="r_hip_pitch" joint="r_hip_pitch" gear="1" ctrlrange="-120 120"/>
     <motor name="r_knee_pitch" joint="r_knee_pitch" gear="1" ctrlrange="-120 120"/>
     <motor name="r_ankle_pitch" joint="r_ankle_pitch" gear="1" ctrlrange="-180 180"/>

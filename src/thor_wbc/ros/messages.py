@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, Quaternion
+from geometry_msgs.msg import Point, Quaternion
 from thor_msgs.msg import RobotState
 from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
@@ -101,24 +101,16 @@ def references_to_msg(refs: TaskReferences, msg: TaskReferencesMsg | None = None
     m.pelvis_orientations = _quats(refs.pelvis_orientation.quats)
     m.swing_side = refs.swing_side
     if refs.swing_side:
-        m.swing_times = refs.swing_position.times.tolist()
-        pos = refs.swing_position.points
-        quat = _swing_quats_at(refs.swing_orientation, refs.swing_position.times)
-        m.swing_poses = [Pose(position=p, orientation=q) for p, q in zip(_points(pos), _quats(quat))]
+        m.swing_times, m.swing_positions = refs.swing_position.times.tolist(), _points(refs.swing_position.points)
+        m.swing_orientation_times = refs.swing_orientation.times.tolist()
+        m.swing_orientations = _quats(refs.swing_orientation.quats)
     else:
-        m.swing_times, m.swing_poses = [], []
+        m.swing_times, m.swing_positions, m.swing_orientation_times, m.swing_orientations = [], [], [], []
     m.joint_names = list(UPPER_BODY_JOINTS)
     m.joint_times = refs.upper_body.times.tolist()
     m.joint_positions = refs.upper_body.points.reshape(-1).tolist()
     m.safe = bool(refs.safe)
     return m
-
-
-def _swing_quats_at(orientation: MinJerkOrientation, times: np.ndarray) -> np.ndarray:
-    """The swing orientation at the position waypoints (one pose per waypoint in the message)."""
-    if len(orientation.times) == len(times) and np.allclose(orientation.times, times):
-        return orientation.quats
-    raise MessageError("swing position and orientation waypoints must share their times to be sent as poses")
 
 
 def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
@@ -139,9 +131,9 @@ def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
     contacts = tuple(n for n, a in zip(CONTACT_NAMES, m.contacts.active) if a)
     swing_pos = swing_rot = None
     if m.swing_side:
-        swing_pos = MinJerkTrajectory(np.array(m.swing_times), np.array([_xyz(p.position) for p in m.swing_poses]))
-        swing_rot = MinJerkOrientation(np.array(m.swing_times), np.array(
-            [(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w) for p in m.swing_poses]))
+        swing_pos = MinJerkTrajectory(np.array(m.swing_times), np.array([_xyz(p) for p in m.swing_positions]))
+        swing_rot = MinJerkOrientation(np.array(m.swing_orientation_times), np.array(
+            [(q.x, q.y, q.z, q.w) for q in m.swing_orientations]))
     return TaskReferences(
         revision=int(m.revision), contacts=contacts, dcm_mode=m.dcm_mode,
         dcm=MinJerkTrajectory(np.array(m.dcm_times), np.array([_xyz(p) for p in m.dcm_points])),

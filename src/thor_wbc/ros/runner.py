@@ -200,6 +200,10 @@ class StackRunner:
                 raise NodeDied(f"node '{spec.name}' (pid {spec.process.pid}) exited with {how}; "
                                   f"last lines of {spec.log_path}:\n{tail(spec.log_path)}")
 
+    def check(self) -> None:
+        """Raise :class:`NodeDied` if a node has exited (for callers with their own loop)."""
+        self._raise_if_dead()
+
     def supervise(self, duration: float | None = None, poll: float = 0.1) -> None:
         """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies."""
         deadline = None if duration is None else time.monotonic() + duration

@@ -1,0 +1,49 @@
+"""TaskReferences survive the trip through thor_msgs/TaskReferences (behaviour → controller)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from thor_wbc.controller.references import DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.robot import CONTACT_SITES
+from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
+
+
+def _refs(swing: bool) -> TaskReferences:
+    q = np.array([0.0, 0.0, np.sin(0.1), np.cos(0.1)])
+    extra = {}
+    if swing:
+        extra = dict(swing_side="right",
+                     swing_position=MinJerkTrajectory(np.array([1.0, 2.0]), np.array([[0, -.1, 0], [0, -.1, .05]])),
+                     swing_orientation=MinJerkOrientation(np.array([1.0]), q[None, :]))
+    contacts = CONTACT_SITES["left"] + (() if swing else CONTACT_SITES["right"])
+    return TaskReferences(revision=7, contacts=contacts, dcm_mode=DCM_HOLD,
+                          dcm=MinJerkTrajectory.move([0, 0, .9], [0, .1, .9], 1.0, 1.5),
+                          pelvis_orientation=MinJerkOrientation(np.array([0.0, 2.0]), np.stack([[0, 0, 0, 1], q])),
+                          upper_body=MinJerkTrajectory.hold(np.linspace(-.2, .2, len(UPPER_BODY_JOINTS)), 0.5),
+                          **extra)
+
+
+@pytest.mark.parametrize("swing", [False, True])
+def test_references_roundtrip_through_the_message(swing):
+    from thor_wbc.ros.messages import references_from_msg, references_to_msg
+
+    refs = _refs(swing)
+    back = references_from_msg(references_to_msg(refs))
+    assert back.revision == 7 and back.contacts == refs.contacts and back.swing_side == refs.swing_side
+    for t in (0.0, 1.3, 1.9, 5.0):
+        for a, b in ((refs.dcm, back.dcm), (refs.upper_body, back.upper_body)):
+            np.testing.assert_allclose(a.sample(t)[0], b.sample(t)[0], atol=1e-12)
+        if swing:
+            np.testing.assert_allclose(refs.swing_position.sample(t)[0], back.swing_position.sample(t)[0])
+            np.testing.assert_allclose(refs.swing_orientation.sample(t)[0], back.swing_orientation.sample(t)[0])
+        np.testing.assert_allclose(refs.pelvis_orientation.sample(t)[0], back.pelvis_orientation.sample(t)[0])
+
+
+def test_malformed_reference_message_is_rejected():
+    from thor_wbc.ros.messages import MessageError, references_from_msg, references_to_msg
+
+    msg = references_to_msg(_refs(False))
+    msg.joint_positions = msg.joint_positions[:-1]
+    with pytest.raises(MessageError, match="joint_positions"):
+        references_from_msg(msg)
