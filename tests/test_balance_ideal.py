@@ -30,6 +30,20 @@ def test_single_support_survives_a_25_Ns_push_at_the_back_of_the_pelvis():
     assert loop.controller.diagnostics.qp_ok
 
 
+def test_single_support_recovers_from_30_Ns_with_the_hip_strategy():
+    """30 N s at the back on one foot is beyond what CoP shifting alone catches (~25 N s: DCM offset up
+    to the toe, m ω d): the robot must pitch its trunk (angular momentum, Sec. 6.1) and come back upright."""
+    loop = ClosedLoop("ideal")
+    assert loop.reach_single_support("left"), loop.behavior.status
+    loop.run(0.3)
+    loop.push((300.0, 0.0, 0.0), 0.1, point=PELVIS_BACK)
+    st = loop.run(3.1)
+    assert not st.fell, f"fell at {st.fall_time:.2f} s"
+    assert st.max_pelvis_tilt > 0.3, "no trunk pitch: the angular-momentum strategy was not used"
+    assert st.pelvis_tilt < 0.2 and loop.behavior.dcm_error() < 0.03     # upright again, DCM recovered
+    assert loop.behavior.state == "single_support_left" and loop.behavior.status.ok
+
+
 def test_a_large_push_is_detected_as_a_fall():
     loop = ClosedLoop("ideal")
     loop.run(0.2)

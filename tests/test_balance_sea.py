@@ -40,16 +40,16 @@ def test_sea_double_support_30_s():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "known limit: on one leg the stance hip-roll actuators need ~900 N (66 Nm hip roll), above the SEA "
-    "continuous force of 640 N; the drives' I2t derating (60 s) cuts them back after ~28 s of single "
-    "support and the robot falls at ~30-32 s (docs/controller.md)"))
 def test_sea_single_support_30_s():
+    """One-leg stance loads the stance hip roll with ~66 Nm: with the 0.070 m roll arm (docs/drives.md)
+    that is ~540 N per SEA, below the 640 N continuous rating, so the I2t derating (60 s) never cuts in.
+    (With the first 0.0405 m arm it needed ~880 N and the robot fell at ~30 s.)"""
     loop = ClosedLoop("sea")
     try:
         assert loop.reach_single_support("left"), loop.behavior.status
         st = loop.run(30.0)
         assert not st.fell and loop.behavior.state == "single_support_left"
         assert loop.behavior.dcm_error() < 0.02
+        assert loop.sim.status()["level"] == 0, loop.sim.status()["message"]   # drives enabled, no faults
     finally:
         loop.close()
