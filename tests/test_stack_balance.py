@@ -1,0 +1,71 @@
+"""Issue 6, topic level: the standing stack as separate processes in lockstep (ideal drives and
+SEA drives on the CAN bus) stands 30 s on two feet, 30 s on one, and survives a 25 N s push.
+
+Ground truth is read by the test for evaluation only. The figures are printed (CoM drift,
+estimator errors against ground truth) so CI logs show them.
+"""
+from __future__ import annotations
+
+import pytest
+
+from stack_eval import StackEvaluator
+
+pytestmark = pytest.mark.ros
+NODES = "--nodes=sim_bridge,state_estimator,behavior,wbc_controller"
+FALLEN = 0.8  # pelvis height [m] below which the robot is down (nominal 1.0 m)
+
+
+def _run(probe, ev: StackEvaluator, seconds: float, wall_timeout: float):
+    start = ev.sim_time
+    assert probe.spin_until(lambda: ev.sim_time - start >= seconds, wall_timeout), \
+        f"sim time advanced only {ev.sim_time - start:.2f} s of {seconds} s"
+    return ev.window()
+
+
+def _request(probe, behavior: str) -> str:
+    from thor_msgs.srv import SetBehavior
+    client = probe.node.create_client(SetBehavior, "/behavior/set")
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(SetBehavior.Request(behavior=behavior))
+    assert probe.spin_until(future.done, 10)
+    assert future.result().accepted, future.result().reason
+    return future.result().reason
+
+
+def _push(probe, force_x: float, duration: float) -> None:
+    from geometry_msgs.msg import Point, Vector3
+    from thor_msgs.srv import Push
+    client = probe.node.create_client(Push, "/sim/push")
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(Push.Request(body="pelvis", point=Point(x=-0.1), force=Vector3(x=force_x),
+                                            duration=duration))
+    assert probe.spin_until(future.done, 10)
+    assert future.result().accepted, future.result().reason
+
+
+@pytest.mark.parametrize("drive_mode", ["ideal", "sea"])
+def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe, capsys, drive_mode):
+    stack(NODES, f"--set=sim_bridge:drive_mode={drive_mode}")
+    ev = StackEvaluator(probe)
+    assert probe.spin_until(lambda: ev.behavior_state == "double_support", 60)
+    ev.window()
+    rows = []
+
+    w = _run(probe, ev, 30.0, 400)
+    rows.append(w.line("double support 30 s"))
+    assert w.min_pelvis_height > FALLEN, w.line("fell in double support")
+    assert w.com_drift_xy < 0.02 and w.pelvis_pos_err_max < 0.02, w.line("double support")
+
+    _request(probe, "stand_left")
+    assert probe.spin_until(lambda: ev.behavior_state == "single_support_left", 120), ev.behavior_state
+    ev.window()
+    w = _run(probe, ev, 30.0, 400)
+    rows.append(w.line("single support 30 s"))
+    assert w.min_pelvis_height > FALLEN and ev.behavior_state == "single_support_left", w.line("single support")
+
+    _push(probe, 250.0, 0.1)                       # 25 N s at the back of the pelvis (paper Sec. 6.1)
+    w = _run(probe, ev, 4.0, 120)
+    rows.append(w.line("25 N s push, 4 s after"))
+    assert w.min_pelvis_height > FALLEN and ev.behavior_state == "single_support_left", w.line("push")
+    with capsys.disabled():
+        print(f"\n[{drive_mode} drives, lockstep, 4 processes]\n  " + "\n  ".join(rows))
