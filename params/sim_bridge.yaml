@@ -16,7 +16,7 @@ sim_bridge:
     diagnostics_period: 0.1   # [s] sim time between /drives/diagnostics messages
     lockstep:
       wait_warn_after: 2.0            # [s wall] warn (throttled) when waiting that long for a command
-      initial_republish_period: 0.2   # [s wall] republish the first sample until a command arrives
+      initial_republish_period: 0.2   # [s wall] republish the first sample until a command arrives (also realtime)
     realtime:
       max_catchup_periods: 5  # control periods stepped per timer tick at most when behind
     terrain:

@@ -72,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--log-dir", type=Path, default=None, help="default: out/runs/<time>")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many wall seconds")
     parser.add_argument("--ready-timeout", type=float, default=60.0)
+    parser.add_argument("--keep-going", action="store_true",
+                        help="when a node dies, report it and keep the others running (exit 3 at the end)")
     args = parser.parse_args(argv)
 
     domain = args.domain_id if args.domain_id is not None else int(
@@ -105,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         runner.wait_ready()
         print("[runner] running" + (f" for {args.duration:.0f} s" if args.duration else "; Ctrl-C to stop"),
               flush=True)
-        runner.supervise(args.duration)
+        runner.supervise(args.duration, keep_going=args.keep_going)
     except RunnerError as exc:
         print(f"[runner] error: {exc}", file=sys.stderr, flush=True)
         code = EXIT_NODE_DIED if isinstance(exc, NodeDied) else EXIT_STARTUP_FAILED

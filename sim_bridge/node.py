@@ -81,6 +81,8 @@ class SimBridgeNode(Node):
             self.create_timer(max(0.1, self._warn_after / 2), self._check_waiting)
         else:
             self._max_catchup = int(params["realtime"]["max_catchup_periods"])
+            self._republish_period = float(params["lockstep"]["initial_republish_period"])
+            self._started = False
             self._wall0 = time.monotonic()
             self._ticks0 = self.core.tick
             self._overruns = 0
@@ -229,6 +231,15 @@ class SimBridgeNode(Node):
                                    f"t={self.core.time:.4f} s", throttle_duration_sec=5.0)
 
     def _on_realtime_timer(self) -> None:
+        if not self._started:
+            # the clock starts with the first command: a controller that takes seconds to come
+            # up must not find the robot already fallen; until then the first sample is repeated
+            if self._latest_cmd is None:
+                if time.monotonic() - self._last_publish_wall > self._republish_period:
+                    self._publish(self.core.sample)
+                return
+            self._started = True
+            self._wall0, self._ticks0 = time.monotonic(), self.core.tick
         due = int((time.monotonic() - self._wall0) / self.core.period) - (self.core.tick - self._ticks0)
         if due > self._max_catchup:
             self._overruns += 1

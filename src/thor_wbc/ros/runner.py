@@ -115,6 +115,7 @@ class StackRunner:
         self.env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=self.env.get(
             "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"), PYTHONUNBUFFERED="1")
         self._stopping = False
+        self.dead: set[str] = set()
 
     # -- start ---------------------------------------------------------------------------------
     def start(self) -> None:
@@ -195,7 +196,7 @@ class StackRunner:
     def _raise_if_dead(self) -> None:
         for spec in self.specs:
             code = spec.process.poll() if spec.process else None
-            if code is not None:
+            if code is not None and spec.name not in self.dead:
                 how = f"signal {signal.Signals(-code).name}" if code < 0 else f"code {code}"
                 raise NodeDied(f"node '{spec.name}' (pid {spec.process.pid}) exited with {how}; "
                                   f"last lines of {spec.log_path}:\n{tail(spec.log_path)}")
@@ -204,12 +205,26 @@ class StackRunner:
         """Raise :class:`NodeDied` if a node has exited (for callers with their own loop)."""
         self._raise_if_dead()
 
-    def supervise(self, duration: float | None = None, poll: float = 0.1) -> None:
-        """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies."""
+    def supervise(self, duration: float | None = None, poll: float = 0.1, keep_going: bool = False) -> None:
+        """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies.
+
+        With ``keep_going`` a death is reported (``say``) and the others keep running; the
+        dead are listed in :attr:`dead` and :class:`NodeDied` is raised when the run ends.
+        """
         deadline = None if duration is None else time.monotonic() + duration
+        died: NodeDied | None = None
         while not self._stopping and (deadline is None or time.monotonic() < deadline):
-            self._raise_if_dead()
+            try:
+                self._raise_if_dead()
+            except NodeDied as exc:
+                if not keep_going:
+                    raise
+                died = exc
+                self.dead.update(s.name for s in self.specs if s.process and s.process.poll() is not None)
+                self.say(f"[runner] error: {exc}\n[runner] keeping the other nodes running (--keep-going)")
             time.sleep(poll)
+        if died is not None:
+            raise NodeDied(f"node(s) {sorted(self.dead)} died during the run")
 
     def request_stop(self, *_: object) -> None:
         self._stopping = True

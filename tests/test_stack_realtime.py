@@ -1,0 +1,60 @@
+"""Real-time mode: a controller that dies puts the drives into safe damping within the
+command timeout, and the runner names it (issue 6). The controller here is the bring-up
+gravity_comp on the hanging robot: it keeps up with real time on this machine."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from harness import pid_alive
+
+pytestmark = pytest.mark.ros
+
+
+def _values(arr) -> dict[str, str]:
+    st = arr.status[0]
+    return {"level": st.level[0] if isinstance(st.level, bytes) else st.level, "message": st.message,
+            **{kv.key: kv.value for kv in st.values}}
+
+
+def test_killed_controller_in_realtime_puts_the_drives_in_safe_damping(stack, probe):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    run = stack("--nodes=sim_bridge,gravity_comp", "--set=sim_bridge:mode=realtime",
+                "--set=sim_bridge:fixed_base=true", "--keep-going")
+    diags = probe.collect("/drives/diagnostics", DiagnosticArray, "status", depth=100)
+    assert probe.spin_until(lambda: len(diags) >= 10, 30), "no drive diagnostics in real-time mode"
+    before = _values(diags[-1])
+    assert before["level"] == 0, f"drives not in normal operation before the kill: {before}"
+    timeouts0 = int(before["command_timeouts"])
+
+    pids = run.pids()
+    os.kill(pids["gravity_comp"], signal.SIGKILL)
+    t_kill = float(before["sim_time"])
+    assert probe.spin_until(lambda: _values(diags[-1])["level"] >= 1, 5), _values(diags[-1])
+    after = _values(diags[-1])
+    assert int(after["command_timeouts"]) > timeouts0
+    # detected within the command timeout (0.05 s) plus one diagnostics period (0.1 s) and slack
+    # for the last normal sample we saw before the kill
+    detect = next(float(_values(d)["sim_time"]) for d in diags if _values(d)["level"] >= 1)
+    assert detect - t_kill < 0.05 + 0.1 + 0.3, f"safe damping only {detect - t_kill:.3f} s after the kill"
+
+    assert probe.spin_until(lambda: "node 'gravity_comp'" in "".join(run.output) or _readline(run), 10)
+    run.proc.send_signal(signal.SIGTERM)
+    assert run.wait(timeout=30) == 3, run.text()
+    assert "node 'gravity_comp'" in run.text() and "SIGKILL" in run.text()
+    deadline = time.monotonic() + 10
+    while any(pid_alive(p) for p in pids.values()) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [n for n, p in pids.items() if pid_alive(p)]
+
+
+def _readline(run) -> bool:
+    """Read one more line of the runner's output without blocking the probe for long."""
+    import select
+    if select.select([run.proc.stdout], [], [], 0.05)[0]:
+        run.output.append(run.proc.stdout.readline())
+    return "node 'gravity_comp'" in "".join(run.output)
