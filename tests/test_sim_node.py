@@ -119,6 +119,10 @@ def test_lockstep_hanging_robot_with_gravity_comp(probe, tmp_path):
 def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
+    from thor_msgs.msg import JointCommand
+
+    from thor_wbc.robot import JOINT_NAMES
+    from thor_wbc.ros.qos import qos
 
     clocks = probe.collect("/clock", Clock)
     diags = probe.collect("/drives/diagnostics", DiagnosticArray, "status")
@@ -127,12 +131,21 @@ def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, 
         procs.append(start_node("sim_bridge.node", "sim_bridge", "sim_bridge.yaml", tmp_path / "sim.log",
                                 "mode:=realtime", "fixed_base:=true"))
         assert probe.spin_until(lambda: len(clocks) > 0, 30), (tmp_path / "sim.log").read_text()
+        probe.spin_for(1.0)
+        held = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
+        assert held == 0.0, "the real-time clock must wait for the first command"
+        pub = probe.node.create_publisher(JointCommand, "/joint_command", qos("stream"))
+        assert probe.spin_until(lambda: pub.get_subscription_count() > 0, 10)
+        n = len(JOINT_NAMES)
+        pub.publish(JointCommand(mode=JointCommand.MODE_DAMPING, joint_names=list(JOINT_NAMES), effort=[0.0] * n,
+                                 velocity=[0.0] * n, position=[0.0] * n, stiffness=[0.0] * n, damping=[0.0] * n))
+        assert probe.spin_until(lambda: clocks[-1].clock.sec + clocks[-1].clock.nanosec > 0, 10)
         t0 = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
         probe.spin_for(3.0)
         t1 = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
         assert 1.5 < t1 - t0 < 3.6, f"real time: {t1 - t0:.2f} s of sim time in 3 s wall"
         st = diags[-1].status[0]
-        assert st.level == bytes([1]) and "no command" in st.message, st.message
+        assert st.level == bytes([1]) and "timeout" in st.message, st.message
         assert stop(procs) == [0]
     finally:
         stop(procs)
