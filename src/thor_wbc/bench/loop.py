@@ -1,0 +1,130 @@
+"""``bench.py loop``: achieved control rate and per-node latency of the full stack.
+
+All nodes run as separate processes (sim_bridge, state_estimator, behavior, wbc_controller)
+through the runner, in lockstep and in real-time mode. A probe subscribes to each hop of the
+loop and takes the publishers' own send times (DDS source timestamps, one clock for all
+processes on this machine), so each node's latency is
+
+    t_send(output for stamp k) − t_send(input for stamp k)
+
+sensor stamp → estimate (state_estimator), → behaviour status (behavior), → joint command
+(wbc_controller), and the whole loop sensor → command. The control rate is commands per
+wall second. Goal: a 500 Hz loop that keeps up with real time.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from thor_wbc.bench import BenchResult
+
+DESCRIPTION = "full stack as processes: control rate and per-node latency, lockstep and real time (goal 500 Hz)"
+NODES = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
+HOPS = (("/joint_states", "header"), ("/state/robot", "sensor_stamp"), ("/behavior/status", "sensor_stamp"),
+        ("/joint_command", "sensor_stamp"))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per mode")
+    parser.add_argument("--modes", nargs="+", default=["lockstep", "realtime"], choices=["lockstep", "realtime"])
+
+
+def _measure(mode: str, seconds: float, domain: int) -> dict:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from thor_msgs.msg import BehaviorStatus, JointCommand, RobotState
+
+    from thor_wbc.params import PARAMS_DIR
+    from thor_wbc.ros.qos import qos
+    from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command
+
+    overrides = {"sim_bridge": {"mode": mode}}
+    if mode == "realtime":
+        overrides["wbc_controller"] = {"wait_for_behavior": "false"}
+    specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in NODES]
+    with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
+        runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)
+        sent: dict[str, dict[int, int]] = {t: {} for t, _ in HOPS}
+        try:
+            runner.start()
+            runner.wait_ready()
+            os.environ["ROS_DOMAIN_ID"] = str(domain)
+            context = rclpy.Context()
+            rclpy.init(context=context, args=[])
+            node = rclpy.create_node("bench_loop_probe", context=context)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            types = {"/joint_states": JointState, "/state/robot": RobotState, "/behavior/status": BehaviorStatus,
+                     "/joint_command": JointCommand}
+
+            def recorder(topic: str, field: str):
+                table = sent[topic]
+
+                def cb(msg, info) -> None:
+                    st = msg.header.stamp if field == "header" else msg.sensor_stamp
+                    table.setdefault(st.sec * 1_000_000_000 + st.nanosec, info["source_timestamp"])
+                return cb
+
+            for topic, field in HOPS:
+                node.create_subscription(types[topic], topic, recorder(topic, field), qos("stream"))
+            t_end = time.monotonic() + seconds
+            t_start = None
+            n_start = 0
+            while time.monotonic() < t_end:
+                executor.spin_once(timeout_sec=0.05)
+                runner.check()
+                if t_start is None and len(sent["/joint_command"]) > 20:
+                    t_start, n_start = time.monotonic(), len(sent["/joint_command"])
+            wall = time.monotonic() - (t_start or time.monotonic())
+            n_cmd = len(sent["/joint_command"]) - n_start
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+        finally:
+            runner.stop()
+    stamps = sorted(set(sent["/joint_states"]) & set(sent["/joint_command"]))[20:]
+    def lat(a: str, b: str) -> np.ndarray:
+        return np.array([sent[b][s] - sent[a][s] for s in stamps if s in sent[a] and s in sent[b]]) * 1e-6
+    sim_span = (stamps[-1] - stamps[0]) * 1e-9 if len(stamps) > 1 else 0.0
+    out = {"mode": mode, "commands": n_cmd, "rate_hz": n_cmd / wall if wall > 0 else 0.0,
+           "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20)}
+    for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
+                       ("behavior", "/state/robot", "/behavior/status"),
+                       ("wbc_controller", "/behavior/status", "/joint_command"),
+                       ("loop", "/joint_states", "/joint_command")):
+        v = lat(a, b)
+        out[name] = {"median_ms": float(np.median(v)) if len(v) else float("nan"),
+                     "p99_ms": float(np.percentile(v, 99)) if len(v) else float("nan")}
+    return out
+
+
+def run(args: argparse.Namespace) -> BenchResult:
+    domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
+    rows, figures = [], {}
+    for mode in args.modes:
+        print(f"[bench loop] {mode}: starting the stack and measuring {args.seconds:.0f} s ...", flush=True)
+        r = _measure(mode, args.seconds, domain)
+        figures[mode] = r
+        for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
+            rows.append([mode, name, r[name]["median_ms"], r[name]["p99_ms"],
+                         f"{r['rate_hz']:.0f}" if name == "loop" else "",
+                         f"{r['answered_fraction']:.2f}" if name == "loop" and mode == "realtime" else ""])
+    rt = figures.get("realtime")
+    goals = {}
+    if rt:
+        goals["500 Hz in real time"] = (rt["rate_hz"] >= 490 and rt["answered_fraction"] > 0.95,
+                                        f"{rt['rate_hz']:.0f} commands/s, {rt['answered_fraction']:.0%} of sensor "
+                                        f"samples answered")
+    if "lockstep" in figures:
+        ls = figures["lockstep"]
+        goals["lockstep loop >= 500 Hz"] = (ls["rate_hz"] >= 500, f"{ls['rate_hz']:.0f} ticks/s "
+                                            f"(real-time factor {ls['rate_hz'] / 500:.2f})")
+    return BenchResult(title="Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller)",
+                       columns=["mode", "hop", "median ms", "p99 ms", "rate Hz", "answered"],
+                       rows=rows, figures=figures, goals=goals)
