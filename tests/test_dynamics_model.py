@@ -191,7 +191,7 @@ def test_model_attributes(dyn):
     assert dyn.q_lower.shape == dyn.q_upper.shape == dyn.tau_max.shape == (30,)
     assert np.all(dyn.q_lower < dyn.q_upper)
     assert np.all((dyn.q_nominal[7:] >= dyn.q_lower) & (dyn.q_nominal[7:] <= dyn.q_upper))
-    assert dyn.tau_max[JOINT_NAMES.index("l_hip_roll")] == 180.0
+    assert dyn.tau_max[JOINT_NAMES.index("l_hip_roll")] == 311.0  # 2 SEAs x 0.070 m hip-roll lever (docs/drives.md)
     assert "mass=60" in repr(dyn)
 
 
