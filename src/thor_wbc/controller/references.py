@@ -12,8 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from thor_wbc.estimation.contacts import (CONTACT_NAMES, PHASE_DOUBLE_SUPPORT, PHASE_FLIGHT,
-                                          PHASE_LEFT_SUPPORT, PHASE_RIGHT_SUPPORT)
+from thor_wbc.estimation.contacts import CONTACT_NAMES, support_phase
 from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
 
@@ -34,15 +33,7 @@ class ReferenceError(ValueError):
 
 def phase_of(contacts: tuple[str, ...]) -> int:
     """``ContactState.PHASE_*`` of an active contact set."""
-    left = any(c in CONTACT_SITES["left"] for c in contacts)
-    right = any(c in CONTACT_SITES["right"] for c in contacts)
-    if left and right:
-        return PHASE_DOUBLE_SUPPORT
-    if left:
-        return PHASE_LEFT_SUPPORT
-    if right:
-        return PHASE_RIGHT_SUPPORT
-    return PHASE_FLIGHT
+    return support_phase(np.array([c in contacts for c in CONTACT_NAMES]))
 
 
 @dataclass(frozen=True)
