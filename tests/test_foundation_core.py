@@ -134,3 +134,16 @@ def test_custom_messages_roundtrip_between_rclpy_and_rosbags():
     assert decoded.omega == 3.3
     assert decoded.contacts.phase == ContactState.PHASE_LEFT_SUPPORT
     assert decoded.contacts.positions[0].y == 2.0
+
+
+@pytest.mark.parametrize("fields", [{}, {"name": ["a"]}, {"name": ["a"], "position": [1.0]},
+                                    {"name": ["a"], "position": [], "velocity": [2.5], "effort": [3.5]}])
+def test_decode_tolerates_fast_cdr_trailing_bytes(fields):
+    """rclpy serialises messages ending in empty sequences with trailing bytes rosbags rejects."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from thor_wbc.ros.typestore import decode
+    got = decode(serialize_message(JointState(**fields)), "sensor_msgs/msg/JointState")
+    for key, value in fields.items():
+        assert list(getattr(got, key)) == value

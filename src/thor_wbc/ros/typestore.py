@@ -26,3 +26,31 @@ def stack_typestore(msg_dir: Path = MSG_DIR) -> Typestore:
         types.update(get_types_from_msg(file.read_text(), f"{PACKAGE}/msg/{file.stem}"))
     store.register(types)
     return store
+
+
+MAX_TRAILING = 64
+
+
+def decode(data: bytes, type_name: str, store: Typestore | None = None):
+    """Deserialise one CDR message recorded from the ROS graph.
+
+    rosbags insists that the data end exactly where the message does, while rclpy/Fast CDR
+    hands over trailing bytes past the end of a message that ends in empty sequences (e.g. a
+    ``JointState`` without efforts: 8 bytes; a ``JointCommand`` with four empty arrays: 13).
+    Up to :data:`MAX_TRAILING` such bytes are tolerated: only the one cut at the true end of
+    the message parses without a size mismatch, so the parse itself finds it.
+    """
+    from rosbags.serde import SerdeError
+
+    store = store or stack_typestore()
+    try:
+        return store.deserialize_cdr(data, type_name)
+    except SerdeError:
+        for cut in range(1, MAX_TRAILING + 1):
+            if len(data) - cut < 4:
+                break
+            try:
+                return store.deserialize_cdr(data[:-cut], type_name)
+            except SerdeError:
+                continue
+        raise

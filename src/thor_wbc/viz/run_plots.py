@@ -12,7 +12,7 @@ import numpy as np
 
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.bag import read_bag
-from thor_wbc.ros.typestore import stack_typestore
+from thor_wbc.ros.typestore import decode, stack_typestore
 
 TOPICS = ("/wbc/diagnostics", "/behavior/contacts", "/joint_command")
 LEG_JOINTS = JOINT_NAMES[:12]
@@ -32,7 +32,7 @@ def load_run(bag: Path) -> dict[str, np.ndarray]:
     contents = read_bag(Path(bag), list(TOPICS))
     diag, support, torque = [], [], []
     for m in contents.messages:
-        msg = store.deserialize_cdr(m.data, m.type)
+        msg = decode(m.data, m.type, store)
         if m.topic == "/wbc/diagnostics":
             p = lambda v: (v.x, v.y)  # noqa: E731
             diag.append((_t(msg.header.stamp), *p(msg.dcm), *p(msg.dcm_reference), *p(msg.vrp_command),

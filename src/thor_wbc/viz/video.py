@@ -13,7 +13,7 @@ import numpy as np
 
 from thor_wbc.robot import JOINT_NAMES, MODEL_PATH
 from thor_wbc.ros.bag import read_bag
-from thor_wbc.ros.typestore import stack_typestore
+from thor_wbc.ros.typestore import decode, stack_typestore
 
 
 class VideoError(RuntimeError):
@@ -26,7 +26,7 @@ def _series(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     t_pose, poses, t_joint, joints = [], [], [], []
     index = None
     for m in contents.messages:
-        msg = store.deserialize_cdr(m.data, m.type)
+        msg = decode(m.data, m.type, store)
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if m.topic == "/ground_truth/odom":
             p, o = msg.pose.pose.position, msg.pose.pose.orientation
@@ -46,6 +46,25 @@ def _series(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return np.array(t_pose), np.array(poses), np.array(t_joint), np.array(joints)
 
 
+def _video_model(mujoco):
+    """The simulator's MJCF with a checker floor, a sky and a second light (looks only)."""
+    spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
+    spec.add_texture(name="video_sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.55, 0.7, 0.9], rgb2=[0.1, 0.12, 0.18],
+                     width=256, height=256)
+    spec.add_texture(name="video_grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, rgb1=[0.62, 0.64, 0.66], rgb2=[0.48, 0.5, 0.53],
+                     width=256, height=256)
+    material = spec.add_material(name="video_floor", texrepeat=[8, 8], reflectance=0.1)
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "video_grid"
+    for geom in spec.geoms:
+        if geom.name == "floor":
+            geom.material = "video_floor"
+            geom.rgba = [1, 1, 1, 1]
+    spec.worldbody.add_light(pos=[2.0, -2.0, 3.0], dir=[-0.5, 0.5, -1.0], diffuse=[0.5, 0.5, 0.5])
+    return spec.compile()
+
+
 def render_video(bag: Path, out: Path, fps: float = 30.0, width: int = 640, height: int = 480,
                  progress=None) -> Path:
     """Write ``out`` (MP4) from ``bag``; returns the path.
@@ -58,7 +77,7 @@ def render_video(bag: Path, out: Path, fps: float = 30.0, width: int = 640, heig
     import mujoco
 
     t_pose, poses, t_joint, joints = _series(Path(bag))
-    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    model = _video_model(mujoco)
     data = mujoco.MjData(model)
     qadr = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
                      for n in JOINT_NAMES])
