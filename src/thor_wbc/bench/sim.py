@@ -87,6 +87,18 @@ def _node_rtf(seconds: float, domain_id: int, drive_mode: str) -> tuple[float, s
         deadline = time.monotonic() + 60.0
         while not clocks and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
+        # the real-time clock starts with the first command: send one (safe damping), then none
+        from thor_msgs.msg import JointCommand
+
+        from thor_wbc.robot import JOINT_NAMES
+        n = len(JOINT_NAMES)
+        pub = node.create_publisher(JointCommand, "/joint_command", qos("stream"))
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        pub.publish(JointCommand(mode=JointCommand.MODE_DAMPING, joint_names=list(JOINT_NAMES), effort=[0.0] * n,
+                                 velocity=[0.0] * n, position=[0.0] * n, stiffness=[0.0] * n, damping=[0.0] * n))
+        while clocks[-1][1] == 0.0 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
         start = len(clocks)
         end_at = time.monotonic() + seconds
         while time.monotonic() < end_at:
