@@ -6,8 +6,9 @@ A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``
   wait for the ``/joint_command`` whose ``sensor_stamp == t_k``, step one control period,
   publish ``t_{k+1}``. Until the first command arrives the first sample is republished every
   ``lockstep.initial_republish_period`` (wall) so late joiners get it.
-- ``mode: realtime``: a wall-clock timer steps the simulation with the newest command; a
-  command older than ``command_timeout`` puts the drives into safe damping.
+- ``mode: realtime``: a wall-clock timer steps the simulation with the newest command (commands
+  queued behind it are taken at once and only the newest is decoded); a command older than
+  ``command_timeout`` puts the drives into safe damping.
 
 Parameters: ``params/sim_bridge.yaml`` and, for the drive and CAN models (``drives.*``,
 ``can.*``), ``params/drives.yaml``: their values are the declared defaults, overridable with
@@ -25,6 +26,7 @@ from sim_bridge.core import SimCore
 from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
 from sim_bridge.sensors import SensorSample
+from thor_wbc.nodes.queues import take_queued
 from thor_wbc.params import PARAMS_DIR
 from thor_wbc.ros.interfaces import SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
@@ -62,7 +64,8 @@ class SimBridgeNode(Node):
         self._pubs = {t.name: self.create_publisher(_msg_class(t.type), t.name, qos(t.qos))
                       for t in SIM_BRIDGE.publishes}
         cmd_topic = SIM_BRIDGE.subscribes[0]
-        self.create_subscription(_msg_class(cmd_topic.type), cmd_topic.name, self._on_command, qos(cmd_topic.qos))
+        self._cmd_sub = self.create_subscription(_msg_class(cmd_topic.type), cmd_topic.name, self._on_command,
+                                                 qos(cmd_topic.qos))
         srv = {s.name: s for s in SIM_BRIDGE.services}
         self.create_service(_msg_class(srv["/sim/push"].type), "/sim/push", self._on_push)
         self.create_service(_msg_class(srv["/sim/set_terrain"].type), "/sim/set_terrain", self._on_terrain)
@@ -198,6 +201,10 @@ class SimBridgeNode(Node):
     def _on_command(self, msg) -> None:
         self._commands += 1
         if self.mode == "realtime":
+            queued = take_queued(self._cmd_sub)          # superseded before they could be used
+            if queued:
+                self._commands += len(queued)
+                msg = queued[-1]
             cmd = self._decode(msg)
             if cmd is None:
                 self.core.drives.enter_safe_damping("rejected command")

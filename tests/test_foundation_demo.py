@@ -12,8 +12,8 @@ DEMO = Path(__file__).resolve().parents[1] / "scripts" / "demo.py"
 
 
 def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, tmp_path):
-    res = subprocess.run([sys.executable, str(DEMO), "--sim-seconds", "1.5", "--out", str(tmp_path),
-                          "--domain-id", str(domain_id)], capture_output=True, text=True, timeout=240)
+    res = subprocess.run([sys.executable, str(DEMO), "--scenario", "hang", "--out", str(tmp_path),
+                          "--domain-id", str(domain_id)], capture_output=True, text=True, timeout=300)
     out = res.stdout + res.stderr
     assert res.returncode == 0, out
     graph = next(line for line in out.splitlines() if "on the ROS graph:" in line)
@@ -22,3 +22,5 @@ def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, t
     assert "(no loss)" in out, out
     assert (tmp_path / "bag" / "metadata.yaml").exists()
     assert "sim t =" in out, "no progress was shown"
+    assert "[demo] video:" in out or "[demo] no video: off-screen rendering unavailable" in out, out
+    assert "[demo] done" in out

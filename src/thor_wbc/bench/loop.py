@@ -9,12 +9,17 @@ processes on this machine), so each node's latency is
 
 sensor stamp → estimate (state_estimator), → behaviour status (behavior), → joint command
 (wbc_controller), and the whole loop sensor → command. The control rate is commands per
-wall second. Goal: a 500 Hz loop that keeps up with real time.
+wall second. The probe subscribes raw and reads only the stamps from the CDR bytes, so it
+costs the 2-core machine little. Each node's count of skipped stale samples (real time: a
+newer one was already queued) is read from its shutdown log line. Goal: a 500 Hz loop that
+keeps up with real time.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import struct
 import tempfile
 import time
 from pathlib import Path
@@ -27,6 +32,23 @@ DESCRIPTION = "full stack as processes: control rate and per-node latency, locks
 NODES = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
 HOPS = (("/joint_states", "header"), ("/state/robot", "sensor_stamp"), ("/behavior/status", "sensor_stamp"),
         ("/joint_command", "sensor_stamp"))
+_STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
+
+
+def stamp_from_cdr(data: bytes, field: str) -> int:
+    """Stamp [ns] of a serialised message that starts with ``std_msgs/Header``.
+
+    ``field`` is ``"header"`` (``header.stamp``) or ``"sensor_stamp"`` (the ``Time`` right
+    after the header). CDR: 4-byte encapsulation (byte 1: 0 big, 1 little endian), then
+    stamp sec int32, nanosec uint32, frame_id (uint32 length incl. NUL, chars), 4-aligned.
+    """
+    e = "<" if data[1] & 1 else ">"
+    offset = 4
+    if field == "sensor_stamp":
+        (n,) = struct.unpack_from(e + "I", data, 12)
+        offset = 4 + ((12 + n + 3) & ~3)
+    sec, nsec = struct.unpack_from(e + "iI", data, offset)
+    return sec * 1_000_000_000 + nsec
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -66,13 +88,12 @@ def _measure(mode: str, seconds: float, domain: int) -> dict:
             def recorder(topic: str, field: str):
                 table = sent[topic]
 
-                def cb(msg, info) -> None:
-                    st = msg.header.stamp if field == "header" else msg.sensor_stamp
-                    table.setdefault(st.sec * 1_000_000_000 + st.nanosec, info["source_timestamp"])
+                def cb(data: bytes, info) -> None:
+                    table.setdefault(stamp_from_cdr(data, field), info["source_timestamp"])
                 return cb
 
             for topic, field in HOPS:
-                node.create_subscription(types[topic], topic, recorder(topic, field), qos("stream"))
+                node.create_subscription(types[topic], topic, recorder(topic, field), qos("stream"), raw=True)
             t_end = time.monotonic() + seconds
             t_start = None
             n_start = 0
@@ -88,12 +109,17 @@ def _measure(mode: str, seconds: float, domain: int) -> dict:
             rclpy.try_shutdown(context=context)
         finally:
             runner.stop()
+        skipped = {}
+        for spec in specs:
+            found = _STATS.findall(spec.log_path.read_text(errors="replace")) if spec.log_path.exists() else []
+            skipped[spec.name] = int(found[-1][1]) if found else None
     stamps = sorted(set(sent["/joint_states"]) & set(sent["/joint_command"]))[20:]
     def lat(a: str, b: str) -> np.ndarray:
         return np.array([sent[b][s] - sent[a][s] for s in stamps if s in sent[a] and s in sent[b]]) * 1e-6
     sim_span = (stamps[-1] - stamps[0]) * 1e-9 if len(stamps) > 1 else 0.0
     out = {"mode": mode, "commands": n_cmd, "rate_hz": n_cmd / wall if wall > 0 else 0.0,
-           "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20)}
+           "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20),
+           "skipped": skipped}
     for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
                        ("behavior", "/state/robot", "/behavior/status"),
                        ("wbc_controller", "/behavior/status", "/joint_command"),
@@ -112,9 +138,11 @@ def run(args: argparse.Namespace) -> BenchResult:
         r = _measure(mode, args.seconds, domain)
         figures[mode] = r
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
+            skipped = r["skipped"].get(name)
             rows.append([mode, name, r[name]["median_ms"], r[name]["p99_ms"],
                          f"{r['rate_hz']:.0f}" if name == "loop" else "",
-                         f"{r['answered_fraction']:.2f}" if name == "loop" and mode == "realtime" else ""])
+                         f"{r['answered_fraction']:.2f}" if name == "loop" and mode == "realtime" else "",
+                         "" if skipped is None else str(skipped)])
     rt = figures.get("realtime")
     goals = {}
     if rt:
@@ -126,5 +154,5 @@ def run(args: argparse.Namespace) -> BenchResult:
         goals["lockstep loop >= 500 Hz"] = (ls["rate_hz"] >= 500, f"{ls['rate_hz']:.0f} ticks/s "
                                             f"(real-time factor {ls['rate_hz'] / 500:.2f})")
     return BenchResult(title="Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller)",
-                       columns=["mode", "hop", "median ms", "p99 ms", "rate Hz", "answered"],
+                       columns=["mode", "hop", "median ms", "p99 ms", "rate Hz", "answered", "skipped"],
                        rows=rows, figures=figures, goals=goals)

@@ -7,7 +7,9 @@ contacts on ``/behavior/contacts`` (both latched), then ``/behavior/status`` ans
 sample with its ``sensor_stamp`` and the revision in force — the controller waits for that
 answer in lockstep, so which references a tick uses never depends on process timing.
 Operator requests arrive on the ``/behavior/set`` service and are accepted or rejected with
-a reason by the core.
+a reason by the core. When further state samples are already queued (real time, the loop slower
+than the sensor rate) only the newest is stepped and answered, the skipped ones are counted
+(:mod:`thor_wbc.nodes.queues`); in lockstep at most one is ever queued.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from thor_wbc.estimation.contacts import CONTACT_NAMES
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, references_to_msg
+from thor_wbc.nodes.queues import LoopStats, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -42,12 +45,22 @@ class BehaviorNode(Node):
         self.pub_contacts = self.create_publisher(ContactState, itf.CONTACTS.name, qos(itf.CONTACTS.qos))
         self.pub_status = self.create_publisher(BehaviorStatus, itf.BEHAVIOR_STATUS.name,
                                                 qos(itf.BEHAVIOR_STATUS.qos))
-        self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state, qos(itf.ROBOT_STATE.qos))
+        self.sub_state = self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state,
+                                                  qos(itf.ROBOT_STATE.qos))
         self.create_service(SetBehavior, "/behavior/set", self._on_request)
         self.refs_msg = TaskReferences()
         self.status_msg = BehaviorStatus(behavior="stand")
+        self.stats = LoopStats()
 
     def _on_state(self, msg: RobotState) -> None:
+        queued = take_queued(self.sub_state)
+        if queued:
+            self.stats.skipped += len(queued)
+            msg = queued[-1]
+        with self.stats.timed("state"):
+            self._step(msg)
+
+    def _step(self, msg: RobotState) -> None:
         stamp = (msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)
         if stamp == self.last_stamp:
             # the same sample again (lockstep start-up republish): answer again, do not step twice
@@ -80,6 +93,7 @@ class BehaviorNode(Node):
         st.behavior, st.state, st.time_in_state, st.ok, st.message = (
             s.behavior, s.state, float(s.time_in_state), bool(s.ok), s.message)
         self.pub_status.publish(st)
+        self.stats.answered += 1
 
     def _on_request(self, req: SetBehavior.Request, res: SetBehavior.Response) -> SetBehavior.Response:
         result = self.core.request(req.behavior)
@@ -87,6 +101,10 @@ class BehaviorNode(Node):
         log = self.get_logger().info if result.accepted else self.get_logger().warning
         log(f"request '{req.behavior}': {'accepted' if result.accepted else 'rejected'}: {result.reason}")
         return res
+
+    def destroy_node(self) -> None:
+        self.get_logger().info(f"behavior: {self.stats.summary()}")
+        super().destroy_node()
 
 
 def main() -> None:

@@ -6,7 +6,11 @@ per stamp; once all four are in, the core runs and ``/state/robot`` (``RobotStat
 stamp = ``sensor_stamp`` = the sample's stamp) and ``/state/odom`` are published: every complete
 sample is answered exactly once, in stamp order. An older sample still incomplete when a newer
 one completes is dropped with a warning (it can never be completed in order). A sample with bad
-input (NaN, wrong joint names) is logged and not answered.
+input (NaN, wrong joint names) is logged and not answered. Each sensor callback also takes what
+is already queued on the four sensor topics (:mod:`thor_wbc.nodes.queues`); when that completes
+several samples at once (real time, the loop slower than the sensors) only the newest is
+answered and the older complete ones are skipped and counted. In lockstep one sample is in
+flight at a time, so none is skipped.
 
 ``/behavior/contacts`` sets the requested contact set; ``/wbc/diagnostics`` provides the Kalman
 input u = q̈_a (Eq. 29). Parameters: section ``state_estimator`` of ``params/state_estimator.yaml``
@@ -19,6 +23,7 @@ from rclpy.node import Node
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
                                  SensorInput, StateEstimator, joint_index)
 from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.nodes.queues import LoopStats, take_queued
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -78,13 +83,14 @@ class StateEstimatorNode(Node):
             raise RuntimeError(f"contract topics {sorted(topics)} differ from the node's {sorted(types)}")
         self._pub_state = self.create_publisher(RobotState, "/state/robot", qos(topics["/state/robot"].qos))
         self._pub_odom = self.create_publisher(Odometry, "/state/odom", qos(topics["/state/odom"].qos))
-        for slot, name in enumerate(SENSOR_TOPICS):
+        self._sensor_subs = [
             self.create_subscription(types[name], name, lambda msg, slot=slot: self._on_sensor(slot, msg),
                                      qos(topics[name].qos))
+            for slot, name in enumerate(SENSOR_TOPICS)]
         self.create_subscription(ContactState, "/behavior/contacts", self._on_contacts,
                                  qos(topics["/behavior/contacts"].qos))
-        self.create_subscription(ControllerDiagnostics, "/wbc/diagnostics", self._on_diagnostics,
-                                 qos(topics["/wbc/diagnostics"].qos))
+        self._diag_sub = self.create_subscription(ControllerDiagnostics, "/wbc/diagnostics", self._on_diagnostics,
+                                                  qos(topics["/wbc/diagnostics"].qos))
 
         self._pending: dict[int, list] = {}
         self._last_answered = -1
@@ -94,6 +100,7 @@ class StateEstimatorNode(Node):
         self._input = SensorInput.zeros()
         self.dropped = 0
         self.rejected = 0
+        self.stats = LoopStats()
         self._state = RobotState()
         self._state.header.frame_id = params["world_frame"]
         self._state.joint_names = list(JOINT_NAMES)
@@ -113,6 +120,9 @@ class StateEstimatorNode(Node):
             self.get_logger().error(f"/behavior/contacts ignored: {exc}")
 
     def _on_diagnostics(self, msg) -> None:
+        queued = take_queued(self._diag_sub)          # only the newest input u matters
+        if queued:
+            msg = queued[-1]
         if len(msg.qdd_admissible) == 0:
             return                                   # the QP gave no accelerations this tick: u = 0 after timeout
         try:
@@ -121,6 +131,27 @@ class StateEstimatorNode(Node):
             self.get_logger().error(f"/wbc/diagnostics ignored: {exc}", throttle_duration_sec=2.0)
 
     def _on_sensor(self, slot: int, msg) -> None:
+        self._add(slot, msg)
+        for other, sub in enumerate(self._sensor_subs):
+            for m in take_queued(sub):
+                self._add(other, m)
+        complete = [s for s, entry in self._pending.items() if all(m is not None for m in entry)]
+        if not complete:
+            return
+        newest = max(complete)
+        for old in [s for s in self._pending if s < newest]:
+            if all(m is not None for m in self._pending[old]):
+                del self._pending[old]               # complete, but a newer sample is too: not answered
+                self.stats.skipped += 1
+            else:
+                self._drop(old, "a newer sample completed first")
+        entry = self._pending.pop(newest)
+        self._last_answered = newest
+        with self.stats.timed("sample"):
+            self._answer(newest, entry)
+
+    def _add(self, slot: int, msg) -> None:
+        """File ``msg`` under its sample's stamp (or answer a start-up republish again)."""
         stamp = _stamp_ns(msg.header.stamp)
         if stamp == self._last_published and slot == 0:
             # sim_bridge republishes a sample nobody has answered yet (lockstep start-up): a
@@ -134,15 +165,8 @@ class StateEstimatorNode(Node):
             return
         entry = self._pending.setdefault(stamp, [None] * len(SENSOR_TOPICS))
         entry[slot] = msg
-        if any(m is None for m in entry):
-            while len(self._pending) > self._sync_queue:
-                self._drop(min(self._pending), "sync queue full")
-            return
-        for old in [s for s in self._pending if s < stamp]:
-            self._drop(old, "a newer sample completed first")
-        del self._pending[stamp]
-        self._last_answered = stamp
-        self._answer(stamp, entry)
+        while len(self._pending) > self._sync_queue:
+            self._drop(min(self._pending), "sync queue full")
 
     def _drop(self, stamp: int, why: str) -> None:
         missing = [t for t, m in zip(SENSOR_TOPICS, self._pending.pop(stamp)) if m is None]
@@ -225,6 +249,12 @@ class StateEstimatorNode(Node):
         _vec(od.twist.twist.linear, e.v[0:3])
         _vec(od.twist.twist.angular, e.v[3:6])
         self._pub_odom.publish(od)
+        self.stats.answered += 1
+
+    def destroy_node(self) -> None:
+        self.get_logger().info(f"{NAME}: {self.stats.summary()}; {self.dropped} incomplete dropped, "
+                               f"{self.rejected} rejected")
+        super().destroy_node()
 
 
 def main() -> None:

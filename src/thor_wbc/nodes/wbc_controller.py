@@ -7,7 +7,9 @@ integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample'
 ``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only
 once ``/behavior/status`` has answered the same stamp and the references it names have
 arrived, so results do not depend on process timing. A failed tick never stalls the loop:
-the core's fallback (hold, then damping) is sent and reported in the diagnostics.
+the core's fallback (hold, then damping) is sent and reported in the diagnostics. Only the
+newest ready sample is ticked: older ones still waiting then are skipped and counted (real time,
+:mod:`thor_wbc.nodes.queues`); in lockstep only one sample is in flight, so none is skipped.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import vectors
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, dcm_trajectory_from_msg, references_from_msg
+from thor_wbc.nodes.queues import LoopStats, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -52,14 +55,16 @@ class WbcControllerNode(Node):
         self.last_tick = -1
         self.pub_cmd = self.create_publisher(JointCommand, itf.JOINT_COMMAND.name, qos(itf.JOINT_COMMAND.qos))
         self.pub_diag = self.create_publisher(ControllerDiagnostics, itf.WBC_DIAG.name, qos(itf.WBC_DIAG.qos))
-        self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state, qos(itf.ROBOT_STATE.qos))
+        self.sub_state = self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state,
+                                                  qos(itf.ROBOT_STATE.qos))
         self.create_subscription(TaskReferencesMsg, itf.REFERENCES.name, self._on_references,
                                  qos(itf.REFERENCES.qos))
-        self.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, self._on_status,
-                                 qos(itf.BEHAVIOR_STATUS.qos))
+        self.sub_status = self.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, self._on_status,
+                                                   qos(itf.BEHAVIOR_STATUS.qos))
         self.create_subscription(DCMTrajectory, itf.DCM_TRAJECTORY.name, self._on_plan, qos(itf.DCM_TRAJECTORY.qos))
         self.cmd_msg = JointCommand(joint_names=list(JOINT_NAMES))
         self.diag_msg = ControllerDiagnostics()
+        self.stats = LoopStats()
 
     # -- inputs ----------------------------------------------------------------------------------
     def _on_references(self, msg: TaskReferencesMsg) -> None:
@@ -79,11 +84,13 @@ class WbcControllerNode(Node):
             self.get_logger().error(f"DCM trajectory rejected: {exc}")
 
     def _on_status(self, msg: BehaviorStatus) -> None:
-        self.answered[_ns(msg.sensor_stamp)] = msg.reference_revision
+        for m in (msg, *take_queued(self.sub_status)):
+            self.answered[_ns(m.sensor_stamp)] = m.reference_revision
         self._try_ticks()
 
     def _on_state(self, msg: RobotState) -> None:
-        self.states[_ns(msg.sensor_stamp)] = msg
+        for m in (msg, *take_queued(self.sub_state)):
+            self.states[_ns(m.sensor_stamp)] = m
         self._try_ticks()
 
     # -- ticking ---------------------------------------------------------------------------------
@@ -96,17 +103,24 @@ class WbcControllerNode(Node):
         return revision is not None and self.revision >= revision
 
     def _try_ticks(self) -> None:
-        for stamp in sorted(self.states):
-            if stamp <= self.last_tick:
-                if stamp == self.last_tick:  # the same sample again (start-up republish): answer again
-                    self.pub_cmd.publish(self.cmd_msg)
-                    self.pub_diag.publish(self.diag_msg)
+        """Tick the newest ready sample; skip older ones still waiting (real-time backlog)."""
+        if self.last_tick in self.states:            # the same sample again (start-up republish): answer again
+            del self.states[self.last_tick]
+            self.pub_cmd.publish(self.cmd_msg)
+            self.pub_diag.publish(self.diag_msg)
+        for stamp in [s for s in self.states if s < self.last_tick]:
+            del self.states[stamp]                    # older than what was answered: can never be ticked
+            self.stats.skipped += 1
+        ready = [s for s in self.states if self._ready(s)]
+        if ready:
+            newest = max(ready)
+            for stamp in [s for s in self.states if s < newest]:
                 del self.states[stamp]
-                continue
-            if not self._ready(stamp):
-                break
-            self._tick(self.states.pop(stamp))
-            self.last_tick = stamp
+                self.stats.skipped += 1
+            with self.stats.timed("tick"):
+                self._tick(self.states.pop(newest))
+            self.last_tick = newest
+            self.stats.answered += 1
         for stamp in [s for s in self.answered if s <= self.last_tick]:
             del self.answered[stamp]
 
@@ -148,6 +162,11 @@ class WbcControllerNode(Node):
         d.contact_names = list(diag.contact_names)
         d.contact_forces = vectors(diag.contact_forces) if len(diag.contact_forces) else []
         self.pub_diag.publish(d)
+
+
+    def destroy_node(self) -> None:
+        self.get_logger().info(f"wbc_controller: {self.stats.summary()}")
+        super().destroy_node()
 
 
 def main() -> None:
