@@ -66,7 +66,6 @@ class Operator:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
         from rosgraph_msgs.msg import Clock
-        from std_srvs.srv import Trigger  # noqa: F401  (type of /sim/reset, kept for users extending this)
         from thor_msgs.msg import BehaviorStatus
         from thor_msgs.srv import Push, SetBehavior
 

@@ -11,10 +11,11 @@ import sys
 
 from thor_wbc.params import REPO_ROOT
 from thor_wbc.ros.interfaces import NODES
+from thor_wbc.ros.qos import STREAM_DEPTH
 
 DOC = REPO_ROOT / "docs" / "interfaces.md"
 QOS_TEXT = {
-    "stream": "reliable, keep-last 500 (1 s at 500 Hz), volatile",
+    "stream": f"reliable, keep-last {STREAM_DEPTH} ({STREAM_DEPTH / 500:.1f} s at 500 Hz), volatile",
     "latched": "reliable, keep-last 1, transient-local",
     "status": "reliable, keep-last 10, volatile",
 }

@@ -16,7 +16,6 @@ Parameters: ``params/sim_bridge.yaml`` and, for the drive and CAN models (``driv
 """
 from __future__ import annotations
 
-import array
 import importlib
 import time
 
@@ -28,6 +27,7 @@ from sim_bridge.lockstep import Verdict
 from sim_bridge.sensors import SensorSample
 from thor_wbc.nodes.queues import take_queued
 from thor_wbc.params import PARAMS_DIR
+from thor_wbc.ros.convert import FloatArray
 from thor_wbc.ros.interfaces import SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -39,14 +39,6 @@ from thor_wbc.ros.qos import qos  # noqa: E402
 def _msg_class(type_name: str):
     pkg, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-
-
-class _Buffer:
-    """An ``array('d')`` and a numpy view of it: fill with numpy, hand to a message (memcpy)."""
-
-    def __init__(self, n: int) -> None:
-        self.array = array.array("d", bytes(8 * n))
-        self.view = np.frombuffer(self.array, dtype=np.float64)
 
 
 class SimBridgeNode(Node):
@@ -107,7 +99,7 @@ class SimBridgeNode(Node):
         self._m_clock = Clock()
         self._m_js = JointState()
         self._m_js.name = list(self.core.joint_names)
-        self._js_buf = [_Buffer(n) for _ in range(3)]
+        self._js_buf = [FloatArray(n) for _ in range(3)]
         self._m_imu = Imu()
         self._m_imu.header.frame_id = "imu"
         self._m_ft = {"/ft/left": WrenchStamped(), "/ft/right": WrenchStamped()}
@@ -133,7 +125,6 @@ class SimBridgeNode(Node):
         c.clock.sec, c.clock.nanosec = sec, nsec
         stamp = c.clock
         pubs = self._pubs
-        pubs["/clock"].publish(c)
         js = self._m_js
         js.header.stamp = stamp
         for buf, src in zip(self._js_buf, (s.q, s.qd, s.tau)):
@@ -154,6 +145,7 @@ class SimBridgeNode(Node):
             f, t = m.wrench.force, m.wrench.torque
             f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
             pubs[topic].publish(m)
+        pubs["/clock"].publish(c)                      # after the sensors: the loop waits for those, not for it
         od = self._m_odom
         od.header.stamp = stamp
         p, q = od.pose.pose.position, od.pose.pose.orientation

@@ -47,3 +47,45 @@ def test_malformed_reference_message_is_rejected():
     msg.joint_positions = msg.joint_positions[:-1]
     with pytest.raises(MessageError, match="joint_positions"):
         references_from_msg(msg)
+
+
+def test_estimate_from_msg_reorders_joints_and_flags_bad_values():
+    from geometry_msgs.msg import Point
+    from thor_msgs.msg import RobotState
+
+    from thor_wbc.estimation.contacts import CONTACT_NAMES
+    from thor_wbc.robot import JOINT_NAMES
+    from thor_wbc.ros.convert import FloatArray
+    from thor_wbc.ros.messages import EstimateFromMsg, MessageError
+
+    n = len(JOINT_NAMES)
+    order = list(range(n))[::-1]
+    m = RobotState(joint_names=[JOINT_NAMES[i] for i in order])
+    q = FloatArray(n)
+    m.position = q.set([0.01 * i for i in order])         # array('d') buffers, as the estimator publishes
+    m.velocity = FloatArray(n).set(np.zeros(n))
+    m.pelvis_pose.orientation.w = 1.0
+    m.contacts.names = list(CONTACT_NAMES)
+    m.contacts.active = [True] * len(CONTACT_NAMES)
+    m.contacts.positions = [Point(x=float(i)) for i in range(len(CONTACT_NAMES))]
+    read = EstimateFromMsg()
+    e = read(m)
+    assert e.valid
+    np.testing.assert_allclose(e.joint_position, 0.01 * np.arange(n))
+    np.testing.assert_allclose(e.contact_positions[:, 0], np.arange(len(CONTACT_NAMES)))
+    m.position = q.set([np.nan] * n)
+    assert not read(m).valid and "non-finite" in read(m).reason
+    m.contacts.names = list(CONTACT_NAMES)[::-1]
+    with pytest.raises(MessageError, match="contacts"):
+        read(m)
+
+
+def test_set_vectors_reuses_the_messages():
+    from geometry_msgs.msg import Vector3
+
+    from thor_wbc.ros.convert import set_vectors
+
+    first = set_vectors([], np.arange(6.0).reshape(2, 3))
+    again = set_vectors(first, np.ones((2, 3)))
+    assert again is first and all(isinstance(v, Vector3) for v in again) and again[1].z == 1.0
+    assert len(set_vectors(first, np.zeros((3, 3)))) == 3

@@ -20,13 +20,14 @@ DOMAIN_ID = 150 + os.getpid() % 20          # this test's own domain (150-169)
 PERIOD_NS = 2_000_000
 
 
-@pytest.fixture
-def node_and_probe(tmp_path: Path):
+@pytest.fixture(params=[False])
+def node_and_probe(tmp_path: Path, request):
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     log = tmp_path / "state_estimator.log"
     cmd = [sys.executable, "-u", "-m", STATE_ESTIMATOR.module, "--ros-args", "-r", "__node:=state_estimator",
-           "--params-file", str(PARAMS_DIR / "state_estimator.yaml"), "-p", "use_sim_time:=false"]
+           "--params-file", str(PARAMS_DIR / "state_estimator.yaml"), "-p", "use_sim_time:=false",
+           "-p", f"skip_stale:={'true' if request.param else 'false'}"]
     with open(log, "wb") as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     probe = None
@@ -124,3 +125,57 @@ def test_node_answers_every_sensor_stamp_once(node_and_probe) -> None:
         assert s.contacts.friction_coefficient == pytest.approx(0.7)
     assert odoms[-1].child_frame_id == "pelvis"
     assert odoms[-1].pose.pose.position.z == pytest.approx(states[-1].pelvis_pose.position.z)
+
+
+@pytest.mark.parametrize("node_and_probe", [True], indirect=True)
+def test_skip_stale_answers_the_newest_sample_of_a_backlog(node_and_probe) -> None:
+    """Real time (skip_stale): a burst of complete samples is not worked through one by one;
+    the newest is always answered, answers stay in stamp order, and every sample sent is
+    answered, skipped as stale or dropped as incomplete exactly once."""
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Point, WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+    from thor_msgs.msg import ContactState, RobotState
+    from thor_wbc.ros.qos import qos
+
+    proc, probe, log = node_and_probe
+    node = probe.node
+    states = probe.collect("/state/robot", RobotState)
+    types = (("/joint_states", JointState), ("/imu", Imu), ("/ft/left", WrenchStamped), ("/ft/right", WrenchStamped))
+    pubs = {name: node.create_publisher(t, name, qos("stream")) for name, t in types}
+    contacts_pub = node.create_publisher(ContactState, "/behavior/contacts", qos("latched"))
+    assert probe.spin_until(lambda: proc.poll() is None and all(
+        p.get_subscription_count() > 0 for p in (*pubs.values(), contacts_pub)), timeout=60.0), log.read_text()
+    contacts = ContactState(names=["l_toe_outer", "l_toe_inner", "l_heel_outer", "l_heel_inner",
+                                   "r_toe_outer", "r_toe_inner", "r_heel_outer", "r_heel_inner"],
+                            active=[True] * 8, friction_coefficient=0.7)
+    contacts.positions = [Point() for _ in contacts.names]
+    contacts_pub.publish(contacts)
+    probe.spin_for(0.5)
+
+    q_stand = RobotDynamics.from_mjcf().q_nominal[7:]
+    js, imu, ft = JointState(name=list(JOINT_NAMES)), Imu(), WrenchStamped()
+    js.position, js.velocity = q_stand.tolist(), [0.0] * len(JOINT_NAMES)
+    imu.orientation.w = 1.0
+    ft.wrench.force.z = 296.0
+    sent = 200
+    for k in range(1, sent + 1):                     # back to back: far faster than the node answers
+        stamp = Time(sec=0, nanosec=k * PERIOD_NS)
+        for (name, _), msg in zip(types, (js, imu, ft, ft)):
+            msg.header.stamp = stamp
+            pubs[name].publish(msg)
+    last = sent * PERIOD_NS
+    assert probe.spin_until(lambda: states and states[-1].sensor_stamp.nanosec == last, timeout=20.0), \
+        log.read_text(errors="replace")[-3000:]
+    probe.spin_for(0.3)
+    got = [s.sensor_stamp.nanosec for s in states]
+    assert got == sorted(set(got)), "answers in stamp order, each at most once"
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    text = log.read_text(errors="replace")
+    import re
+    m = re.search(r"answered (\d+) samples, skipped (\d+) stale.*; (\d+) incomplete dropped", text)
+    assert m, text[-3000:]
+    answered, skipped, dropped = int(m[1]), int(m[2]), int(m[3])
+    assert answered == len(got) and answered + skipped + dropped == sent, text[-3000:]
+    assert skipped > 0, "a 200-sample burst must leave a backlog to skip"

@@ -149,3 +149,62 @@ def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, 
         assert stop(procs) == [0]
     finally:
         stop(procs)
+
+
+def test_lean_executor_dispatches_subscriptions_timers_services_and_queued_takes():
+    """:class:`LeanExecutor` (a faster rclpy executor for the nodes) and :func:`take_queued`, in process."""
+    import rclpy
+    from std_msgs.msg import Int32
+    from std_srvs.srv import Trigger
+
+    from thor_wbc.nodes.executor import ExecutorError, LeanExecutor
+    from thor_wbc.nodes.queues import take_queued
+    from thor_wbc.ros.qos import qos
+
+    context = rclpy.Context()
+    rclpy.init(context=context, args=["--ros-args", "-r", f"__ns:=/lean{os.getpid()}"])
+    try:
+        node = rclpy.create_node("lean", context=context, start_parameter_services=False)
+        got, ticks = [], []
+        sub = None
+
+        def on_msg(msg) -> None:
+            got.append([msg.data, *(m.data for m in take_queued(sub))])
+
+        sub = node.create_subscription(Int32, "numbers", on_msg, qos("stream"))
+        pub = node.create_publisher(Int32, "numbers", qos("stream"))
+        node.create_timer(0.01, lambda: ticks.append(1))
+        node.create_service(Trigger, "ping", lambda req, res: setattr(res, "message", "pong") or res)
+        executor = LeanExecutor(context=context)
+        executor.add_node(node)
+        for k in range(5):
+            pub.publish(Int32(data=k))
+        for _ in range(50):
+            executor.spin_once(timeout_sec=0.02)
+            if got and ticks:
+                break
+        assert [x for batch in got for x in batch] == list(range(5)), got
+        assert len(got) < 5, "queued messages are taken in the first callback"
+        assert ticks, "timer callbacks run"
+
+        other = rclpy.create_node("lean_client", context=context)
+        client = other.create_client(Trigger, "ping")
+        assert client.wait_for_service(timeout_sec=5.0)
+        future = client.call_async(Trigger.Request())
+        from rclpy.executors import SingleThreadedExecutor
+        client_exec = SingleThreadedExecutor(context=context)
+        client_exec.add_node(other)
+        for _ in range(100):
+            executor.spin_once(timeout_sec=0.01)
+            client_exec.spin_once(timeout_sec=0.01)
+            if future.done():
+                break
+        assert future.done() and future.result().message == "pong"
+
+        node.create_client(Trigger, "elsewhere")
+        with pytest.raises(ExecutorError, match="clients"):
+            executor.spin_once(timeout_sec=0.0)
+        executor.shutdown()
+        client_exec.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)

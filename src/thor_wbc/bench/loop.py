@@ -59,6 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _measure(mode: str, seconds: float, domain: int) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from thor_msgs.msg import BehaviorStatus, JointCommand, RobotState
 
@@ -68,7 +69,8 @@ def _measure(mode: str, seconds: float, domain: int) -> dict:
 
     overrides = {"sim_bridge": {"mode": mode}}
     if mode == "realtime":
-        overrides["wbc_controller"] = {"wait_for_behavior": "false"}
+        overrides.update({n: {"skip_stale": "true"} for n in ("state_estimator", "behavior", "wbc_controller")})
+        overrides["wbc_controller"]["wait_for_behavior"] = "false"
     specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in NODES]
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
         runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)
@@ -92,8 +94,11 @@ def _measure(mode: str, seconds: float, domain: int) -> dict:
                     table.setdefault(stamp_from_cdr(data, field), info["source_timestamp"])
                 return cb
 
+            # best effort: the writers need not wait for or resend to the probe (reliable writers
+            # deliver to it all the same on this host); depth as the stream profile
+            probe_qos = QoSProfile(depth=qos("stream").depth, reliability=ReliabilityPolicy.BEST_EFFORT)
             for topic, field in HOPS:
-                node.create_subscription(types[topic], topic, recorder(topic, field), qos("stream"), raw=True)
+                node.create_subscription(types[topic], topic, recorder(topic, field), probe_qos, raw=True)
             t_end = time.monotonic() + seconds
             t_start = None
             n_start = 0

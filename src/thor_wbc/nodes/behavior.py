@@ -7,9 +7,9 @@ contacts on ``/behavior/contacts`` (both latched), then ``/behavior/status`` ans
 sample with its ``sensor_stamp`` and the revision in force — the controller waits for that
 answer in lockstep, so which references a tick uses never depends on process timing.
 Operator requests arrive on the ``/behavior/set`` service and are accepted or rejected with
-a reason by the core. When further state samples are already queued (real time, the loop slower
-than the sensor rate) only the newest is stepped and answered, the skipped ones are counted
-(:mod:`thor_wbc.nodes.queues`); in lockstep at most one is ever queued.
+a reason by the core. State samples already queued are taken at once and stepped in order, or,
+with ``skip_stale`` (real time, the loop slower than the sensor rate), only the newest, the
+skipped ones counted (:mod:`thor_wbc.nodes.queues`).
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ from thor_wbc.estimation.contacts import CONTACT_NAMES
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, references_to_msg
-from thor_wbc.nodes.queues import LoopStats, take_queued
+from thor_wbc.nodes.queues import LoopStats, declare_skip_stale, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -34,6 +34,7 @@ class BehaviorNode(Node):
     def __init__(self) -> None:
         super().__init__("behavior")
         params = declare_node_params(self)
+        self.skip_stale = declare_skip_stale(self)
         nominal = RobotDynamics.from_mjcf().q_nominal[7:]
         posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
         self.core = StandBehavior(BehaviorConfig.from_params(params), posture)
@@ -53,12 +54,15 @@ class BehaviorNode(Node):
         self.stats = LoopStats()
 
     def _on_state(self, msg: RobotState) -> None:
-        queued = take_queued(self.sub_state)
-        if queued:
-            self.stats.skipped += len(queued)
-            msg = queued[-1]
-        with self.stats.timed("state"):
-            self._step(msg)
+        msgs = [msg, *take_queued(self.sub_state)]
+        if self.skip_stale and len(msgs) > 1:
+            stamps = {(m.sensor_stamp.sec, m.sensor_stamp.nanosec) for m in msgs[:-1]}
+            msgs = msgs[-1:]
+            stamps -= {self.last_stamp, (msgs[0].sensor_stamp.sec, msgs[0].sensor_stamp.nanosec)}  # start-up repeats
+            self.stats.skipped += len(stamps)
+        for m in msgs:
+            with self.stats.timed("state"):
+                self._step(m)
 
     def _step(self, msg: RobotState) -> None:
         stamp = (msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)
@@ -92,7 +96,8 @@ class BehaviorNode(Node):
         st.reference_revision = self.revision
         st.behavior, st.state, st.time_in_state, st.ok, st.message = (
             s.behavior, s.state, float(s.time_in_state), bool(s.ok), s.message)
-        self.pub_status.publish(st)
+        with self.stats.timed("publish status"):
+            self.pub_status.publish(st)
         self.stats.answered += 1
 
     def _on_request(self, req: SetBehavior.Request, res: SetBehavior.Response) -> SetBehavior.Response:

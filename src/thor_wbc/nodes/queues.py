@@ -1,11 +1,12 @@
 """Queue policy and glue accounting shared by the stack's nodes (issue 6: a 500 Hz loop).
 
 * :func:`take_queued`: inside a subscription callback, take every further message already
-  queued on that subscription (or another one of the node). The nodes use it to answer only
-  the newest complete sample: a node slower than the sensor rate (real time) then skips the
-  stale backlog instead of working through it, so latency stays bounded. In lockstep the
-  simulation publishes sample k+1 only after the command answering k, so at most one sample
-  is ever queued and nothing is skipped: every sample is answered exactly once.
+  queued on that subscription (or another one of the node), saving one executor round trip
+  per message.
+* :func:`declare_skip_stale`: the node parameter ``skip_stale``. True (real time): answer only
+  the newest complete sample and skip the older queued ones, so a node slower than the sensor
+  rate does not work through a stale backlog and its latency stays bounded. False (default,
+  lockstep): answer every sample exactly once, in stamp order.
 * :class:`LoopStats`: samples answered and skipped, and wall time spent per callback section
   (``time.perf_counter_ns``), logged once when the node shuts down.
 """
@@ -15,7 +16,18 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
 from rclpy.subscription import Subscription
+
+SKIP_STALE = "skip_stale"
+
+
+def declare_skip_stale(node: Node) -> bool:
+    """Declare and return the node's ``skip_stale`` parameter (default False: answer every sample)."""
+    return bool(node.declare_parameter(SKIP_STALE, False, ParameterDescriptor(
+        description="real time: answer only the newest complete sample, skip (and count) older queued ones; "
+                    "false: answer every sample once, in stamp order (lockstep)")).value)
 
 
 def take_queued(subscription: Subscription) -> list:

@@ -7,10 +7,10 @@ stamp = ``sensor_stamp`` = the sample's stamp) and ``/state/odom`` are published
 sample is answered exactly once, in stamp order. An older sample still incomplete when a newer
 one completes is dropped with a warning (it can never be completed in order). A sample with bad
 input (NaN, wrong joint names) is logged and not answered. Each sensor callback also takes what
-is already queued on the four sensor topics (:mod:`thor_wbc.nodes.queues`); when that completes
-several samples at once (real time, the loop slower than the sensors) only the newest is
-answered and the older complete ones are skipped and counted. In lockstep one sample is in
-flight at a time, so none is skipped.
+is already queued on the four sensor topics (:mod:`thor_wbc.nodes.queues`). When that completes
+several samples at once they are all answered in stamp order, or, with ``skip_stale`` (real
+time: the loop slower than the sensors), only the newest, the older complete ones skipped and
+counted.
 
 ``/behavior/contacts`` sets the requested contact set; ``/wbc/diagnostics`` provides the Kalman
 input u = q̈_a (Eq. 29). Parameters: section ``state_estimator`` of ``params/state_estimator.yaml``
@@ -23,7 +23,8 @@ from rclpy.node import Node
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
                                  SensorInput, StateEstimator, joint_index)
 from thor_wbc.robot import JOINT_NAMES
-from thor_wbc.nodes.queues import LoopStats, take_queued
+from thor_wbc.nodes.queues import LoopStats, declare_skip_stale, take_queued
+from thor_wbc.ros.convert import FloatArray
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -74,6 +75,7 @@ class StateEstimatorNode(Node):
         params = declare_node_params(self, NAME, descriptions=DESCRIPTIONS)
         self.estimator = StateEstimator(EstimatorConfig.from_params(params))
         self._sync_queue = int(params["sync_queue"])
+        self._skip_stale = declare_skip_stale(self)
 
         types = {"/joint_states": JointState, "/imu": Imu, "/ft/left": WrenchStamped, "/ft/right": WrenchStamped,
                  "/behavior/contacts": ContactState, "/wbc/diagnostics": ControllerDiagnostics,
@@ -107,6 +109,8 @@ class StateEstimatorNode(Node):
         self._state.contacts.header.frame_id = params["world_frame"]
         self._state.contacts.names = list(self.estimator.estimate.contact_names)
         self._state.contacts.positions = [Point() for _ in self._state.contacts.names]
+        self._buf_q, self._buf_qd = FloatArray(len(JOINT_NAMES)), FloatArray(len(JOINT_NAMES))
+        self._buf_fz = FloatArray(2)
         self._odom = Odometry()
         self._odom.header.frame_id = params["world_frame"]
         self._odom.child_frame_id = params["base_frame"]
@@ -131,42 +135,53 @@ class StateEstimatorNode(Node):
             self.get_logger().error(f"/wbc/diagnostics ignored: {exc}", throttle_duration_sec=2.0)
 
     def _on_sensor(self, slot: int, msg) -> None:
-        self._add(slot, msg)
+        batch = [(slot, msg)]
         for other, sub in enumerate(self._sensor_subs):
-            for m in take_queued(sub):
-                self._add(other, m)
-        complete = [s for s, entry in self._pending.items() if all(m is not None for m in entry)]
-        if not complete:
-            return
-        newest = max(complete)
-        for old in [s for s in self._pending if s < newest]:
-            if all(m is not None for m in self._pending[old]):
-                del self._pending[old]               # complete, but a newer sample is too: not answered
-                self.stats.skipped += 1
-            else:
-                self._drop(old, "a newer sample completed first")
-        entry = self._pending.pop(newest)
-        self._last_answered = newest
-        with self.stats.timed("sample"):
-            self._answer(newest, entry)
+            batch += [(other, m) for m in take_queued(sub)]
+        if len(batch) > 1:                            # stable: per topic, arrival order is kept
+            batch.sort(key=lambda item: _stamp_ns(item[1].header.stamp))
+        newest = None                                 # skip_stale: the newest complete sample so far
+        for slot_, m in batch:
+            stamp = self._add(slot_, m)
+            if stamp is None:
+                continue
+            if not self._skip_stale:
+                self._complete(stamp, self._pending.pop(stamp))
+                continue
+            if newest is not None:
+                self.stats.skipped += 1               # complete, but a newer sample is too: not answered
+            newest = stamp, self._pending.pop(stamp)
+        if newest is not None:
+            self._complete(*newest)
 
-    def _add(self, slot: int, msg) -> None:
-        """File ``msg`` under its sample's stamp (or answer a start-up republish again)."""
+    def _add(self, slot: int, msg) -> int | None:
+        """File ``msg`` under its sample's stamp; return that stamp once the sample is complete."""
         stamp = _stamp_ns(msg.header.stamp)
         if stamp == self._last_published and slot == 0:
             # sim_bridge republishes a sample nobody has answered yet (lockstep start-up): a
             # subscriber of ours may have joined late, so answer it again, without re-filtering
             self._pub_state.publish(self._state)
             self._pub_odom.publish(self._odom)
-            return
+            return None
         if stamp <= self._last_answered:
             self.get_logger().warn(f"{SENSOR_TOPICS[slot]} at t={stamp * 1e-9:.4f} s arrived after that sample "
                                    "was answered or dropped: ignored", throttle_duration_sec=2.0)
-            return
+            return None
         entry = self._pending.setdefault(stamp, [None] * len(SENSOR_TOPICS))
         entry[slot] = msg
+        if all(m is not None for m in entry):
+            return stamp
         while len(self._pending) > self._sync_queue:
             self._drop(min(self._pending), "sync queue full")
+        return None
+
+    def _complete(self, stamp: int, entry: list) -> None:
+        """Answer the complete sample ``stamp``; older incomplete ones can never complete in order."""
+        for old in [s for s in self._pending if s < stamp]:
+            self._drop(old, "a newer sample completed first")
+        self._last_answered = max(self._last_answered, stamp)
+        with self.stats.timed("sample"):
+            self._answer(stamp, entry)
 
     def _drop(self, stamp: int, why: str) -> None:
         missing = [t for t, m in zip(SENSOR_TOPICS, self._pending.pop(stamp)) if m is None]
@@ -208,7 +223,8 @@ class StateEstimatorNode(Node):
             self.rejected += 1
             self.get_logger().error(f"sample t={stamp * 1e-9:.4f} s not answered: {exc}", throttle_duration_sec=2.0)
             return
-        e = self.estimator.step(self._input)
+        with self.stats.timed("core"):
+            e = self.estimator.step(self._input)
         if not e.valid:
             self.rejected += 1
             self.get_logger().error(f"sample t={stamp * 1e-9:.4f} s not answered, estimate invalid: {e.reason} "
@@ -223,8 +239,8 @@ class StateEstimatorNode(Node):
         o.x, o.y, o.z, o.w = float(qx), float(qy), float(qz), float(qw)
         _vec(m.pelvis_twist.linear, e.pelvis_linear_velocity)
         _vec(m.pelvis_twist.angular, e.pelvis_angular_velocity)
-        m.position = e.joint_position
-        m.velocity = e.joint_velocity
+        m.position = self._buf_q.set(e.joint_position)
+        m.velocity = self._buf_qd.set(e.joint_velocity)
         _vec(m.com, e.com)
         _vec(m.com_velocity, e.com_velocity)
         _vec(m.dcm, e.dcm)
@@ -232,15 +248,16 @@ class StateEstimatorNode(Node):
         _vec(m.linear_momentum, e.linear_momentum)
         _vec(m.angular_momentum, e.angular_momentum)
         m.support_height = float(e.support_height)
-        m.foot_normal_force = [float(f) for f in e.foot_normal_force]
+        m.foot_normal_force = self._buf_fz.set(e.foot_normal_force)
         c = m.contacts
         c.header.stamp = js.header.stamp
         c.phase = e.phase
-        c.active = [bool(a) for a in e.contact_active]
+        c.active = e.contact_active.tolist()
         for point, p in zip(c.positions, e.contact_positions):
             _vec(point, p)
         c.friction_coefficient = self.estimator.friction_coefficient
-        self._pub_state.publish(m)
+        with self.stats.timed("publish state"):
+            self._pub_state.publish(m)
         self._last_published = stamp
 
         od = self._odom                               # nav_msgs convention: twist in the child (pelvis) frame

@@ -7,12 +7,13 @@ integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample'
 ``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only
 once ``/behavior/status`` has answered the same stamp and the references it names have
 arrived, so results do not depend on process timing. A failed tick never stalls the loop:
-the core's fallback (hold, then damping) is sent and reported in the diagnostics. Only the
-newest ready sample is ticked: older ones still waiting then are skipped and counted (real time,
-:mod:`thor_wbc.nodes.queues`); in lockstep only one sample is in flight, so none is skipped.
+the core's fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples
+are ticked in stamp order, or, with ``skip_stale`` (real time), only the newest ready one, the
+older ones still waiting skipped and counted (:mod:`thor_wbc.nodes.queues`).
 """
 from __future__ import annotations
 
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, DCMTrajectory, JointCommand, RobotState
@@ -22,9 +23,9 @@ from thor_wbc.controller.config import ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
-from thor_wbc.ros.convert import vectors
+from thor_wbc.ros.convert import FloatArray, set_vectors
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, dcm_trajectory_from_msg, references_from_msg
-from thor_wbc.nodes.queues import LoopStats, take_queued
+from thor_wbc.nodes.queues import LoopStats, declare_skip_stale, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -46,6 +47,7 @@ class WbcControllerNode(Node):
             "wait_for_behavior", True, ParameterDescriptor(
                 description="tick a state sample only after /behavior/status answered it (deterministic lockstep); "
                             "false: use the newest references at once (lower latency in real time)")).value
+        self.skip_stale = declare_skip_stale(self)
         config = ControllerConfig.from_params(params)
         self.core = WholeBodyController(controller_dynamics(*config.contact_inset), config, params)
         self.read = EstimateFromMsg()
@@ -64,6 +66,9 @@ class WbcControllerNode(Node):
         self.create_subscription(DCMTrajectory, itf.DCM_TRAJECTORY.name, self._on_plan, qos(itf.DCM_TRAJECTORY.qos))
         self.cmd_msg = JointCommand(joint_names=list(JOINT_NAMES))
         self.diag_msg = ControllerDiagnostics()
+        n = len(JOINT_NAMES)
+        self.buf_cmd = {f: FloatArray(n) for f in ("effort", "velocity", "position", "stiffness", "damping")}
+        self.buf_qdd, self.buf_tau = FloatArray(n + 6), FloatArray(n)
         self.stats = LoopStats()
 
     # -- inputs ----------------------------------------------------------------------------------
@@ -103,23 +108,25 @@ class WbcControllerNode(Node):
         return revision is not None and self.revision >= revision
 
     def _try_ticks(self) -> None:
-        """Tick the newest ready sample; skip older ones still waiting (real-time backlog)."""
-        if self.last_tick in self.states:            # the same sample again (start-up republish): answer again
-            del self.states[self.last_tick]
-            self.pub_cmd.publish(self.cmd_msg)
-            self.pub_diag.publish(self.diag_msg)
-        for stamp in [s for s in self.states if s < self.last_tick]:
-            del self.states[stamp]                    # older than what was answered: can never be ticked
-            self.stats.skipped += 1
-        ready = [s for s in self.states if self._ready(s)]
-        if ready:
-            newest = max(ready)
-            for stamp in [s for s in self.states if s < newest]:
+        """Tick the ready samples in stamp order (``skip_stale``: only the newest ready one)."""
+        if self.skip_stale:
+            newest = max((s for s in self.states if s > self.last_tick and self._ready(s)), default=None)
+            for stamp in [s for s in self.states if newest is not None and s < newest]:
                 del self.states[stamp]
-                self.stats.skipped += 1
+                if stamp != self.last_tick:
+                    self.stats.skipped += 1
+        for stamp in sorted(self.states):
+            if stamp <= self.last_tick:
+                if stamp == self.last_tick:  # the same sample again (start-up republish): answer again
+                    self.pub_cmd.publish(self.cmd_msg)
+                    self.pub_diag.publish(self.diag_msg)
+                del self.states[stamp]
+                continue
+            if not self._ready(stamp):
+                break
             with self.stats.timed("tick"):
-                self._tick(self.states.pop(newest))
-            self.last_tick = newest
+                self._tick(self.states.pop(stamp))
+            self.last_tick = stamp
             self.stats.answered += 1
         for stamp in [s for s in self.answered if s <= self.last_tick]:
             del self.answered[stamp]
@@ -127,7 +134,8 @@ class WbcControllerNode(Node):
     def _tick(self, msg: RobotState) -> None:
         try:
             est = self.read(msg)
-            cmd, diag = self.core.tick(est)
+            with self.stats.timed("core"):
+                cmd, diag = self.core.tick(est)
         except (MessageError, ControllerError) as exc:
             self.get_logger().error(f"tick at {_ns(msg.sensor_stamp) * 1e-9:.4f} s failed: {exc}",
                                     throttle_duration_sec=2.0)
@@ -142,9 +150,10 @@ class WbcControllerNode(Node):
         c.header.stamp = stamp
         c.sensor_stamp = stamp
         c.mode = int(cmd.mode)
-        c.effort, c.velocity, c.position = cmd.effort.tolist(), cmd.velocity.tolist(), cmd.position.tolist()
-        c.stiffness, c.damping = cmd.stiffness.tolist(), cmd.damping.tolist()
-        self.pub_cmd.publish(c)
+        for field, buf in self.buf_cmd.items():
+            setattr(c, field, buf.set(getattr(cmd, field)))
+        with self.stats.timed("publish command"):
+            self.pub_cmd.publish(c)
         d = self.diag_msg
         d.header.stamp = stamp
         d.sensor_stamp = stamp
@@ -157,11 +166,13 @@ class WbcControllerNode(Node):
             _point(getattr(d, field), value)
         _point(d.momentum_rate_desired, diag.momentum_rate_desired)
         # the estimator's Kalman filters take q̈_a as input only from ticks whose QP answer was used
-        d.qdd_admissible = diag.qdd_admissible.tolist() if diag.qp_ok else []
-        d.tau_admissible = diag.tau_admissible.tolist()
-        d.contact_names = list(diag.contact_names)
-        d.contact_forces = vectors(diag.contact_forces) if len(diag.contact_forces) else []
-        self.pub_diag.publish(d)
+        d.qdd_admissible = self.buf_qdd.set(diag.qdd_admissible) if diag.qp_ok else []
+        d.tau_admissible = self.buf_tau.set(diag.tau_admissible)
+        if len(d.contact_names) != len(diag.contact_names) or tuple(d.contact_names) != tuple(diag.contact_names):
+            d.contact_names = list(diag.contact_names)
+        d.contact_forces = set_vectors(d.contact_forces, np.reshape(diag.contact_forces, (-1, 3)))
+        with self.stats.timed("publish diagnostics"):
+            self.pub_diag.publish(d)
 
 
     def destroy_node(self) -> None:

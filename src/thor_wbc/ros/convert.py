@@ -1,6 +1,7 @@
 """Conversions between ROS messages and the numpy/dataclass types of the cores."""
 from __future__ import annotations
 
+import array
 import math
 
 import numpy as np
@@ -36,3 +37,34 @@ def points(array: np.ndarray) -> list[Point]:
 
 def vectors(array: np.ndarray) -> list[Vector3]:
     return [Vector3(x=float(a), y=float(b), z=float(c)) for a, b, c in np.asarray(array, dtype=float)]
+
+
+class FloatArray:
+    """An ``array('d')`` and a numpy view of it: fill the view, assign ``.array`` to a ``float64[]`` field.
+
+    rclpy's generated setters keep an ``array('d')`` as it is and serialise it with one memcpy;
+    a numpy array or a list is checked and converted element by element on every assignment.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.array = array.array("d", bytes(8 * n))
+        self.view = np.frombuffer(self.array, dtype=np.float64)
+
+    def set(self, values) -> array.array:
+        """Copy ``values`` (length n) into the buffer and return the ``array('d')``."""
+        self.view[:] = values
+        return self.array
+
+
+def set_vectors(target: list, array_: np.ndarray, kind=Vector3) -> list:
+    """``target`` (a list of ``kind`` messages) updated in place to the rows of ``array_`` (N x 3).
+
+    Reallocates only when N changes, so a per-tick field like a list of contact forces
+    costs no message construction.
+    """
+    a = np.asarray(array_, dtype=float)
+    if len(target) != len(a):
+        target = [kind() for _ in range(len(a))]
+    for v, (x, y, z) in zip(target, a.tolist()):
+        v.x, v.y, v.z = x, y, z
+    return target

@@ -5,7 +5,7 @@ This module is the single source of truth. ``docs/interfaces.md`` is generated f
 tests check running nodes against it. A replacement for any node (``run_stack.py --swap``)
 must publish and subscribe exactly what its row says.
 
-QoS names: ``stream`` = reliable, keep-last 500, volatile (lossless in lockstep);
+QoS names: ``stream`` = reliable, keep-last ``qos.STREAM_DEPTH``, volatile (lossless in lockstep);
 ``latched`` = reliable, keep-last 1, transient-local (late joiners get the last message);
 ``status`` = reliable, keep-last 10, volatile, low rate.
 """

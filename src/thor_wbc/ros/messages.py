@@ -33,7 +33,13 @@ def _xyz(v) -> tuple[float, float, float]:
 
 
 class EstimateFromMsg:
-    """Fills one :class:`StateEstimate` from ``RobotState`` messages (joint order by name)."""
+    """Fills one :class:`StateEstimate` from ``RobotState`` messages (joint order by name).
+
+    Called every tick by the behaviour and the controller: the joint permutation is computed
+    only when the names change, the contact names are compared, not copied.
+    """
+
+    _CONTACT_NAMES = list(CONTACT_NAMES)
 
     def __init__(self) -> None:
         self.estimate = StateEstimate()
@@ -41,7 +47,7 @@ class EstimateFromMsg:
         self._perm = np.arange(len(JOINT_NAMES))
 
     def __call__(self, msg: RobotState) -> StateEstimate:
-        if list(msg.joint_names) != self._names:
+        if msg.joint_names != self._names:
             index = {n: i for i, n in enumerate(msg.joint_names)}
             missing = [n for n in JOINT_NAMES if n not in index]
             if missing:
@@ -67,12 +73,13 @@ class EstimateFromMsg:
         if len(msg.foot_normal_force) == 2:
             e.foot_normal_force[:] = msg.foot_normal_force
         c = msg.contacts
-        if list(c.names) != list(CONTACT_NAMES) or len(c.positions) != len(CONTACT_NAMES):
+        if c.names != self._CONTACT_NAMES or len(c.positions) != len(CONTACT_NAMES):
             raise MessageError(f"RobotState contacts must name {CONTACT_NAMES} in order, got {list(c.names)}")
         e.contact_active[:] = c.active
         e.contact_positions[:] = [_xyz(q) for q in c.positions]
         e.phase = c.phase
-        finite = all(np.all(np.isfinite(a)) for a in (e.q, e.v, e.com, e.dcm))
+        finite = (np.isfinite(e.q).all() and np.isfinite(e.v).all() and np.isfinite(e.com).all()
+                  and np.isfinite(e.dcm).all())
         e.valid, e.reason = (True, "") if finite else (False, "non-finite values in RobotState")
         return e
 

@@ -1,0 +1,121 @@
+"""A lean single-threaded executor for the stack's nodes (issue 6: a 500 Hz loop on 2 cores).
+
+rclpy's ``SingleThreadedExecutor`` costs ~150-200 us of Python per callback on this machine
+(it rebuilds the wait set through an ``ExitStack`` per entity, filters callback groups, adds
+the QoS event waitables of every publisher and subscription and wraps each callback in a
+``Task``); the estimator alone has 4 sensor callbacks per 2 ms sample. :class:`LeanExecutor`
+does the same work for what the nodes use — subscriptions, timers, services, guard
+conditions, SIGINT/SIGTERM shutdown — with one reused entity list and direct calls.
+
+Not handled (:class:`ExecutorError` when a node has them): service clients, and callbacks
+that are coroutines. QoS event callbacks (incompatible QoS etc.) are not dispatched.
+Use as ``rclpy.spin(node, LeanExecutor())``.
+"""
+from __future__ import annotations
+
+import inspect
+
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.timer import Timer
+
+
+class ExecutorError(RuntimeError):
+    """A node uses something :class:`LeanExecutor` does not dispatch."""
+
+
+class LeanExecutor(Executor):
+    """Waits on all entities of its nodes, then runs every ready callback in place."""
+
+    def __init__(self, *, context=None) -> None:
+        super().__init__(context=context)
+        self._key: tuple | None = None
+        self._subs: list = []
+        self._timers: list = []
+        self._services: list = []
+        self._guards: list = []
+
+    def _refresh(self) -> None:
+        nodes = self.get_nodes()
+        entities = [{kind: list(getattr(n, kind)) for kind in ("subscriptions", "timers", "services", "guards",
+                                                               "clients")} for n in nodes]
+        key = tuple(id(e) for per_node in entities for group in per_node.values() for e in group)
+        if key == self._key:
+            return
+        for n, e in zip(nodes, entities):
+            if e["clients"]:
+                raise ExecutorError(f"node '{n.get_name()}' has service clients: LeanExecutor does not "
+                                    "dispatch responses (use rclpy's SingleThreadedExecutor)")
+            for entity in (*e["subscriptions"], *e["timers"], *e["services"]):
+                if inspect.iscoroutinefunction(entity.callback):
+                    raise ExecutorError(f"node '{n.get_name()}': coroutine callback {entity.callback!r}")
+        self._subs = [s for e in entities for s in e["subscriptions"]]
+        self._timers = [t for e in entities for t in e["timers"]]
+        self._services = [s for e in entities for s in e["services"]]
+        self._guards = [g for e in entities for g in e["guards"]]
+        self._key = key
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        """Wait up to ``timeout_sec`` (None: forever) and run every callback that is ready."""
+        self._refresh()
+        subs, timers, services, guards = self._subs, self._timers, self._services, self._guards
+        own_guards = (self._guard, self._sigint_gc)
+        if self._is_shutdown or not self._context.ok():
+            raise ExternalShutdownException()
+        timeout_timer = None
+        if timeout_sec is not None and timeout_sec >= 0:
+            timeout_timer = Timer(None, None, int(timeout_sec * 1e9), self._clock, context=self._context)
+        try:
+            wait_set = _rclpy.WaitSet(len(subs), len(guards) + len(own_guards), len(timers) + (timeout_timer is not None),
+                                      0, len(services), 0, self._context.handle)
+            for s in subs:
+                wait_set.add_subscription(s.handle)
+            for t in timers:
+                wait_set.add_timer(t.handle)
+            if timeout_timer is not None:
+                wait_set.add_timer(timeout_timer.handle)
+            for s in services:
+                wait_set.add_service(s.handle)
+            for g in (*guards, *own_guards):
+                wait_set.add_guard_condition(g.handle)
+            wait_set.wait(-1 if timeout_timer is None else int(timeout_sec * 1e9))
+            if self._is_shutdown or not self._context.ok():
+                raise ExternalShutdownException()
+            ready_subs = wait_set.get_ready_entities("subscription")
+            ready_timers = wait_set.get_ready_entities("timer")
+            ready_services = wait_set.get_ready_entities("service")
+            ready_guards = wait_set.get_ready_entities("guard_condition")
+        except _rclpy.RCLError:
+            if self._context.ok():
+                raise
+            raise ExternalShutdownException() from None   # SIGTERM's shutdown ran between check and wait
+        finally:
+            if timeout_timer is not None:
+                timeout_timer.destroy()
+        try:
+            self._dispatch(ready_timers, ready_subs, ready_services, ready_guards)
+        except InvalidHandle:
+            self._key = None      # a callback destroyed an entity that was ready too: rebuild, skip it
+
+    def _dispatch(self, ready_timers, ready_subs, ready_services, ready_guards) -> None:
+        for t in self._timers:
+            if t.handle.pointer in ready_timers and t.handle.is_timer_ready():
+                t.handle.call_timer()
+                t.callback()
+        for s in self._subs:
+            if s.handle.pointer in ready_subs:
+                got = s.handle.take_message(s.msg_type, s.raw)
+                if got is not None:
+                    if s._callback_type is s.CallbackType.MessageOnly:
+                        s.callback(got[0])
+                    else:
+                        s.callback(*got)
+        for srv in self._services:
+            if srv.handle.pointer in ready_services:
+                request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                if header is not None:
+                    srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+        for g in self._guards:
+            if g.handle.pointer in ready_guards and g.callback is not None:
+                g.callback()
