@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from harness import Probe
+from thor_wbc.ros.runner import stop_processes
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.params import PARAMS_DIR
 from thor_wbc.robot import JOINT_NAMES
@@ -37,13 +38,7 @@ def node_and_probe(tmp_path: Path, request):
     finally:
         if probe is not None:
             probe.close()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+        stop_processes([proc])
 
 
 def test_node_answers_every_sensor_stamp_once(node_and_probe) -> None:

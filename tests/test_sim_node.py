@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +11,7 @@ import numpy as np
 import pytest
 
 from harness import Probe
+from thor_wbc.ros.runner import stop_processes
 
 pytestmark = pytest.mark.ros
 
@@ -31,18 +31,7 @@ def start_node(module: str, name: str, params: str, log: Path, *overrides: str) 
 
 def stop(procs: list[subprocess.Popen]) -> list[int | None]:
     """SIGTERM, then SIGKILL after 10 s; return the exit codes (None: had to be killed)."""
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    codes: list[int | None] = []
-    for p in procs:
-        try:
-            codes.append(p.wait(timeout=10))
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
-            codes.append(None)
-    return codes
+    return stop_processes(procs)
 
 
 def stamp(msg) -> int:

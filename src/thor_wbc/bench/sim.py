@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import time
 
 from thor_wbc.bench import BenchResult
 from thor_wbc.params import REPO_ROOT
+from thor_wbc.ros.runner import stop_processes
 
 DESCRIPTION = "real-time factor of the MuJoCo sim core (ideal / SEA / SEA+CAN drives) and of the node"
 GOAL_RTF_SEA = 2.0
@@ -111,12 +111,7 @@ def _node_rtf(seconds: float, domain_id: int, drive_mode: str) -> tuple[float, s
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+        stop_processes([proc])
 
 
 def run(args: argparse.Namespace) -> BenchResult:

@@ -246,6 +246,26 @@ class StackRunner:
                 spec.process.wait()
 
 
+def stop_processes(procs: Sequence[subprocess.Popen], timeout: float = 10.0) -> list[int | None]:
+    """SIGTERM each live process, SIGKILL its process group after ``timeout`` s; reap all.
+
+    For processes started with ``start_new_session=True`` outside a :class:`StackRunner`
+    (tests, benchmarks). Returns the exit codes (None: it had to be killed).
+    """
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    codes: list[int | None] = []
+    for p in procs:
+        try:
+            codes.append(p.wait(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            _signal_group(p.pid, signal.SIGKILL)
+            p.wait()
+            codes.append(None)
+    return codes
+
+
 def _signal_group(pgid: int, sig: int) -> None:
     try:
         os.killpg(pgid, sig)
