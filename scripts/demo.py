@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,7 +86,24 @@ class Operator:
         self.set_behavior = self.node.create_client(SetBehavior, "/behavior/set")
         self.push = self.node.create_client(Push, "/sim/push")
         self.Push, self.SetBehavior = Push, SetBehavior
-        self.recorder = BagRecorder(self.node, out / "bag")
+        # the recorder has its own node and executor thread: the operator's loop (services,
+        # progress, one callback per spin) must not starve it, or writers drop samples
+        self.rec_node = rclpy.create_node("demo_recorder")
+        self.rec_node.set_parameters([Parameter("use_sim_time", value=True)])
+        self.recorder = BagRecorder(self.rec_node, out / "bag")
+        self.rec_executor = SingleThreadedExecutor()
+        self.rec_executor.add_node(self.rec_node)
+        self.rec_thread = threading.Thread(target=self._spin_recorder, daemon=True)
+        self._recording = True
+        self.rec_thread.start()
+
+    def _spin_recorder(self) -> None:
+        next_discover = 0.0
+        while self._recording:
+            if time.monotonic() >= next_discover:  # new topics, in this thread (the writer is not shared)
+                self.recorder.discover()
+                next_discover = time.monotonic() + 1.0
+            self.rec_executor.spin_once(timeout_sec=0.05)
 
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -120,7 +138,12 @@ class Operator:
         return res.reason
 
     def close(self):
+        time.sleep(0.3)  # let the last samples in flight arrive
+        self._recording = False
+        self.rec_thread.join(timeout=5.0)
         counts = self.recorder.close()
+        self.rec_executor.shutdown()
+        self.rec_node.destroy_node()
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown()
@@ -130,11 +153,10 @@ class Operator:
 def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, float]:
     """Play the steps on sim time; print progress; return the sim time of each step (events)."""
     events: dict[str, float] = {}
-    t_wall0, next_report, next_discover = time.monotonic(), 0.0, 0.0
+    t_wall0, next_report = time.monotonic(), 0.0
     while op.sim_time <= 0.0:
         op.spin()
         runner.check()
-        op.recorder.discover()
     t0 = op.sim_time
     for k, step in enumerate(steps, 1):
         start = op.sim_time
@@ -146,9 +168,6 @@ def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, flo
         events[f"{k}: {' '.join(step.label.split(':')[0].split()[:3])}"] = op.sim_time - t0
         while True:
             now = time.monotonic()
-            if now >= next_discover:
-                op.recorder.discover()
-                next_discover = now + 1.0
             op.spin()
             runner.check()
             if now >= next_report:
