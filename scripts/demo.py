@@ -205,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     scenario = SCENARIOS[args.scenario]
     specs = [ProcessSpec(n, default_command(n), overrides=scenario["overrides"].get(n, {}))
              for n in scenario["nodes"]]
-    runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain)
+    runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain, ready_timeout=90.0)
     print(f"[demo] scenario '{args.scenario}' on ROS_DOMAIN_ID={domain}; output in {out}", flush=True)
     code, events, op = 0, {}, None
     try:
