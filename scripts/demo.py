@@ -7,15 +7,17 @@
 
 Every node is its own process (sim_bridge, state_estimator, planner, behavior,
 wbc_controller) in lockstep on sim time; the demo process plays the operator: it calls
-``/behavior/set`` and ``/sim/push`` on a sim-time timeline, records every topic into an
-MCAP bag, prints progress, and at the end writes a Fig. 8-style PNG and an MP4.
+``/behavior/set`` and ``/sim/push`` on a sim-time timeline and prints progress;
+``scripts/record_bag.py`` records every topic into an MCAP bag in its own process; at the
+end the demo writes a Fig. 8-style PNG and an MP4.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import signal
+import subprocess
 import sys
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,9 +62,9 @@ SCENARIOS = {
 
 
 class Operator:
-    """The demo's ROS side: recorder, sim-time clock, behaviour status, service clients."""
+    """The demo's ROS side: sim-time clock, behaviour status, service clients."""
 
-    def __init__(self, out: Path) -> None:
+    def __init__(self) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
@@ -70,7 +72,6 @@ class Operator:
         from thor_msgs.msg import BehaviorStatus
         from thor_msgs.srv import Push, SetBehavior
 
-        from thor_wbc.ros.bag import BagRecorder
         from thor_wbc.ros.qos import qos
 
         rclpy.init(args=[])
@@ -86,25 +87,6 @@ class Operator:
         self.set_behavior = self.node.create_client(SetBehavior, "/behavior/set")
         self.push = self.node.create_client(Push, "/sim/push")
         self.Push, self.SetBehavior = Push, SetBehavior
-        # the recorder has its own node and executor thread: the operator's loop (services,
-        # progress, one callback per spin) must not starve it, or writers drop samples
-        self.rec_node = rclpy.create_node("demo_recorder")
-        self.rec_node.set_parameters([Parameter("use_sim_time", value=True)])
-        self.recorder = BagRecorder(self.rec_node, out / "bag")
-        self.rec_executor = SingleThreadedExecutor()
-        self.rec_executor.add_node(self.rec_node)
-        self.rec_thread = threading.Thread(target=self._spin_recorder, daemon=True)
-        self._recording = True
-        self.rec_thread.start()
-
-    def _spin_recorder(self) -> None:
-        next_discover = 0.0
-        while self._recording:
-            if time.monotonic() >= next_discover:  # new topics, in this thread (the writer is not shared)
-                self.recorder.discover()
-                next_discover = time.monotonic() + 1.0
-            self.rec_executor.spin_once(timeout_sec=0.05)
-
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
 
@@ -137,17 +119,47 @@ class Operator:
             raise RuntimeError(f"{client.srv_name} rejected {action[1:]}: {res.reason}")
         return res.reason
 
-    def close(self):
-        time.sleep(0.3)  # let the last samples in flight arrive
-        self._recording = False
-        self.rec_thread.join(timeout=5.0)
-        counts = self.recorder.close()
-        self.rec_executor.shutdown()
-        self.rec_node.destroy_node()
+    def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown()
-        return counts
+
+
+class BagProcess:
+    """``scripts/record_bag.py`` as its own process (lossless at 5000 msg/s, bench.py bag).
+
+    An in-process recorder shares the operator's interpreter and loses samples when the
+    operator loop is busy; a separate process is what a user would run anyway.
+    """
+
+    def __init__(self, bag: Path, log: Path) -> None:
+        self.log = log
+        self.proc = subprocess.Popen([sys.executable, str(REPO_ROOT / "scripts" / "record_bag.py"), "-o", str(bag),
+                                      "--sim-time", "on"], stdout=log.open("w"), stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+
+    def lines(self) -> list[str]:
+        return self.log.read_text().splitlines() if self.log.exists() else []
+
+    def wait_recording(self, topics: int, timeout: float = 30.0) -> None:
+        """Until the recorder has subscribed to ``topics`` topics (or fail with its log)."""
+        deadline = time.monotonic() + timeout
+        while sum(line.startswith("[record] +") for line in self.lines()) < topics:
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("the bag recorder did not start:\n" + "\n".join(self.lines()[-20:]))
+            time.sleep(0.1)
+
+    def stop(self) -> tuple[bool, list[str]]:
+        """SIGINT, wait; (no loss proven, its final report lines)."""
+        time.sleep(0.3)  # let the last samples in flight arrive
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            code = self.proc.wait(timeout=30.0)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            code = self.proc.wait()
+        report = [line for line in self.lines() if not line.startswith("[record] +")]
+        return code == 0, report
 
 
 def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, float]:
@@ -199,7 +211,6 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or REPO_ROOT / "out" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
 
-    from thor_wbc.ros.bag import loss_report
     from thor_wbc.ros.runner import ProcessSpec, RunnerError, StackRunner, default_command
 
     scenario = SCENARIOS[args.scenario]
@@ -207,11 +218,13 @@ def main(argv: list[str] | None = None) -> int:
              for n in scenario["nodes"]]
     runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain, ready_timeout=90.0)
     print(f"[demo] scenario '{args.scenario}' on ROS_DOMAIN_ID={domain}; output in {out}", flush=True)
-    code, events, op = 0, {}, None
+    code, events, op, bag = 0, {}, None, None
     try:
         runner.start()
         runner.wait_ready()
-        op = Operator(out)
+        bag = BagProcess(out / "bag", out / "logs" / "record_bag.log")
+        bag.wait_recording(topics=len(scenario["nodes"]))
+        op = Operator()
         events = run_timeline(op, runner, scenario["steps"])
     except (RunnerError, RuntimeError) as exc:
         print(f"[demo] error: {exc}", file=sys.stderr, flush=True)
@@ -221,12 +234,14 @@ def main(argv: list[str] | None = None) -> int:
         code = 130
     finally:
         if op is not None:
-            table, lost = loss_report(op.close())
-            print(table)
-            print(f"[demo] bag: {out / 'bag'} ({'no loss' if lost == 0 else f'{lost} messages LOST'})")
+            op.close()
+        if bag is not None:
+            lossless, report = bag.stop()
+            print("\n".join(report))
+            print(f"[demo] bag: {out / 'bag'} ({'no loss' if lossless else 'messages LOST, see the table'})")
         runner.stop()
         print(f"[demo] node logs: {out / 'logs'}")
-    if op is not None and code == 0:
+    if bag is not None and code == 0:
         artefacts(out, events, args.scenario, video=not args.no_video)
     print(f"[demo] {'done' if code == 0 else 'FAILED'}", flush=True)
     return code

@@ -9,5 +9,7 @@ set +u; . "$_THOR_ROOT/ros2_ws/install/setup.bash"; set -u 2>/dev/null || true
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# reliable writers repair lost samples within 0.1 s (see the file); a user's own profile wins
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-${FASTDDS_DEFAULT_PROFILES_FILE:-$_THOR_ROOT/params/fastdds_profile.xml}}"
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 unset _THOR_ROOT

@@ -30,9 +30,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     apply_local_ros_defaults()
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from thor_wbc.nodes.executor import LeanExecutor
     from thor_wbc.ros.bag import BagRecorder, loss_report
 
     rclpy.init(args=[])
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    executor = SingleThreadedExecutor()
+    executor = LeanExecutor()  # every ready message per wait: rclpy's executor costs ~0.2 ms each
     executor.add_node(node)
     print(f"[record] recording into {args.output} ({'sim' if sim else 'wall'} time stamps); Ctrl-C to stop",
           flush=True)

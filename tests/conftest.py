@@ -18,8 +18,10 @@ from pathlib import Path
 
 import pytest
 
+from thor_wbc.ros.env import apply_local_ros_defaults  # noqa: E402
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", "1")
+apply_local_ros_defaults(domain_id=1)  # and the stack's Fast DDS profile, for every subprocess too
 sys.path.insert(0, str(Path(__file__).parent))
 
 from harness import Probe, StackProcess  # noqa: E402

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import subprocess
 import sys
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from thor_wbc.params import PARAMS_DIR, REPO_ROOT, ParamsError, load_params
-from thor_wbc.ros.env import apply_local_ros_defaults
+from thor_wbc.ros.env import FASTDDS_PROFILE, apply_local_ros_defaults
 from thor_wbc.ros.interfaces import NODES
 
 
@@ -92,6 +93,31 @@ def test_local_ros_defaults_do_not_override_user_choice(monkeypatch):
     env = apply_local_ros_defaults()
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert env["ROS_DOMAIN_ID"] == "17"
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", "/mine.xml")
+    monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in apply_local_ros_defaults()
+
+
+def _fastdds_output(profile: Path) -> str:
+    """Output of a process that creates a node and a publisher with ``profile`` loaded."""
+    code = ("import rclpy; from std_msgs.msg import String; rclpy.init(); n = rclpy.create_node('profile_check'); "
+            "n.create_publisher(String, 'profile_check', 10); n.destroy_node(); rclpy.shutdown()")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                         env=dict(os.environ, ROS_DOMAIN_ID="99", FASTRTPS_DEFAULT_PROFILES_FILE=str(profile)))
+    assert res.returncode == 0, res.stderr
+    return res.stdout + res.stderr  # Fast DDS logs its errors on stdout
+
+
+def test_fastdds_profile_is_the_default_and_fast_dds_accepts_it(monkeypatch, tmp_path):
+    monkeypatch.delenv("FASTDDS_DEFAULT_PROFILES_FILE", raising=False)
+    monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
+    env = apply_local_ros_defaults()
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(FASTDDS_PROFILE)
+    # Fast DDS reports a profile it cannot parse and goes on with its defaults
+    assert "XMLPARSER" not in _fastdds_output(FASTDDS_PROFILE)
+    bad = tmp_path / "bad.xml"
+    bad.write_text(FASTDDS_PROFILE.read_text().replace("heartbeatPeriod", "heartbeat_period"))
+    assert "XMLPARSER" in _fastdds_output(bad)  # the check sees a profile Fast DDS rejects
 
 
 def test_interface_doc_is_generated_from_the_table():

@@ -197,3 +197,37 @@ def test_lean_executor_dispatches_subscriptions_timers_services_and_queued_takes
         client_exec.shutdown()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_gravity_comp_answers_a_republished_sample_again(probe, tmp_path):
+    """Lockstep start-up: a command sent before sim_bridge's subscription matched is lost, so a
+    republished sample (same stamp) must be answered again, or the stack waits forever."""
+    from sensor_msgs.msg import Imu, JointState
+    from thor_msgs.msg import JointCommand
+
+    from thor_wbc.robot import JOINT_NAMES
+    from thor_wbc.ros.qos import qos
+
+    commands = probe.collect("/joint_command", JointCommand)
+    pub_js = probe.node.create_publisher(JointState, "/joint_states", qos("stream"))
+    pub_imu = probe.node.create_publisher(Imu, "/imu", qos("stream"))
+    procs = [start_node("thor_wbc.nodes.gravity_comp", "gravity_comp", "gravity_comp.yaml", tmp_path / "gc.log",
+                        "use_sim_time:=false")]
+    try:
+        assert probe.spin_until(lambda: pub_js.get_subscription_count() > 0 and pub_imu.get_subscription_count() > 0
+                                and probe.node.count_publishers("/joint_command") > 0, 30), \
+            (tmp_path / "gc.log").read_text()
+        js = JointState(name=list(JOINT_NAMES), position=[0.0] * len(JOINT_NAMES))
+        imu = Imu()
+        imu.orientation.w = 1.0
+        for k, t_ns in enumerate((0, 0, 0, 2_000_000)):   # t = 0 three times (republished), then t = 2 ms
+            for m in (js, imu):
+                m.header.stamp.sec, m.header.stamp.nanosec = 0, t_ns
+            pub_js.publish(js)
+            pub_imu.publish(imu)
+            assert probe.spin_until(lambda: len(commands) == k + 1, 10), (k, (tmp_path / "gc.log").read_text())
+        got = [c.sensor_stamp.nanosec for c in commands]
+        assert got == [0, 0, 0, 2_000_000], got
+        assert commands[1].effort == commands[0].effort, "the same command again, not a new one"
+    finally:
+        stop(procs)

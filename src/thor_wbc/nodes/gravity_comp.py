@@ -58,6 +58,11 @@ class GravityCompNode(Node):
         self.get_logger().info("gravity_comp up")
 
     def _on_joints(self, msg) -> None:
+        if _stamp_ns(msg.header.stamp) == self._answered:
+            # sim_bridge republishes a sample nobody has answered yet (lockstep start-up): our
+            # command may have gone out before its subscription matched ours, so send it again
+            self._publish(self._cmd)
+            return
         self._js = msg
         self._maybe_answer()
 
@@ -93,13 +98,17 @@ class GravityCompNode(Node):
         cmd.sensor_stamp = js.header.stamp
         cmd.effort, cmd.velocity, cmd.position, cmd.stiffness, cmd.damping = (
             array.array("d", a.tobytes()) for a in (c.effort, c.velocity, c.position, c.stiffness, c.damping))
+        if self._publish(cmd):
+            self._answered = stamp
+
+    def _publish(self, cmd) -> bool:
         try:
             self._pub.publish(cmd)
         except Exception:
             if self.context.ok():
                 raise
-            return  # SIGTERM's shutdown ran in the middle of this callback
-        self._answered = stamp
+            return False  # SIGTERM's shutdown ran in the middle of this callback
+        return True
 
 
 def main() -> None:
