@@ -5,6 +5,7 @@ Examples:
     scripts/run_stack.py                                   # the default node set, until Ctrl-C
     scripts/run_stack.py --nodes sim_bridge,gravity_comp --duration 10
     scripts/run_stack.py --swap gravity_comp="python3 my_controller.py"
+    scripts/run_stack.py --nodes sim_bridge,state_estimator,behavior,wbc_controller --realtime --rate-hz 250
 
 Every node gets ``--ros-args -r __node:=NAME --params-file ... -p use_sim_time:=true``
 (sim_bridge, the clock source, gets ``use_sim_time:=false``), runs on this run's
@@ -28,7 +29,7 @@ from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.interfaces import NODES
 from thor_wbc.ros.runner import (EXIT_NODE_DIED, EXIT_OK, EXIT_STARTUP_FAILED, NodeDied, ProcessSpec,
-                                 RunnerError, StackRunner, default_command)
+                                 RunnerError, StackRunner, default_command, timing_overrides)
 
 DEFAULT_NODES = ("sim_bridge", "gravity_comp")
 
@@ -67,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="replace node NAME by COMMAND (same ROS args appended)")
     parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM=VALUE",
                         help="override one parameter of one node, e.g. sim_bridge:fixed_base=true")
+    parser.add_argument("--realtime", action="store_true",
+                        help="sim on the wall clock, nodes answer only the newest sample (runner.REALTIME_OVERRIDES)")
+    parser.add_argument("--rate-hz", type=float, default=None,
+                        help="control rate for sim_bridge, its CAN host, estimator and controller (default: params)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID of this run (default: $ROS_DOMAIN_ID, else a random one in 1..100)")
     parser.add_argument("--log-dir", type=Path, default=None, help="default: out/runs/<time>")
@@ -87,7 +92,9 @@ def main(argv: list[str] | None = None) -> int:
         missing = [n for n in swaps if n not in names]
         if missing:
             raise RunnerError(f"--swap names nodes not in --nodes: {missing}")
-        overrides = parse_overrides(args.set)
+        overrides = timing_overrides(names, args.realtime, args.rate_hz)
+        for node, params in parse_overrides(args.set).items():   # explicit --set wins
+            overrides.setdefault(node, {}).update(params)
         stray = [n for n in overrides if n not in names]
         if stray:
             raise RunnerError(f"--set names nodes not in --nodes: {stray}")

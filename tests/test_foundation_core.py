@@ -173,3 +173,23 @@ def test_decode_tolerates_fast_cdr_trailing_bytes(fields):
     got = decode(serialize_message(JointState(**fields)), "sensor_msgs/msg/JointState")
     for key, value in fields.items():
         assert list(getattr(got, key)) == value
+
+
+def test_timing_overrides_keep_the_control_period_consistent():
+    from thor_wbc.ros.runner import RunnerError, timing_overrides
+
+    nodes = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
+    rt = timing_overrides(nodes, realtime=True)
+    assert rt["sim_bridge"] == {"mode": "realtime"}
+    assert all(rt[n]["skip_stale"] == "true" for n in nodes[1:])
+    assert rt["wbc_controller"]["wait_for_behavior"] == "false"
+    r = timing_overrides(nodes, rate_hz=250)
+    assert float(r["sim_bridge"]["control_rate_hz"]) == float(r["sim_bridge"]["can.control_rate_hz"]) == 250.0
+    assert float(r["state_estimator"]["dt"]) == float(r["wbc_controller"]["dt"]) == 0.004
+    assert set(timing_overrides(("sim_bridge", "gravity_comp"), realtime=True)) == {"sim_bridge"}
+    params = {**load_params("sim_bridge"), **load_params("state_estimator"), **load_params("wbc_controller")}
+    assert {"control_rate_hz", "dt", "mode"} <= set(params), "overrides name parameters that exist"
+    assert "control_rate_hz" in load_params("sim_bridge", PARAMS_DIR / "drives.yaml")["can"]
+    for bad in (0.0, -5.0, float("nan"), float("inf")):
+        with pytest.raises(RunnerError, match="control rate"):
+            timing_overrides(nodes, rate_hz=bad)

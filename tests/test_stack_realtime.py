@@ -58,3 +58,24 @@ def _readline(run) -> bool:
     if select.select([run.proc.stdout], [], [], 0.05)[0]:
         run.output.append(run.proc.stdout.readline())
     return "node 'gravity_comp'" in "".join(run.output)
+
+
+def test_full_stack_stands_in_real_time(stack, probe):
+    """``run_stack.py --realtime``: the sim on the wall clock, every node answering only the
+    newest sample. Measured here: 250 Hz keeps up (~97 % answered) and 500 Hz does not
+    (~50 %, bench.py loop); both stand. Without skip_stale the latency grew to 0.17 s in
+    0.3 s and the robot fell, so this is also the test of the one-switch configuration."""
+    from geometry_msgs.msg import PointStamped
+    from thor_msgs.msg import JointCommand
+
+    stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller", "--realtime", "--rate-hz=250")
+    com = probe.collect("/ground_truth/com", PointStamped)
+    commands = probe.collect("/joint_command", JointCommand)
+    assert probe.spin_until(lambda: len(commands) > 0, 30), "no commands in real-time mode"
+    probe.spin_for(8.0)
+    z = [m.point.z for m in com]
+    sim_seconds = (com[-1].header.stamp.sec + com[-1].header.stamp.nanosec * 1e-9) - (
+        com[0].header.stamp.sec + com[0].header.stamp.nanosec * 1e-9)
+    assert sim_seconds > 5.0, f"the sim ran only {sim_seconds:.1f} s of 8 s wall"
+    assert min(z) > 0.85, f"CoM dropped to {min(z):.3f} m (start {z[0]:.3f} m): the robot fell in real time"
+    assert len(commands) > 100 * sim_seconds, f"{len(commands)} commands in {sim_seconds:.1f} s"

@@ -11,8 +11,11 @@ sensor stamp → estimate (state_estimator), → behaviour status (behavior), �
 (wbc_controller), and the whole loop sensor → command. The control rate is commands per
 wall second. The probe subscribes raw and reads only the stamps from the CDR bytes, so it
 costs the 2-core machine little. Each node's count of skipped stale samples (real time: a
-newer one was already queued) is read from its shutdown log line. Goal: a 500 Hz loop that
-keeps up with real time.
+newer one was already queued) is read from its shutdown log line. Real time runs with
+``runner.timing_overrides`` (what ``run_stack.py --realtime --rate-hz R`` sets), at each
+rate of ``--rates``; the true CoM height (``/ground_truth/com``, evaluation only) tells
+whether the robot was still standing at the end. Goal: a 500 Hz loop that keeps up with
+real time.
 """
 from __future__ import annotations
 
@@ -32,6 +35,8 @@ DESCRIPTION = "full stack as processes: control rate and per-node latency, locks
 NODES = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
 HOPS = (("/joint_states", "header"), ("/state/robot", "sensor_stamp"), ("/behavior/status", "sensor_stamp"),
         ("/joint_command", "sensor_stamp"))
+STANDING_COM_FRACTION = 0.85
+"""Still standing at the end: true CoM height above this fraction of its start (0.908 m)."""
 _STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
 
 
@@ -54,23 +59,23 @@ def stamp_from_cdr(data: bytes, field: str) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per mode")
     parser.add_argument("--modes", nargs="+", default=["lockstep", "realtime"], choices=["lockstep", "realtime"])
+    parser.add_argument("--rates", nargs="+", type=float, default=[500.0, 250.0],
+                        help="control rates [Hz] measured in real-time mode (lockstep: the params' 500 Hz)")
 
 
-def _measure(mode: str, seconds: float, domain: int) -> dict:
+def _measure(mode: str, seconds: float, domain: int, rate_hz: float = 500.0) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
     from thor_msgs.msg import BehaviorStatus, JointCommand, RobotState
 
     from thor_wbc.params import PARAMS_DIR
     from thor_wbc.ros.qos import qos
-    from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command
+    from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command, timing_overrides
 
-    overrides = {"sim_bridge": {"mode": mode}}
-    if mode == "realtime":
-        overrides.update({n: {"skip_stale": "true"} for n in ("state_estimator", "behavior", "wbc_controller")})
-        overrides["wbc_controller"]["wait_for_behavior"] = "false"
+    overrides = timing_overrides(NODES, realtime=mode == "realtime", rate_hz=rate_hz)
     specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in NODES]
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
         runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)
@@ -99,6 +104,8 @@ def _measure(mode: str, seconds: float, domain: int) -> dict:
             probe_qos = QoSProfile(depth=qos("stream").depth, reliability=ReliabilityPolicy.BEST_EFFORT)
             for topic, field in HOPS:
                 node.create_subscription(types[topic], topic, recorder(topic, field), probe_qos, raw=True)
+            com_z: list[float] = []
+            node.create_subscription(PointStamped, "/ground_truth/com", lambda m: com_z.append(m.point.z), probe_qos)
             t_end = time.monotonic() + seconds
             t_start = None
             n_start = 0
@@ -122,7 +129,10 @@ def _measure(mode: str, seconds: float, domain: int) -> dict:
     def lat(a: str, b: str) -> np.ndarray:
         return np.array([sent[b][s] - sent[a][s] for s in stamps if s in sent[a] and s in sent[b]]) * 1e-6
     sim_span = (stamps[-1] - stamps[0]) * 1e-9 if len(stamps) > 1 else 0.0
-    out = {"mode": mode, "commands": n_cmd, "rate_hz": n_cmd / wall if wall > 0 else 0.0,
+    z = np.array(com_z or [np.nan])
+    out = {"mode": mode, "control_rate_hz": rate_hz, "commands": n_cmd, "rate_hz": n_cmd / wall if wall > 0 else 0.0,
+           "com_z_start": float(z[0]), "com_z_min": float(np.min(z)), "com_z_end": float(z[-1]),
+           "standing": bool(z[-1] > STANDING_COM_FRACTION * z[0]),
            "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20),
            "skipped": skipped}
     for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
@@ -138,26 +148,32 @@ def _measure(mode: str, seconds: float, domain: int) -> dict:
 def run(args: argparse.Namespace) -> BenchResult:
     domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
     rows, figures = [], {}
-    for mode in args.modes:
-        print(f"[bench loop] {mode}: starting the stack and measuring {args.seconds:.0f} s ...", flush=True)
-        r = _measure(mode, args.seconds, domain)
-        figures[mode] = r
+    runs = [(mode, rate) for mode in args.modes for rate in ((500.0,) if mode == "lockstep" else args.rates)]
+    for mode, rate in runs:
+        key = mode if mode == "lockstep" else f"realtime_{rate:g}hz"
+        print(f"[bench loop] {mode} at {rate:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
+              flush=True)
+        r = figures[key] = _measure(mode, args.seconds, domain, rate)
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
             skipped = r["skipped"].get(name)
-            rows.append([mode, name, r[name]["median_ms"], r[name]["p99_ms"],
-                         f"{r['rate_hz']:.0f}" if name == "loop" else "",
-                         f"{r['answered_fraction']:.2f}" if name == "loop" and mode == "realtime" else "",
-                         "" if skipped is None else str(skipped)])
-    rt = figures.get("realtime")
+            last = name == "loop"
+            rows.append([mode, f"{rate:g}", name, r[name]["median_ms"], r[name]["p99_ms"],
+                         f"{r['rate_hz']:.0f}" if last else "",
+                         f"{r['answered_fraction']:.2f}" if last and mode == "realtime" else "",
+                         "" if skipped is None else str(skipped),
+                         f"{r['com_z_min']:.3f}/{r['com_z_end']:.3f}" if last else ""])
     goals = {}
-    if rt:
-        goals["500 Hz in real time"] = (rt["rate_hz"] >= 490 and rt["answered_fraction"] > 0.95,
-                                        f"{rt['rate_hz']:.0f} commands/s, {rt['answered_fraction']:.0%} of sensor "
-                                        f"samples answered")
-    if "lockstep" in figures:
-        ls = figures["lockstep"]
-        goals["lockstep loop >= 500 Hz"] = (ls["rate_hz"] >= 500, f"{ls['rate_hz']:.0f} ticks/s "
-                                            f"(real-time factor {ls['rate_hz'] / 500:.2f})")
+    for key, r in figures.items():
+        if key == "lockstep":
+            goals["lockstep loop >= 500 Hz"] = (r["rate_hz"] >= 500, f"{r['rate_hz']:.0f} ticks/s "
+                                                f"(real-time factor {r['rate_hz'] / 500:.2f})")
+            continue
+        rate = r["control_rate_hz"]
+        keeps_up = r["rate_hz"] >= 0.98 * rate and r["answered_fraction"] > 0.95
+        goals[f"{rate:g} Hz in real time, standing"] = (
+            keeps_up and r["standing"], f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
+            f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
     return BenchResult(title="Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller)",
-                       columns=["mode", "hop", "median ms", "p99 ms", "rate Hz", "answered", "skipped"],
+                       columns=["mode", "rate", "hop", "median ms", "p99 ms", "cmd/s", "answered", "skipped",
+                                "CoM z min/end"],
                        rows=rows, figures=figures, goals=goals)

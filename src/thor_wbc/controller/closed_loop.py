@@ -6,11 +6,16 @@ at the simulator's control rate. The controller only sees sensor data through th
 the simulator's ground truth is read for evaluation only (:class:`LoopStats`). This is the
 same data flow as the ROS graph (sim_bridge → state_estimator → behaviour → controller), with
 messages replaced by function calls.
+
+A real-time stack that cannot keep up is emulated with ``decimation`` (the chain answers only
+every n-th sensor sample) and ``latency_periods`` (a command reaches the simulator that many
+periods after its sample); in between the simulator keeps applying the previous command.
 """
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -22,7 +27,7 @@ from thor_wbc.behavior import BehaviorConfig, BehaviorInput, RequestResult, Stan
 from thor_wbc.controller.controller import WholeBodyController
 from thor_wbc.controller.references import UPPER_BODY_JOINTS
 from thor_wbc.dynamics.model import RobotDynamics
-from thor_wbc.estimation import CONTACT_NAMES, EstimatorConfig, SensorInput, StateEstimator
+from thor_wbc.estimation import CONTACT_NAMES, EstimatorConfig, SensorInput, StateEstimate, StateEstimator
 from thor_wbc.params import load_params
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.trajectories import quat_to_matrix
@@ -50,7 +55,8 @@ class LoopStats:
         com_start, com_end: true CoM at start / end [m]; com_drift_xy: max horizontal distance of
             the true CoM from its start [m].
         est_pelvis_err_max, est_com_err_max: max |estimate − truth| of pelvis position / CoM [m];
-        est_pelvis_vel_err_rms: RMS |estimated − true| pelvis linear velocity [m/s].
+        est_pelvis_vel_err_rms: RMS |estimated − true| pelvis linear velocity [m/s]; these and
+            ``dcm_err_max`` use the estimates computed (every ``decimation``-th tick).
         dcm_err_max: max |ξ_est − ξ_r| [m]; fallback_ticks: ticks with a controller fallback;
         qp_time_median: median QP solve time [s]; min_pelvis_height [m].
         pelvis_tilt: true pelvis tilt from upright at the last tick [rad]; max_pelvis_tilt [rad].
@@ -82,10 +88,24 @@ class ClosedLoop:
         drive_mode: "ideal" or "sea" (SEA drives; ``sea_transport`` from the sim params, default CAN).
         sim_overrides: entries replacing ``params/sim_bridge.yaml`` values (e.g. ``{"seed": 3}``).
         behavior_params, controller_path: optional parameter overrides.
+        decimation: the estimator/behaviour/controller chain runs on every ``decimation``-th sensor
+            sample only (>= 1; 1: every sample).
+        latency_periods: a command is applied ``latency_periods`` control periods after the sample
+            it answers (>= 0; 0: in the same period).
+
+    Raises:
+        ValueError: ``decimation`` < 1 or ``latency_periods`` < 0 (or not integers).
     """
 
     def __init__(self, drive_mode: str = "ideal", sim_overrides: dict[str, Any] | None = None,
-                 behavior_params: dict[str, Any] | None = None, controller_path: str | None = None) -> None:
+                 behavior_params: dict[str, Any] | None = None, controller_path: str | None = None,
+                 decimation: int = 1, latency_periods: int = 0) -> None:
+        if not isinstance(decimation, int) or decimation < 1:
+            raise ValueError(f"decimation must be an integer >= 1, got {decimation!r}")
+        if not isinstance(latency_periods, int) or latency_periods < 0:
+            raise ValueError(f"latency_periods must be an integer >= 0, got {latency_periods!r}")
+        self.decimation = decimation
+        self.latency_periods = latency_periods
         p = default_params()
         p["drive_mode"] = drive_mode
         p.update(sim_overrides or {})
@@ -101,7 +121,10 @@ class ClosedLoop:
         self.stats = LoopStats()
         self._qp_times: list[float] = []
         self._vel_sq = 0.0
+        self._estimates = 0
         self._started = False
+        self._period = 0
+        self._pending: deque[tuple[int, JointCommandData]] = deque()
 
     # ------------------------------------------------------------------ one tick
     def _sensor_input(self) -> SensorInput:
@@ -116,14 +139,27 @@ class ClosedLoop:
         return si
 
     def step(self) -> None:
-        """One control period: estimate, behaviour, controller, simulator."""
-        sim = self.sim
-        est = self.estimator.step(self._sensor_input())
+        """One simulator period: on every ``decimation``-th sample estimate, behaviour and controller
+        (the command is queued ``latency_periods`` ahead); apply the newest due command (else keep
+        the previous one), advance the simulator and evaluate."""
+        n, est = self._period, None
+        if n % self.decimation == 0:
+            est = self.estimator.step(self._sensor_input())
+            self._pending.append((n + self.latency_periods, self._control(est)))
+        cmd = None
+        while self._pending and self._pending[0][0] <= n:
+            cmd = self._pending.popleft()[1]
+        self.sim.step(cmd)
+        self._period += 1
+        self._evaluate(est)
+
+    def _control(self, est: StateEstimate) -> JointCommandData:
+        """Behaviour and controller on one estimate; returns a copy of the command."""
         inp = BehaviorInput.from_estimate(est)
         if not self._started:
             refs = self.behavior.start(inp)
             self._started = True
-            self.stats.com_start = sim.sample.com.copy()
+            self.stats.com_start = self.sim.sample.com.copy()
         else:
             refs = self.behavior.step(inp)
         if refs.revision != self._revision:
@@ -136,22 +172,24 @@ class ClosedLoop:
             self._qp_times.append(diag.solve_time)
         else:
             self.stats.fallback_ticks += 1
-        sim.step(JointCommandData(cmd.mode, cmd.effort, cmd.velocity, cmd.position, cmd.stiffness,
-                                  cmd.damping, cmd.sensor_stamp_ns))
-        self._evaluate(est)
+        return JointCommandData(cmd.mode, cmd.effort.copy(), cmd.velocity.copy(), cmd.position.copy(),
+                                cmd.stiffness.copy(), cmd.damping.copy(), cmd.sensor_stamp_ns)
 
-    def _evaluate(self, est) -> None:
+    def _evaluate(self, est: StateEstimate | None) -> None:
+        """Ground truth every tick; the estimate (``None``: none computed this tick) when valid."""
         s, st = self.sim.sample, self.stats
         st.ticks += 1
         st.sim_time = self.sim.time
-        if est.valid:
+        if est is not None:
+            self._estimates += 1
+        if est is not None and est.valid:
             st.est_pelvis_err_max = max(st.est_pelvis_err_max, float(np.linalg.norm(est.pelvis_position - s.base_pos)))
             st.est_com_err_max = max(st.est_com_err_max, float(np.linalg.norm(est.com - s.com)))
             R = quat_to_matrix(np.r_[s.base_quat[1:], s.base_quat[0]])
             self._vel_sq += float(np.sum((est.pelvis_linear_velocity - R @ s.base_linvel) ** 2))
             st.dcm_err_max = max(st.dcm_err_max, float(np.linalg.norm(
                 self.controller.diagnostics.dcm_reference - est.dcm)))
-        st.est_pelvis_vel_err_rms = math.sqrt(self._vel_sq / st.ticks)
+        st.est_pelvis_vel_err_rms = math.sqrt(self._vel_sq / self._estimates)     # the first tick has one
         st.com_drift_xy = max(st.com_drift_xy, float(np.linalg.norm(s.com[:2] - st.com_start[:2])))
         st.com_end = s.com.copy()
         st.min_pelvis_height = min(st.min_pelvis_height, float(s.base_pos[2]))

@@ -74,6 +74,42 @@ def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool,
     return args
 
 
+REALTIME_OVERRIDES: dict[str, dict[str, str]] = {
+    "sim_bridge": {"mode": "realtime"},
+    "state_estimator": {"skip_stale": "true"},
+    "behavior": {"skip_stale": "true"},
+    "wbc_controller": {"skip_stale": "true", "wait_for_behavior": "false"},
+}
+"""Real time as one switch: the sim runs on the wall clock, and every node answers only the
+newest sample. Without ``skip_stale`` a node slower than the sensor rate works through a
+backlog: its latency grows without bound (0.17 s after 0.3 s, measured) and the robot falls."""
+
+
+def timing_overrides(nodes: Sequence[str], realtime: bool = False,
+                     rate_hz: float | None = None) -> dict[str, dict[str, str]]:
+    """Parameter overrides for real-time mode and/or another control rate, for ``nodes``.
+
+    The control period appears in three nodes' parameters (sim_bridge ``control_rate_hz``,
+    its CAN host's ``can.control_rate_hz``, the estimator's and controller's ``dt``); this
+    keeps them consistent.
+
+    Raises:
+        RunnerError: ``rate_hz`` not a positive finite number.
+    """
+    out: dict[str, dict[str, str]] = {}
+    if realtime:
+        for name, params in REALTIME_OVERRIDES.items():
+            out.setdefault(name, {}).update(params)
+    if rate_hz is not None:
+        if not (rate_hz > 0.0 and rate_hz < float("inf")):
+            raise RunnerError(f"control rate must be a positive number of Hz, got {rate_hz}")
+        rate = repr(float(rate_hz))
+        out.setdefault("sim_bridge", {}).update({"control_rate_hz": rate, "can.control_rate_hz": rate})
+        for name in ("state_estimator", "wbc_controller"):
+            out.setdefault(name, {})["dt"] = repr(1.0 / float(rate_hz))
+    return {n: p for n, p in out.items() if n in nodes}
+
+
 def default_command(name: str) -> list[str]:
     """``python -m <module>`` of a registered node, with this interpreter."""
     return [sys.executable, "-u", "-m", NODES[name].module]
