@@ -14,8 +14,6 @@ sim_bridge:
     safe_damping: 10.0        # [Nm s/rad] b of the safe mode tau = -b qd
     command_timeout: 0.05     # [s] realtime: older newest command -> safe damping
     diagnostics_period: 0.1   # [s] sim time between /drives/diagnostics messages
-    clock_period: 0.002       # [s] sim time between /clock messages (a multiple of the control period;
-                              # every node on sim time wakes for each, so a longer one saves CPU)
     lockstep:
       wait_warn_after: 2.0            # [s wall] warn (throttled) when waiting that long for a command
       initial_republish_period: 0.2   # [s wall] republish the first sample until a command arrives (also realtime)

@@ -64,7 +64,6 @@ class SimBridgeNode(Node):
         self.create_service(_msg_class(srv["/sim/reset"].type), "/sim/reset", self._on_reset)
         self._make_messages()
         self._diag_every = max(1, round(float(params["diagnostics_period"]) / self.core.period))
-        self._clock_every = max(1, round(float(params["clock_period"]) / self.core.period))
         self._commands = 0
         self._bad_commands = 0
         self._last_publish_wall = time.monotonic()
@@ -146,8 +145,7 @@ class SimBridgeNode(Node):
             f, t = m.wrench.force, m.wrench.torque
             f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
             pubs[topic].publish(m)
-        if self.core.tick % self._clock_every == 0:   # after the sensors: the loop waits for those, not for it
-            pubs["/clock"].publish(c)
+        pubs["/clock"].publish(c)                      # after the sensors: the loop waits for those, not for it
         od = self._m_odom
         od.header.stamp = stamp
         p, q = od.pose.pose.position, od.pose.pose.orientation
