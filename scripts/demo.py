@@ -24,6 +24,7 @@ from pathlib import Path
 
 from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
+from thor_wbc.ros.runner import ProcessSpec, RunnerError, StackRunner, default_command, stop_processes
 
 STACK = ("sim_bridge", "state_estimator", "planner", "behavior", "wbc_controller")
 
@@ -150,14 +151,9 @@ class BagProcess:
             time.sleep(0.1)
 
     def stop(self) -> tuple[bool, list[str]]:
-        """SIGINT, wait; (no loss proven, its final report lines)."""
+        """SIGTERM (the recorder then writes its loss table), wait; (no loss proven, its report lines)."""
         time.sleep(0.3)  # let the last samples in flight arrive
-        self.proc.send_signal(signal.SIGINT)
-        try:
-            code = self.proc.wait(timeout=30.0)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            code = self.proc.wait()
+        code = stop_processes([self.proc], timeout=30.0)[0]
         report = [line for line in self.lines() if not line.startswith("[record] +")]
         return code == 0, report
 
@@ -198,7 +194,12 @@ def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, flo
     return events
 
 
+def _interrupt(*_: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _interrupt)  # like Ctrl-C: stop the nodes and the recorder, then exit
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="stand_push")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
@@ -210,8 +211,6 @@ def main(argv: list[str] | None = None) -> int:
     domain = int(apply_local_ros_defaults()["ROS_DOMAIN_ID"])
     out = args.out or REPO_ROOT / "out" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
-
-    from thor_wbc.ros.runner import ProcessSpec, RunnerError, StackRunner, default_command
 
     scenario = SCENARIOS[args.scenario]
     specs = [ProcessSpec(n, default_command(n), overrides=scenario["overrides"].get(n, {}))

@@ -20,7 +20,7 @@ def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, t
     try:
         out, _ = proc.communicate(timeout=300)
     except subprocess.TimeoutExpired:
-        stop_processes([proc])  # SIGINT: the demo stops its nodes and recorder, then SIGKILL
+        stop_processes([proc])  # SIGTERM: the demo stops its nodes and recorder; SIGKILL after 10 s
         out, _ = proc.communicate()
         pytest.fail("the demo did not finish in 300 s:\n" + out)
     assert proc.returncode == 0, out
@@ -32,3 +32,33 @@ def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, t
     assert "sim t =" in out, "no progress was shown"
     assert "[demo] video:" in out or "[demo] no video: off-screen rendering unavailable" in out, out
     assert "[demo] done" in out
+
+
+def test_sigterm_stops_the_demo_its_nodes_and_its_recorder(domain_id, tmp_path):
+    import json
+    import signal
+    import time
+
+    from harness import pid_alive
+
+    proc = subprocess.Popen([sys.executable, str(DEMO), "--scenario", "hang", "--out", str(tmp_path),
+                             "--domain-id", str(domain_id), "--no-video"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        lines = []
+        for line in proc.stdout:          # until the timeline runs: nodes and recorder are up
+            lines.append(line)
+            if "sim t =" in line:
+                break
+        assert "sim t =" in "".join(lines), "".join(lines)
+        pids = list(json.loads((tmp_path / "logs" / "pids.json").read_text())["nodes"].values())
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        stop_processes([proc])
+    assert proc.returncode == 130, "".join(lines) + out
+    assert "[demo] interrupted" in out and "[record] bag" in out, out   # the recorder was stopped and reported
+    deadline = time.monotonic() + 10
+    while any(pid_alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [p for p in pids if pid_alive(p)], "node processes left running after SIGTERM"
