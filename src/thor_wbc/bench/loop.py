@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import shutil
 import struct
 import tempfile
 import time
@@ -30,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from thor_wbc.bench import BenchResult
+from thor_wbc.params import PARAMS_DIR, REPO_ROOT, load_params
 
 DESCRIPTION = "full stack as processes: control rate and per-node latency, lockstep and real time (goal 500 Hz)"
 NODES = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
@@ -59,11 +61,12 @@ def stamp_from_cdr(data: bytes, field: str) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per mode")
     parser.add_argument("--modes", nargs="+", default=["lockstep", "realtime"], choices=["lockstep", "realtime"])
-    parser.add_argument("--rates", nargs="+", type=float, default=[500.0, 250.0],
-                        help="control rates [Hz] measured in real-time mode (lockstep: the params' 500 Hz)")
+    parser.add_argument("--rates", nargs="+", type=float, default=None,
+                        help="control rates [Hz] measured in real-time mode (default: the params' rate and half "
+                             "of it; lockstep: the params' rate)")
 
 
-def _measure(mode: str, seconds: float, domain: int, rate_hz: float = 500.0) -> dict:
+def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -71,7 +74,6 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float = 500.0) -> 
     from sensor_msgs.msg import JointState
     from thor_msgs.msg import BehaviorStatus, JointCommand, RobotState
 
-    from thor_wbc.params import PARAMS_DIR
     from thor_wbc.ros.qos import qos
     from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command, timing_overrides
 
@@ -80,6 +82,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float = 500.0) -> 
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
         runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)
         sent: dict[str, dict[int, int]] = {t: {} for t, _ in HOPS}
+        com_z: list[float] = []   # true CoM height (evaluation only)
         try:
             runner.start()
             runner.wait_ready()
@@ -104,7 +107,6 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float = 500.0) -> 
             probe_qos = QoSProfile(depth=qos("stream").depth, reliability=ReliabilityPolicy.BEST_EFFORT)
             for topic, field in HOPS:
                 node.create_subscription(types[topic], topic, recorder(topic, field), probe_qos, raw=True)
-            com_z: list[float] = []
             node.create_subscription(PointStamped, "/ground_truth/com", lambda m: com_z.append(m.point.z), probe_qos)
             t_end = time.monotonic() + seconds
             t_start = None
@@ -125,14 +127,19 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float = 500.0) -> 
         for spec in specs:
             found = _STATS.findall(spec.log_path.read_text(errors="replace")) if spec.log_path.exists() else []
             skipped[spec.name] = int(found[-1][1]) if found else None
+        z = np.array(com_z or [np.nan])
+        standing = bool(z[-1] > STANDING_COM_FRACTION * z[0])
+        if not standing:   # keep the node logs of a run that fell: they say why
+            kept = REPO_ROOT / "out" / f"bench-loop-{mode}-{time.strftime('%Y%m%d-%H%M%S')}"
+            shutil.copytree(tmp, kept)
+            print(f"[bench loop] the robot fell; node logs kept in {kept}", flush=True)
     stamps = sorted(set(sent["/joint_states"]) & set(sent["/joint_command"]))[20:]
     def lat(a: str, b: str) -> np.ndarray:
         return np.array([sent[b][s] - sent[a][s] for s in stamps if s in sent[a] and s in sent[b]]) * 1e-6
     sim_span = (stamps[-1] - stamps[0]) * 1e-9 if len(stamps) > 1 else 0.0
-    z = np.array(com_z or [np.nan])
     out = {"mode": mode, "control_rate_hz": rate_hz, "commands": n_cmd, "rate_hz": n_cmd / wall if wall > 0 else 0.0,
            "com_z_start": float(z[0]), "com_z_min": float(np.min(z)), "com_z_end": float(z[-1]),
-           "standing": bool(z[-1] > STANDING_COM_FRACTION * z[0]),
+           "standing": standing,
            "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20),
            "skipped": skipped}
     for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
@@ -148,12 +155,15 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float = 500.0) -> 
 def run(args: argparse.Namespace) -> BenchResult:
     domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
     rows, figures = [], {}
-    runs = [(mode, rate) for mode in args.modes for rate in ((500.0,) if mode == "lockstep" else args.rates)]
+    base = float(load_params("sim_bridge")["control_rate_hz"])            # rate None: the params' rate
+    runs = [(mode, rate) for mode in args.modes
+            for rate in ((None,) if mode == "lockstep" else (args.rates or (base, base / 2)))]
     for mode, rate in runs:
-        key = mode if mode == "lockstep" else f"realtime_{rate:g}hz"
-        print(f"[bench loop] {mode} at {rate:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
+        key = mode if rate is None else f"realtime_{rate:g}hz"
+        print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
               flush=True)
         r = figures[key] = _measure(mode, args.seconds, domain, rate)
+        rate = r["control_rate_hz"] = rate or base
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
             skipped = r["skipped"].get(name)
             last = name == "loop"

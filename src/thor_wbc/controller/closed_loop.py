@@ -123,7 +123,6 @@ class ClosedLoop:
         self._vel_sq = 0.0
         self._estimates = 0
         self._started = False
-        self._period = 0
         self._pending: deque[tuple[int, JointCommandData]] = deque()
 
     # ------------------------------------------------------------------ one tick
@@ -142,7 +141,7 @@ class ClosedLoop:
         """One simulator period: on every ``decimation``-th sample estimate, behaviour and controller
         (the command is queued ``latency_periods`` ahead); apply the newest due command (else keep
         the previous one), advance the simulator and evaluate."""
-        n, est = self._period, None
+        n, est = self.sim.tick, None
         if n % self.decimation == 0:
             est = self.estimator.step(self._sensor_input())
             self._pending.append((n + self.latency_periods, self._control(est)))
@@ -150,7 +149,6 @@ class ClosedLoop:
         while self._pending and self._pending[0][0] <= n:
             cmd = self._pending.popleft()[1]
         self.sim.step(cmd)
-        self._period += 1
         self._evaluate(est)
 
     def _control(self, est: StateEstimate) -> JointCommandData:

@@ -9,10 +9,11 @@ samples within 0.1 s instead of 3 s) unless the user has a profile file of their
 from __future__ import annotations
 
 import os
-from pathlib import Path
+
+from thor_wbc.params import PARAMS_DIR
 
 DEFAULT_DOMAIN_ID = 42
-FASTDDS_PROFILE = Path(__file__).resolve().parents[3] / "params" / "fastdds_profile.xml"
+FASTDDS_PROFILE = PARAMS_DIR / "fastdds_profile.xml"
 PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 

@@ -15,6 +15,7 @@ This is the stack's replacement for ``ros2 launch`` (not available from pip). On
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -101,7 +102,7 @@ def timing_overrides(nodes: Sequence[str], realtime: bool = False,
         for name, params in REALTIME_OVERRIDES.items():
             out.setdefault(name, {}).update(params)
     if rate_hz is not None:
-        if not (rate_hz > 0.0 and rate_hz < float("inf")):
+        if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise RunnerError(f"control rate must be a positive number of Hz, got {rate_hz}")
         rate = repr(float(rate_hz))
         out.setdefault("sim_bridge", {}).update({"control_rate_hz": rate, "can.control_rate_hz": rate})
