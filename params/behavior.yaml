@@ -17,3 +17,19 @@ behavior:
     touchdown_timeout: 1.5          # no touchdown this long after the lowering ended: safe mode [s]
     max_dcm_error: 0.03             # |xi - xi_r| above this: support switches are rejected [m]
     invalid_estimate_ticks: 25      # consecutive invalid estimates before the behaviour goes safe
+    capture:                        # capture steps after a push (thor_wbc.behavior.capture, docs/controller.md)
+      in_single_support: true       # step with the lifted foot when a push drives the DCM off the stance sole
+      in_double_support: true       # forward/back from double support (never sideways: see docs/controller.md)
+      trigger_margin_double: 0.0    # DCM this far outside the support polygon of both soles: step [m]
+      trigger_margin_single: 0.02   # ... of the stance sole in single support [m]
+      swing_duration: 0.35          # lift-off to the planned touchdown [s]
+      step_height: 0.06             # first lift, straight up, above the higher of lift-off and touchdown [m]
+      lift_fraction: 0.3            # that lift's share of swing_duration; then one min-jerk piece to touchdown
+      com_drop: 0.06                # DCM height lowered during the step so the swing leg reaches [m]
+      reach: 0.45                   # largest swing-sole distance from the stance sole centre [m]
+      min_width: 0.18               # smallest lateral distance between the sole centres (no crossing) [m]
+      vrp_margin_along: 0.04        # the free DCM's VRP is kept this far inside the stance sole's toe/heel [m]
+      vrp_margin_across: 0.03       # ... and inner/outer edges [m]
+      touchdown_fraction: 0.7       # touchdown accepted only after this fraction of swing_duration
+      replan_window: 0.04           # the re-plan at the end of the lift averages the targets planned over this long before it [s]
+      landing_offset: 0.05          # the swing sole lands this far beyond the predicted DCM, along its travel [m]

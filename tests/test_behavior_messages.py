@@ -4,12 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from thor_wbc.controller.references import DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.controller.references import DCM_FREE, DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
 from thor_wbc.robot import CONTACT_SITES
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
 
 
-def _refs(swing: bool) -> TaskReferences:
+def _refs(swing: bool, dcm_mode: str = DCM_HOLD) -> TaskReferences:
     q = np.array([0.0, 0.0, np.sin(0.1), np.cos(0.1)])
     extra = {}
     if swing:
@@ -17,20 +17,21 @@ def _refs(swing: bool) -> TaskReferences:
                      swing_position=MinJerkTrajectory(np.array([1.0, 2.0]), np.array([[0, -.1, 0], [0, -.1, .05]])),
                      swing_orientation=MinJerkOrientation(np.array([1.0]), q[None, :]))
     contacts = CONTACT_SITES["left"] + (() if swing else CONTACT_SITES["right"])
-    return TaskReferences(revision=7, contacts=contacts, dcm_mode=DCM_HOLD,
+    return TaskReferences(revision=7, contacts=contacts, dcm_mode=dcm_mode,
                           dcm=MinJerkTrajectory.move([0, 0, .9], [0, .1, .9], 1.0, 1.5),
                           pelvis_orientation=MinJerkOrientation(np.array([0.0, 2.0]), np.stack([[0, 0, 0, 1], q])),
                           upper_body=MinJerkTrajectory.hold(np.linspace(-.2, .2, len(UPPER_BODY_JOINTS)), 0.5),
                           **extra)
 
 
-@pytest.mark.parametrize("swing", [False, True])
-def test_references_roundtrip_through_the_message(swing):
+@pytest.mark.parametrize("swing, dcm_mode", [(False, DCM_HOLD), (True, DCM_HOLD), (True, DCM_FREE)])
+def test_references_roundtrip_through_the_message(swing, dcm_mode):
     from thor_wbc.ros.messages import references_from_msg, references_to_msg
 
-    refs = _refs(swing)
+    refs = _refs(swing, dcm_mode)
     back = references_from_msg(references_to_msg(refs))
     assert back.revision == 7 and back.contacts == refs.contacts and back.swing_side == refs.swing_side
+    assert back.dcm_mode == dcm_mode
     for t in (0.0, 1.3, 1.9, 5.0):
         for a, b in ((refs.dcm, back.dcm), (refs.upper_body, back.upper_body)):
             np.testing.assert_allclose(a.sample(t)[0], b.sample(t)[0], atol=1e-12)
@@ -46,6 +47,10 @@ def test_malformed_reference_message_is_rejected():
     msg = references_to_msg(_refs(False))
     msg.joint_positions = msg.joint_positions[:-1]
     with pytest.raises(MessageError, match="joint_positions"):
+        references_from_msg(msg)
+    msg = references_to_msg(_refs(False))
+    msg.dcm_mode = "walk"
+    with pytest.raises((MessageError, ValueError), match="dcm_mode"):
         references_from_msg(msg)
 
 

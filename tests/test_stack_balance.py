@@ -6,6 +6,8 @@ estimator errors against ground truth) so CI logs show them.
 """
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from stack_eval import StackEvaluator
@@ -32,13 +34,15 @@ def _request(probe, behavior: str) -> str:
     return future.result().reason
 
 
-def _push(probe, force_x: float, duration: float) -> None:
+def _push(probe, force_x: float, duration: float, force_y: float = 0.0) -> None:
+    """A push at the pelvis side it comes from (0.1 m from the origin)."""
     from geometry_msgs.msg import Point, Vector3
     from thor_msgs.srv import Push
     client = probe.node.create_client(Push, "/sim/push")
     assert client.wait_for_service(timeout_sec=10)
-    future = client.call_async(Push.Request(body="pelvis", point=Point(x=-0.1), force=Vector3(x=force_x),
-                                            duration=duration))
+    norm = max(math.hypot(force_x, force_y), 1e-9)
+    future = client.call_async(Push.Request(body="pelvis", point=Point(x=-0.1 * force_x / norm, y=-0.1 * force_y / norm),
+                                            force=Vector3(x=force_x, y=force_y), duration=duration))
     assert probe.spin_until(future.done, 10)
     assert future.result().accepted, future.result().reason
 
@@ -69,3 +73,23 @@ def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe
     assert w.min_pelvis_height > FALLEN and ev.behavior_state == "single_support_left", w.line("push")
     with capsys.disabled():
         print(f"\n[{drive_mode} drives, lockstep, 4 processes]\n  " + "\n  ".join(rows))
+
+
+def test_a_sideways_push_on_one_foot_is_caught_by_a_capture_step(stack, probe, capsys):
+    """30 N s to the side of the lifted foot (SEA drives on CAN): more than standing on one foot
+    survives (12.5-15 N s); the behaviour steps with the lifted foot and ends in double support."""
+    stack(NODES, "--set=sim_bridge:drive_mode=sea")
+    ev = StackEvaluator(probe)
+    assert probe.spin_until(lambda: ev.behavior_state == "double_support", 60)
+    _request(probe, "stand_left")
+    assert probe.spin_until(lambda: ev.behavior_state == "single_support_left", 120), ev.behavior_state
+    _run(probe, ev, 0.3, 30)
+    del ev.status[:]
+    _push(probe, 0.0, 0.1, force_y=-300.0)
+    w = _run(probe, ev, 3.0, 120)
+    states = [m.state for m in ev.status]
+    assert w.min_pelvis_height > FALLEN, w.line("fell after the sideways push")
+    assert "capture_step_right" in states, sorted(set(states))
+    assert ev.behavior_state in ("shifting_to_center", "double_support") and ev.status[-1].ok, ev.status[-1]
+    with capsys.disabled():
+        print(f"\n[sea drives, lockstep] {w.line('30 N s sideways push on one foot, 3 s after')}")

@@ -7,7 +7,8 @@
 std_msgs/Header header                    # stamp: sim time it was made; frame_id: "world"
 uint32 revision                           # +1 for every new reference set
 ContactState contacts                     # support phase and active contact points (QP contacts, eq. 11)
-string dcm_mode                           # "hold": dcm_* below; "follow_plan": /planner/dcm_trajectory
+string dcm_mode                           # "hold": dcm_* below; "follow_plan": /planner/dcm_trajectory;
+                                          # "free": dcm_* is the VRP the horizontal DCM runs free about
 float64[] dcm_times                       # DCM reference xi_r waypoints [s]
 geometry_msgs/Point[] dcm_points          # [m]
 float64[] pelvis_times                    # pelvis orientation waypoints (eq. 22, angular part) [s]

@@ -6,6 +6,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
+from thor_wbc.behavior.capture import CaptureConfig
 from thor_wbc.params import load_params
 
 
@@ -27,6 +28,7 @@ class BehaviorConfig:
         touchdown_timeout: time after the lowering without touchdown before going safe [s].
         max_dcm_error: largest |ξ − ξ_r| for a support switch [m].
         invalid_estimate_ticks: consecutive invalid estimates before going safe.
+        capture: capture-step settings (``capture`` block).
     """
 
     com_height: float
@@ -44,6 +46,7 @@ class BehaviorConfig:
     touchdown_timeout: float
     max_dcm_error: float
     invalid_estimate_ticks: int
+    capture: CaptureConfig
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None = None,
@@ -58,10 +61,15 @@ class BehaviorConfig:
             offset = [float(v) for v in p.pop("stance_offset")]
             if len(offset) != 2:
                 raise BehaviorConfigError(f"behavior.stance_offset must have 2 entries, got {offset}")
-            values = {f.name: p[f.name] for f in fields(cls) if not f.name.startswith("stance_offset")}
+            c = dict(p.pop("capture"))
+            switches = {name: bool(c.pop(name)) for name in ("in_single_support", "in_double_support")}
+            capture = CaptureConfig(**switches, **{f.name: float(c[f.name]) for f in fields(CaptureConfig)
+                                                   if f.name not in switches})
+            values = {f.name: p[f.name] for f in fields(cls)
+                      if not f.name.startswith("stance_offset") and f.name != "capture"}
         except KeyError as exc:
             raise BehaviorConfigError(f"behavior params: missing key {exc}") from None
-        cfg = cls(stance_offset_x=offset[0], stance_offset_y=offset[1],
+        cfg = cls(stance_offset_x=offset[0], stance_offset_y=offset[1], capture=capture,
                   **{k: (int(v) if k == "invalid_estimate_ticks" else float(v)) for k, v in values.items()})
         cfg._validate()
         return cfg
@@ -69,7 +77,7 @@ class BehaviorConfig:
     def _validate(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if not math.isfinite(v):
+            if f.name != "capture" and not math.isfinite(v):
                 raise BehaviorConfigError(f"behavior.{f.name} must be finite, got {v}")
         positive = ("weight_shift_duration", "lift_duration", "lower_duration", "touchdown_force",
                     "max_dcm_error", "hover_height", "settle_timeout", "touchdown_timeout")
@@ -84,3 +92,16 @@ class BehaviorConfig:
                                       f"{self.touchdown_min_fraction}")
         if self.invalid_estimate_ticks < 1:
             raise BehaviorConfigError("behavior.invalid_estimate_ticks must be >= 1")
+        c = self.capture
+        for f in fields(c):
+            v = getattr(c, f.name)
+            if not isinstance(v, bool) and not (math.isfinite(v) and v >= 0.0):
+                raise BehaviorConfigError(f"behavior.capture.{f.name} must be finite and >= 0, got {v}")
+        for name in ("swing_duration", "reach"):
+            if getattr(c, name) <= 0.0:
+                raise BehaviorConfigError(f"behavior.capture.{name} must be > 0, got {getattr(c, name)}")
+        if not 0.0 < c.lift_fraction < 1.0:
+            raise BehaviorConfigError(f"behavior.capture.lift_fraction must be in (0, 1), got {c.lift_fraction}")
+        if c.touchdown_fraction > 1.0:
+            raise BehaviorConfigError(f"behavior.capture.touchdown_fraction must be in [0, 1], got "
+                                      f"{c.touchdown_fraction}")

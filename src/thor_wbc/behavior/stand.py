@@ -8,7 +8,17 @@ States (``BehaviorStatus.state``)::
     shifting_to_center ◀──(touchdown: F/T force)── lowering_right ◀──stand_double── single_support_left
 
 (and mirrored for ``stand_right``); ``safe`` from anywhere (request, invalid estimates, no
-touchdown). Weight shift: the DCM reference moves with a minimum-jerk profile from the
+touchdown). Capture steps (:mod:`thor_wbc.behavior.capture`), from any state but ``safe``::
+
+    (DCM > capture.trigger_margin outside the support polygon) ──▶ capture_step_<swing>
+        ──(touchdown: F/T force, after touchdown_fraction of the swing)──▶ shifting_to_center
+
+In double support the swing foot is the one on the side the DCM left towards; in single
+support the lifted foot. The swing foot's contacts are removed at once, the DCM runs free
+about the VRP on the stance sole (``dcm_mode`` ``free``) while the foot is lifted straight up and
+then moved in one minimum-jerk piece to where the DCM will be at touchdown, re-planned when the
+lift ends from the DCM measured then (a horizontal stop half-way would load the stance foot with
+the swing leg's braking and rock it). Weight shift: the DCM reference moves with a minimum-jerk profile from the
 support-polygon centre onto the stance sole; once the DCM has settled the swing foot's four
 contacts are removed (8 → 4 QP contacts) and the foot is lifted to a hover pose; back: the
 foot is lowered (target slightly below its ground pose) until the sole F/T normal force
@@ -29,8 +39,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from thor_wbc.behavior.capture import (landing_point, nearest_support_point, predicted_dcm, stance_vrp,
+                                       step_target, support_distance)
 from thor_wbc.behavior.config import BehaviorConfig
-from thor_wbc.controller.references import DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.controller.references import DCM_FREE, DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.dynamics.dcm import GRAVITY
 from thor_wbc.estimation.contacts import CONTACT_NAMES
 from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES
 from thor_wbc.trajectories import (MinJerkOrientation, MinJerkTrajectory, matrix_to_quat, quat_to_matrix,
@@ -39,6 +52,7 @@ from thor_wbc.trajectories import (MinJerkOrientation, MinJerkTrajectory, matrix
 Vector = NDArray[np.float64]
 
 REQUESTS = ("stand_double", "stand_left", "stand_right", "safe")
+SIDES = ("left", "right")
 OTHER = {"left": "right", "right": "left"}
 _UPPER = np.array([JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS])
 
@@ -104,6 +118,17 @@ def _yaw_of(quat: Vector) -> float:
     return float(math.atan2(R[1, 0], R[0, 0]))
 
 
+def _corners(contact_positions: Vector, side: str) -> Vector:
+    return contact_positions[[CONTACT_NAMES.index(c) for c in CONTACT_SITES[side]]]
+
+
+def _sole_half_size(contact_positions: Vector, side: str) -> tuple[float, float]:
+    """Half length and half width of a sole from its 4 corner points [m]."""
+    centre, yaw = foot_pose(contact_positions, side)
+    local = (_corners(contact_positions, side) - centre) @ yaw_rotation(yaw)
+    return float(np.max(np.abs(local[:, 0]))), float(np.max(np.abs(local[:, 1])))
+
+
 class StandBehavior:
     """State machine of the stand behaviour (see the module docstring).
 
@@ -131,6 +156,10 @@ class StandBehavior:
         self._stance = ""
         self._ground: dict[str, tuple[Vector, float]] = {}
         self._last: BehaviorInput | None = None
+        self._capture_replanned = False
+        self._replan_targets: list[Vector] = []
+        self.capture_steps = 0
+        """Capture steps taken since start."""
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -163,8 +192,9 @@ class StandBehavior:
             target = 0.5 * (self._ground["left"][0] + self._ground["right"][0])
         return np.array([target[0], target[1], self._dcm_height])
 
-    def _move_dcm(self, stance: str) -> None:
-        start, _, _ = self.refs.dcm.sample(self._t)
+    def _move_dcm(self, stance: str, start: Vector | None = None) -> None:
+        if start is None:
+            start, _, _ = self.refs.dcm.sample(self._t)
         self._publish(dcm=MinJerkTrajectory.move(start, self._dcm_target(stance), self._t,
                                                  self.config.weight_shift_duration))
 
@@ -264,11 +294,126 @@ class StandBehavior:
             start, ground - np.array([0.0, 0.0, cfg.touchdown_depth]), self._t, cfg.lower_duration))
         self._enter(f"lowering_{swing}", f"lowering the {swing} foot until touchdown")
 
-    def _touchdown(self) -> None:
-        self._publish(contacts=CONTACT_NAMES, swing_side="", swing_position=None, swing_orientation=None)
+    def _touchdown(self, inp: BehaviorInput) -> None:
+        swing = OTHER[self._stance]
+        self._ground[swing] = foot_pose(inp.contact_positions, swing)
+        start = None
+        if self.refs.dcm_mode == DCM_FREE:              # from the free DCM, at the step's lowered height
+            start = np.array([inp.dcm[0], inp.dcm[1], self.refs.dcm.final[2]])
+        self._publish(contacts=CONTACT_NAMES, swing_side="", swing_position=None, swing_orientation=None,
+                      dcm_mode=DCM_HOLD)
         self._stance = ""
-        self._move_dcm("")
+        self._move_dcm("", start)
         self._enter("shifting_to_center", "touchdown detected: contacts added, DCM back to the centre")
+
+    # ------------------------------------------------------------------ capture steps
+    def _support_points(self, inp: BehaviorInput) -> Vector:
+        if self.refs.swing_side:
+            return _corners(inp.contact_positions, OTHER[self.refs.swing_side])
+        return inp.contact_positions
+
+    def _needs_capture(self, inp: BehaviorInput) -> bool:
+        cap, single = self.config.capture, bool(self.refs.swing_side)
+        if not (cap.in_single_support if single else cap.in_double_support):
+            return False
+        if self.state in ("safe", "init") or self.state.startswith("capture_step_"):
+            return False
+        margin = cap.trigger_margin_single if single else cap.trigger_margin_double
+        return support_distance(self._support_points(inp), inp.dcm) > margin
+
+    def _capture_plan(self, inp: BehaviorInput, swing: str, horizon: float) -> tuple[Vector, Vector, Vector]:
+        """VRP reference (at the lowered DCM height), swing-sole touchdown target and the predicted
+        DCM at touchdown, ``horizon`` s ahead."""
+        cap, stance = self.config.capture, OTHER[swing]
+        centre, yaw = foot_pose(inp.contact_positions, stance)
+        half_length, half_width = _sole_half_size(inp.contact_positions, stance)
+        vrp = stance_vrp(inp.dcm, centre, yaw, half_length, half_width, cap)
+        height = self._dcm_height - cap.com_drop
+        omega = math.sqrt(GRAVITY / (height - inp.support_height))
+        capture_point = predicted_dcm(inp.dcm, vrp, omega, horizon)
+        target = step_target(landing_point(inp.dcm, capture_point, cap.landing_offset), centre, yaw, swing, cap)
+        return np.array([vrp[0], vrp[1], height]), target, capture_point
+
+    def _landed_distance(self, inp: BehaviorInput, swing: str, target: Vector, capture_point: Vector) -> float:
+        """:func:`support_distance` of the predicted DCM from the stance sole plus the swing sole at ``target``."""
+        stance = _corners(inp.contact_positions, OTHER[swing])
+        centre, _ = foot_pose(inp.contact_positions, OTHER[swing])
+        return support_distance(np.vstack([stance, stance - centre + target]), capture_point)
+
+    def _choose_capture(self, inp: BehaviorInput) -> tuple[str, Vector, Vector] | None:
+        """(swing side, VRP reference, touchdown target) of the most useful capture step, or None
+        when no step would leave the predicted DCM closer to the support than staying (with the VRP
+        on the current support's edge): e.g. a step that would have to cross the stance leg."""
+        cap = self.config.capture
+        support = self._support_points(inp)
+        vrp = nearest_support_point(support, inp.dcm, cap.vrp_margin_across)
+        omega = math.sqrt(GRAVITY / (self._dcm_height - cap.com_drop - inp.support_height))
+        best, best_d = None, support_distance(support, predicted_dcm(inp.dcm, vrp, omega, cap.swing_duration))
+        for swing in ((self.refs.swing_side,) if self.refs.swing_side else SIDES):
+            vrp_ref, target, capture_point = self._capture_plan(inp, swing, cap.swing_duration)
+            d = self._landed_distance(inp, swing, target, capture_point)
+            if d < best_d:
+                best, best_d = (swing, vrp_ref, target), d
+        return best
+
+    def _start_capture(self, inp: BehaviorInput) -> None:
+        cap = self.config.capture
+        choice = self._choose_capture(inp)
+        if choice is None:
+            return
+        swing, vrp, target = choice
+        outside = support_distance(self._support_points(inp), inp.dcm)
+        if self.refs.swing_side:
+            start, _, _ = self.refs.swing_position.sample(self._t)
+            quat = matrix_to_quat(self.refs.swing_orientation.sample(self._t)[0])
+        else:
+            start, swing_yaw = foot_pose(inp.contact_positions, swing)
+            quat = matrix_to_quat(yaw_rotation(swing_yaw))
+        self._stance = OTHER[swing]
+        lifted = start + np.array([0.0, 0.0, max(target[2] - start[2], 0.0) + cap.step_height])
+        touchdown = target - np.array([0.0, 0.0, self.config.touchdown_depth])
+        T = cap.swing_duration
+        self._publish(contacts=tuple(c for c in CONTACT_NAMES if c in CONTACT_SITES[self._stance]),
+                      swing_side=swing, dcm_mode=DCM_FREE, dcm=MinJerkTrajectory.hold(vrp, self._t),
+                      swing_position=MinJerkTrajectory(
+                          np.array([self._t, self._t + cap.lift_fraction * T, self._t + T]),
+                          np.stack([start, lifted, touchdown])),
+                      swing_orientation=MinJerkOrientation.hold(quat, self._t))
+        self._capture_replanned = False
+        self._replan_targets: list[Vector] = []
+        self.capture_steps += 1
+        self._enter(f"capture_step_{swing}", f"capture step {self.capture_steps} with the {swing} foot: DCM "
+                                             f"{outside:.3f} m outside the support")
+
+    def _replan_capture(self, inp: BehaviorInput) -> None:
+        """When the lift ends: the touchdown target again, the mean of the plans made over the last
+        ``capture.replan_window`` s from the DCM measured then (one sample can be off by
+        centimetres while the stance foot rocks); the VRP from the newest."""
+        cap, swing = self.config.capture, self.refs.swing_side
+        remaining = (1.0 - cap.lift_fraction) * cap.swing_duration
+        vrp, _, _ = self._capture_plan(inp, swing, remaining)
+        target = np.mean(self._replan_targets, axis=0)
+        lifted, _, _ = self.refs.swing_position.sample(self._t)
+        touchdown = target - np.array([0.0, 0.0, self.config.touchdown_depth])
+        self._publish(dcm=MinJerkTrajectory.hold(vrp, self._t),
+                      swing_position=MinJerkTrajectory.move(lifted, touchdown, self._t, remaining))
+        self._capture_replanned = True
+
+    def _step_capture(self, inp: BehaviorInput, elapsed: float) -> None:
+        cfg, cap = self.config, self.config.capture
+        swing = self.refs.swing_side
+        lift_end = cap.lift_fraction * cap.swing_duration
+        if not self._capture_replanned and elapsed >= lift_end - cap.replan_window:
+            _, target, _ = self._capture_plan(inp, swing, cap.swing_duration - elapsed)
+            self._replan_targets.append(target)
+            if elapsed >= lift_end:
+                self._replan_capture(inp)
+        force = inp.foot_normal_force[0 if swing == "left" else 1]
+        if elapsed >= cap.touchdown_fraction * cap.swing_duration and force >= cfg.touchdown_force:
+            self._touchdown(inp)
+        elif elapsed >= cap.swing_duration + cfg.touchdown_timeout:
+            self._go_safe(f"no touchdown of the {swing} foot after a capture step "
+                          f"({force:.0f} N < {cfg.touchdown_force} N)")
 
     def step(self, inp: BehaviorInput) -> TaskReferences:
         """Advance the state machine by one tick; returns the (possibly new) references."""
@@ -282,9 +427,14 @@ class StandBehavior:
                 self._go_safe(f"{self._invalid} consecutive invalid state estimates")
             return self.refs
         self._invalid = 0
+        if self._needs_capture(inp):
+            self._start_capture(inp)
+            return self.refs
         elapsed = self._t - self._entered
         state = self.state
-        if state.startswith("shifting_to_") and state != "shifting_to_center":
+        if state.startswith("capture_step_"):
+            self._step_capture(inp, elapsed)
+        elif state.startswith("shifting_to_") and state != "shifting_to_center":
             settled_at = cfg.weight_shift_duration + cfg.settle_duration
             if elapsed >= settled_at:
                 if self.dcm_error() <= cfg.max_dcm_error:
@@ -301,7 +451,7 @@ class StandBehavior:
             swing = OTHER[self._stance]
             force = inp.foot_normal_force[0 if swing == "left" else 1]
             if elapsed >= cfg.touchdown_min_fraction * cfg.lower_duration and force >= cfg.touchdown_force:
-                self._touchdown()
+                self._touchdown(inp)
             elif elapsed >= cfg.lower_duration + cfg.touchdown_timeout:
                 self._go_safe(f"no touchdown of the {swing} foot ({force:.0f} N < {cfg.touchdown_force} N)")
         elif state == "shifting_to_center":

@@ -25,6 +25,7 @@ import numpy as np
 
 from thor_wbc.bench import BenchResult
 from thor_wbc.controller.closed_loop import ClosedLoop
+from thor_wbc.params import load_params
 
 DESCRIPTION = "push recovery: largest survived pelvis impulse per direction, double/single support"
 
@@ -54,11 +55,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--observe", type=float, default=3.0, help="time watched after the push [s]")
     parser.add_argument("--controller-params", default=None,
                         help="wbc_controller params file (default params/wbc_controller.yaml)")
+    parser.add_argument("--behavior-params", default=None,
+                        help="behavior params file (default params/behavior.yaml; e.g. capture steps off)")
 
 
 def trial(args, support: str, direction: np.ndarray, impulse: float) -> tuple[bool, dict]:
     """One push; returns (survived, figures)."""
-    loop = ClosedLoop(args.drive_mode, controller_path=args.controller_params)
+    behavior = load_params("behavior", args.behavior_params) if args.behavior_params else None
+    loop = ClosedLoop(args.drive_mode, behavior_params=behavior, controller_path=args.controller_params)
     try:
         if support == "single":
             if not loop.reach_single_support(args.stance, settle=args.settle):
@@ -73,7 +77,8 @@ def trial(args, support: str, direction: np.ndarray, impulse: float) -> tuple[bo
         ok = not st.fell and loop.behavior.status.ok and recovered
         return ok, {"fell": st.fell, "fall_time": st.fall_time, "dcm_err_max": st.dcm_err_max,
                     "recovered": recovered, "max_pelvis_tilt": st.max_pelvis_tilt,
-                    "fallback_ticks": st.fallback_ticks, "wall_time": st.wall_time, "state": loop.behavior.state}
+                    "fallback_ticks": st.fallback_ticks, "wall_time": st.wall_time, "state": loop.behavior.state,
+                    "steps": loop.behavior.capture_steps}
     finally:
         loop.close()
 
@@ -90,7 +95,8 @@ def search(args, support: str, name: str, log) -> tuple[float, float, int]:
         ok, fig = trial(args, support, d, impulse)
         verdict = "survived" if ok else ("FELL    " if fig["fell"] else "NOT RECOVERED")
         log(f"  {support:6s} {name:5s} {impulse:6.1f} N s: {verdict} "
-            f"(max DCM error {fig['dcm_err_max']:.3f} m, max pelvis tilt {fig['max_pelvis_tilt']:.2f} rad, "
+            f"({fig['steps']} capture steps, max DCM error {fig['dcm_err_max']:.3f} m, "
+            f"max pelvis tilt {fig['max_pelvis_tilt']:.2f} rad, "
             f"{fig['wall_time']:.1f} s wall)")
         return ok
 

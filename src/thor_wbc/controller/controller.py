@@ -30,7 +30,7 @@ from thor_wbc.controller.config import ControllerConfig, ControllerConfigError
 from thor_wbc.controller.laws import OrientationPID, PositionPID
 from thor_wbc.controller.outputs import (MODE_DAMPING, MODE_IMPEDANCE, STATUS_FAILED, STATUS_INACCURATE,
                                          STATUS_INFEASIBLE, STATUS_OK, ControllerDiagnostics, JointCommand)
-from thor_wbc.controller.references import DCM_FOLLOW_PLAN, SIDES, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.controller.references import DCM_FOLLOW_PLAN, DCM_FREE, SIDES, UPPER_BODY_JOINTS, TaskReferences
 from thor_wbc.drives.filters import LeakyIntegrator, NotchFilter
 from thor_wbc.dynamics.dcm import DCMFrequencyError, DCMInputError, DCMTracker, DCMTrackerGains
 from thor_wbc.dynamics.model import RobotDynamics
@@ -237,6 +237,9 @@ class WholeBodyController:
             if not height > 0.0:
                 raise DCMFrequencyError(f"DCM reference {height:.3f} m above the support: omega undefined")
             omega, omega_dot = math.sqrt(self.gravity / height), 0.0
+            if refs.dcm_mode == DCM_FREE:       # xi_r = xi, Eq. (6) about the VRP reference r_r = refs.dcm
+                xi_r_dot[:2] = omega * (est.dcm[:2] - xi_r[:2])
+                xi_r[:2] = est.dcm[:2]
         cmd = self.tracker.update(est.dcm, est.com, xi_r, xi_r_dot, omega, omega_dot)
         self._momentum.set_target(cmd.h_dot)
         np.copyto(diag.dcm_reference, xi_r)

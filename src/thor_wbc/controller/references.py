@@ -25,6 +25,13 @@ DCM_HOLD = "hold"
 """DCM reference = :attr:`TaskReferences.dcm` (minimum-jerk transitions between held targets)."""
 DCM_FOLLOW_PLAN = "follow_plan"
 """DCM reference = the planner's :class:`~thor_wbc.planning.DCMTrajectory` (sampled by time)."""
+DCM_FREE = "free"
+"""The horizontal DCM runs free about a VRP held on the stance foot (a capture step's swing):
+:attr:`TaskReferences.dcm` is the VRP reference r_r, and the controller uses ξ_r = ξ,
+ξ̇_r = ω (ξ − r_r) horizontally (Eq. 6 with the VRP at r_r), so Eq. (19) commands r_vrp = r_r
+and no angular momentum is spent fighting a divergence the step will catch; vertically ξ_r is
+r_r's height, tracked as in :data:`DCM_HOLD`."""
+DCM_MODES = (DCM_HOLD, DCM_FOLLOW_PLAN, DCM_FREE)
 
 
 class ReferenceError(ValueError):
@@ -43,8 +50,9 @@ class TaskReferences:
     Attributes:
         revision: increases with every new reference set (message sequence number).
         contacts: active contact-point sites (QP contacts, Eq. 11), e.g. 8 in double support.
-        dcm_mode: :data:`DCM_HOLD` or :data:`DCM_FOLLOW_PLAN`.
-        dcm: (3,) DCM reference ξ_r [m] as a minimum-jerk trajectory (used in hold mode).
+        dcm_mode: :data:`DCM_HOLD`, :data:`DCM_FOLLOW_PLAN` or :data:`DCM_FREE`.
+        dcm: (3,) DCM reference ξ_r [m] as a minimum-jerk trajectory (hold mode; in free mode
+            the VRP reference the free DCM runs about).
         pelvis_orientation: pelvis orientation reference (Eq. 22 angular part).
         swing_side: "left"/"right" when that foot is lifted and tracked (Eq. 22), else "".
         swing_position: (3,) sole-centre position reference of the swing foot [m].
@@ -68,8 +76,8 @@ class TaskReferences:
         unknown = [c for c in self.contacts if c not in CONTACT_NAMES]
         if unknown or len(set(self.contacts)) != len(self.contacts):
             raise ReferenceError(f"contacts must be distinct names of {CONTACT_NAMES}, got {self.contacts}")
-        if self.dcm_mode not in (DCM_HOLD, DCM_FOLLOW_PLAN):
-            raise ReferenceError(f"dcm_mode must be '{DCM_HOLD}' or '{DCM_FOLLOW_PLAN}', got {self.dcm_mode!r}")
+        if self.dcm_mode not in DCM_MODES:
+            raise ReferenceError(f"dcm_mode must be one of {DCM_MODES}, got {self.dcm_mode!r}")
         if self.dcm.dim != 3:
             raise ReferenceError(f"dcm trajectory must be 3-D, got {self.dcm.dim}")
         if self.upper_body.dim != len(UPPER_BODY_JOINTS):
