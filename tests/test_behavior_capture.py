@@ -20,6 +20,7 @@ from thor_wbc.params import load_params
 from thor_wbc.robot import CONTACT_SITES
 from thor_wbc.trajectories import MinJerkTrajectory
 
+from test_behavior_stand import started
 from test_controller_core import references, standing_estimate
 
 SQUARE = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
@@ -87,9 +88,9 @@ def test_a_dcm_outside_the_support_starts_a_capture_step_that_ends_in_double_sup
     t = 10.0
     centre = corners[:, :2].mean(axis=0)
     beh.start(_input(t, np.r_[centre, 0.9], [290.0, 290.0], corners))
-    # a push forward: DCM 0.07 m ahead of the toes (trigger margin 0.06 m)
+    # a push forward: DCM 0.03 m beyond the trigger margin ahead of the toes
     toe = corners[:, 0].max()
-    dcm = np.array([toe + 0.07, centre[1], 0.9])
+    dcm = np.array([toe + beh.config.capture.trigger_margin_double + 0.03, centre[1], 0.9])
     refs = beh.step(_input(t + DT, dcm, [290.0, 290.0], corners))
     assert beh.state.startswith("capture_step_") and beh.capture_steps == 1, beh.status.message
     swing = refs.swing_side
@@ -124,16 +125,32 @@ def test_a_dcm_outside_the_support_starts_a_capture_step_that_ends_in_double_sup
 def test_no_capture_step_inside_the_margin_when_disabled_or_when_no_step_would_help(corners):
     centre = corners[:, :2].mean(axis=0)
     toe, right_edge = corners[:, 0].max(), corners[:, 1].min()
-    cases = ((True, [toe + 0.05, centre[1]], False),          # within the double-support trigger margin
-             (False, [toe + 0.07, centre[1]], False),         # disabled
-             (True, [toe + 0.07, centre[1]], True),
+    margin = BehaviorConfig.from_params().capture.trigger_margin_double
+    cases = ((True, [toe + margin - 0.01, centre[1]], False),          # within the trigger margin
+             (False, [toe + margin + 0.03, centre[1]], False),         # disabled
+             (True, [toe + margin + 0.03, centre[1]], True),
              # sideways from double support: standing on the far foot would only speed the DCM up
-             (True, [centre[0], right_edge - 0.07], False))
+             (True, [centre[0], right_edge - margin - 0.03], False))
     for enabled, dcm_xy, stepped in cases:
         beh = _behavior(in_double_support=enabled)
         beh.start(_input(10.0, np.r_[centre, 0.9], [290.0, 290.0], corners))
         beh.step(_input(10.002, np.r_[dcm_xy, 0.9], [290.0, 290.0], corners))
         assert beh.state.startswith("capture_step_") == stepped, (enabled, dcm_xy, beh.state)
+
+
+def test_without_a_useful_step_the_stand_state_machine_goes_on(corners):
+    """Lowering the right foot with the DCM beyond the stance (left) sole's outer edge: a step
+    would have to cross, so none is taken, and the touchdown is still detected."""
+    config = BehaviorConfig.from_params()
+    robot = started(corners, config)
+    assert robot.beh.request("stand_left").accepted
+    robot.run(config.weight_shift_duration + config.settle_duration + config.lift_duration + 0.1)
+    assert robot.beh.state == "single_support_left"
+    assert robot.beh.request("stand_double").accepted and robot.beh.state == "lowering_right"
+    robot.track = False
+    robot.dcm = np.array([robot.dcm[0], corners[:, 1].max() + 0.05, 0.9])
+    robot.run(config.lower_duration + 0.1)
+    assert robot.beh.state == "shifting_to_center" and robot.beh.capture_steps == 0, robot.beh.status
 
 
 # ---------------------------------------------------------------------------------- controller

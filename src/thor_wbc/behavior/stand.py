@@ -356,11 +356,12 @@ class StandBehavior:
                 best, best_d = (swing, vrp_ref, target), d
         return best
 
-    def _start_capture(self, inp: BehaviorInput) -> None:
+    def _start_capture(self, inp: BehaviorInput) -> bool:
+        """Start the most useful capture step; False (nothing changes) when none helps."""
         cap = self.config.capture
         choice = self._choose_capture(inp)
         if choice is None:
-            return
+            return False
         swing, vrp, target = choice
         outside = support_distance(self._support_points(inp), inp.dcm)
         if self.refs.swing_side:
@@ -380,10 +381,11 @@ class StandBehavior:
                           np.stack([start, lifted, touchdown])),
                       swing_orientation=MinJerkOrientation.hold(quat, self._t))
         self._capture_replanned = False
-        self._replan_targets: list[Vector] = []
+        self._replan_targets = []
         self.capture_steps += 1
         self._enter(f"capture_step_{swing}", f"capture step {self.capture_steps} with the {swing} foot: DCM "
                                              f"{outside:.3f} m outside the support")
+        return True
 
     def _replan_capture(self, inp: BehaviorInput) -> None:
         """When the lift ends: the touchdown target again, the mean of the plans made over the last
@@ -427,8 +429,7 @@ class StandBehavior:
                 self._go_safe(f"{self._invalid} consecutive invalid state estimates")
             return self.refs
         self._invalid = 0
-        if self._needs_capture(inp):
-            self._start_capture(inp)
+        if self._needs_capture(inp) and self._start_capture(inp):
             return self.refs
         elapsed = self._t - self._entered
         state = self.state
