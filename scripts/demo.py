@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The main job: run the stack in simulation, push the robot, record a bag, plot, render.
 
-    scripts/demo.py                         # stand, shift onto the left foot, 25 N s push, back
+    scripts/demo.py                         # stand, one foot, 25 N s push, sideways push → capture step
     scripts/demo.py --scenario hang         # the hanging robot under gravity compensation
     scripts/demo.py --out out/demo --no-video
 
@@ -50,7 +50,9 @@ SCENARIOS = {
             Step("push: 25 N s at the back of the pelvis (250 N for 0.1 s, +x)", 0.0,
                  ("push", "pelvis", (-0.1, 0.0, 0.0), (250.0, 0.0, 0.0), 0.1)),
             Step("recover on one foot", 4.0),
-            Step("back to double support", 0.0, ("behavior", "stand_double"), until="double_support"),
+            Step("push: 30 N s from the left, towards the lifted foot (300 N for 0.1 s, -y)", 0.0,
+                 ("push", "pelvis", (0.0, 0.1, 0.0), (0.0, -300.0, 0.0), 0.1)),
+            Step("capture step, back in double support", 0.0, until="double_support"),
             Step("stand", 2.0),
         ),
     },
