@@ -25,13 +25,12 @@ Vector = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class CaptureConfig:
-    """Capture-step settings (meanings: ``params/behavior.yaml``, ``capture_*``).
+    """Capture-step settings (meanings: the ``capture`` block of ``params/behavior.yaml``).
 
     Attributes:
         in_single_support, in_double_support: take capture steps from single / double support.
         trigger_margin_double, trigger_margin_single: the DCM this far outside the support
-            polygon (both soles / the stance sole) triggers a step [m]; larger in double support,
-            where the hip strategy recovers more on its own.
+            polygon (both soles / the stance sole) triggers a step [m].
         swing_duration: lift-off to the planned touchdown T [s].
         step_height: the swing foot is first lifted this far above the higher of lift-off and
             touchdown [m], straight up, over ``lift_fraction`` of the swing.
@@ -68,7 +67,11 @@ def support_distance(points: Vector, p: Vector) -> float:
     The largest of the hull's edge-normal distances: 0 on the boundary, negative inside, and
     outside the exact distance in the normal cone of an edge (a lower bound near a corner).
     """
-    hull = ConvexHull(np.asarray(points, dtype=float)[:, :2])
+    return _edge_distance(ConvexHull(np.asarray(points, dtype=float)[:, :2]), p)
+
+
+def _edge_distance(hull: ConvexHull, p: Vector) -> float:
+    """:func:`support_distance` of ``p`` from an already built hull."""
     return float(np.max(hull.equations[:, :2] @ np.asarray(p, dtype=float)[:2] + hull.equations[:, 2]))
 
 
@@ -78,7 +81,7 @@ def nearest_support_point(points: Vector, p: Vector, margin: float) -> Vector:
     pts = np.asarray(points, dtype=float)[:, :2]
     q = np.asarray(p, dtype=float)[:2]
     hull = ConvexHull(pts)
-    if np.max(hull.equations[:, :2] @ q + hull.equations[:, 2]) <= -margin:
+    if _edge_distance(hull, q) <= -margin:
         return q.copy()
     ring = pts[hull.vertices]
     best, best_d = q, math.inf
