@@ -77,7 +77,9 @@ class Operator:
 
         from thor_wbc.ros.qos import qos
 
-        rclpy.init(args=[])
+        from rclpy.signals import SignalHandlerOptions
+
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # main() handles SIGINT/SIGTERM
         self.rclpy = rclpy
         self.node = rclpy.create_node("demo_operator")
         self.node.set_parameters([Parameter("use_sim_time", value=True)])
@@ -196,12 +198,20 @@ def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, flo
     return events
 
 
+_INTERRUPTED: list[bool] = []
+
+
 def _interrupt(*_: object) -> None:
-    raise KeyboardInterrupt
+    """SIGTERM acts like Ctrl-C. The flag is kept because a KeyboardInterrupt raised while rclpy's
+    C++ code calls back into Python reaches us as pybind11's RuntimeError instead."""
+    if not _INTERRUPTED:          # a second signal while shutting down must not cut the clean-up short
+        _INTERRUPTED.append(True)
+        raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _interrupt)  # like Ctrl-C: stop the nodes and the recorder, then exit
+    for sig in (signal.SIGINT, signal.SIGTERM):  # stop the nodes and the recorder, then exit with 130
+        signal.signal(sig, _interrupt)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="stand_push")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
@@ -227,21 +237,26 @@ def main(argv: list[str] | None = None) -> int:
         bag.wait_recording(topics=len(scenario["nodes"]))
         op = Operator()
         events = run_timeline(op, runner, scenario["steps"])
-    except (RunnerError, RuntimeError) as exc:
-        print(f"[demo] error: {exc}", file=sys.stderr, flush=True)
-        code = 1
     except KeyboardInterrupt:
-        print("[demo] interrupted", file=sys.stderr)
-        code = 130
+        _INTERRUPTED.append(True)
+    except (RunnerError, RuntimeError) as exc:
+        if not _INTERRUPTED:
+            print(f"[demo] error: {exc}", file=sys.stderr, flush=True)
+            code = 1
     finally:
-        if op is not None:
-            op.close()
-        if bag is not None:
-            lossless, report = bag.stop()
-            print("\n".join(report))
-            print(f"[demo] bag: {out / 'bag'} ({'no loss' if lossless else 'messages LOST, see the table'})")
-        runner.stop()
-        print(f"[demo] node logs: {out / 'logs'}")
+        if _INTERRUPTED:
+            print("[demo] interrupted", file=sys.stderr)
+            code = 130
+        try:
+            if op is not None:
+                op.close()
+            if bag is not None:
+                lossless, report = bag.stop()
+                print("\n".join(report))
+                print(f"[demo] bag: {out / 'bag'} ({'no loss' if lossless else 'messages LOST, see the table'})")
+        finally:
+            runner.stop()
+            print(f"[demo] node logs: {out / 'logs'}")
     if bag is not None and code == 0:
         artefacts(out, events, args.scenario, video=not args.no_video)
     print(f"[demo] {'done' if code == 0 else 'FAILED'}", flush=True)
