@@ -10,6 +10,9 @@ A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``
   queued behind it are taken at once and only the newest is decoded); a command older than
   ``command_timeout`` puts the drives into safe damping.
 
+Every sample goes out on each of its topics that has a subscriber; a topic nobody subscribes to
+(ground truth outside evaluation) is neither filled nor published.
+
 Parameters: ``params/sim_bridge.yaml`` and, for the drive and CAN models (``drives.*``,
 ``can.*``), ``params/drives.yaml``: their values are the declared defaults, overridable with
 ``--params-file`` / ``-p``.
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import importlib
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,6 +38,12 @@ from thor_wbc.ros.params import declare_node_params
 
 from rclpy.node import Node  # noqa: E402  (after the ROS-free imports on purpose)
 from thor_wbc.ros.qos import qos  # noqa: E402
+
+if TYPE_CHECKING:
+    from geometry_msgs.msg import PointStamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
 
 
 def _msg_class(type_name: str):
@@ -110,6 +120,12 @@ class SimBridgeNode(Node):
         self._m_odom.child_frame_id = "pelvis"
         self._m_com = PointStamped()
         self._m_com.header.frame_id = "world"
+        # publish order of a sample: the sensors first (the loop waits for those), /clock after them
+        self._fillers = (
+            ("/joint_states", self._fill_joint_states), ("/imu", self._fill_imu),
+            ("/ft/left", self._fill_ft_left), ("/ft/right", self._fill_ft_right),
+            ("/clock", self._fill_clock), ("/ground_truth/odom", self._fill_odom),
+            ("/ground_truth/com", self._fill_com))
 
     def _publish(self, s: SensorSample) -> None:
         try:
@@ -120,48 +136,68 @@ class SimBridgeNode(Node):
             # SIGTERM's shutdown ran in the middle of this callback: nothing left to publish to
 
     def _publish_all(self, s: SensorSample) -> None:
+        """One sample on every topic that has a subscriber (a message nobody takes is not even filled);
+        the ``/clock`` message carries the stamp every filler uses."""
         sec, nsec = divmod(s.stamp_ns, 1_000_000_000)
         c = self._m_clock
         c.clock.sec, c.clock.nanosec = sec, nsec
-        stamp = c.clock
-        pubs = self._pubs
+        for topic, fill in self._fillers:
+            pub = self._pubs[topic]
+            if pub.get_subscription_count():
+                pub.publish(fill(s))
+        if self.core.tick % self._diag_every == 0:
+            self._publish_diagnostics(c.clock)
+        self._last_publish_wall = time.monotonic()
+
+    def _fill_clock(self, s: SensorSample) -> Clock:
+        return self._m_clock
+
+    def _fill_joint_states(self, s: SensorSample) -> JointState:
         js = self._m_js
-        js.header.stamp = stamp
+        js.header.stamp = self._m_clock.clock
         for buf, src in zip(self._js_buf, (s.q, s.qd, s.tau)):
             buf.view[:] = src
         js.position, js.velocity, js.effort = (b.array for b in self._js_buf)
-        pubs["/joint_states"].publish(js)
+        return js
+
+    def _fill_imu(self, s: SensorSample) -> Imu:
         imu = self._m_imu
-        imu.header.stamp = stamp
+        imu.header.stamp = self._m_clock.clock
         o = imu.orientation
         o.w, o.x, o.y, o.z = (float(v) for v in s.imu_quat)
         av, la = imu.angular_velocity, imu.linear_acceleration
         av.x, av.y, av.z = (float(v) for v in s.imu_gyro)
         la.x, la.y, la.z = (float(v) for v in s.imu_accel)
-        pubs["/imu"].publish(imu)
-        for topic, w in (("/ft/left", s.ft_left), ("/ft/right", s.ft_right)):
-            m = self._m_ft[topic]
-            m.header.stamp = stamp
-            f, t = m.wrench.force, m.wrench.torque
-            f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
-            pubs[topic].publish(m)
-        pubs["/clock"].publish(c)                      # after the sensors: the loop waits for those, not for it
+        return imu
+
+    def _fill_ft_left(self, s: SensorSample) -> WrenchStamped:
+        return self._fill_wrench(self._m_ft["/ft/left"], s.ft_left)
+
+    def _fill_ft_right(self, s: SensorSample) -> WrenchStamped:
+        return self._fill_wrench(self._m_ft["/ft/right"], s.ft_right)
+
+    def _fill_wrench(self, m: WrenchStamped, w: np.ndarray) -> WrenchStamped:
+        m.header.stamp = self._m_clock.clock
+        f, t = m.wrench.force, m.wrench.torque
+        f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
+        return m
+
+    def _fill_odom(self, s: SensorSample) -> Odometry:
         od = self._m_odom
-        od.header.stamp = stamp
+        od.header.stamp = self._m_clock.clock
         p, q = od.pose.pose.position, od.pose.pose.orientation
         p.x, p.y, p.z = (float(v) for v in s.base_pos)
         q.w, q.x, q.y, q.z = (float(v) for v in s.base_quat)
         lin, ang = od.twist.twist.linear, od.twist.twist.angular
         lin.x, lin.y, lin.z = (float(v) for v in s.base_linvel)
         ang.x, ang.y, ang.z = (float(v) for v in s.base_angvel)
-        pubs["/ground_truth/odom"].publish(od)
+        return od
+
+    def _fill_com(self, s: SensorSample) -> PointStamped:
         com = self._m_com
-        com.header.stamp = stamp
+        com.header.stamp = self._m_clock.clock
         com.point.x, com.point.y, com.point.z = (float(v) for v in s.com)
-        pubs["/ground_truth/com"].publish(com)
-        if self.core.tick % self._diag_every == 0:
-            self._publish_diagnostics(stamp)
-        self._last_publish_wall = time.monotonic()
+        return com
 
     def _publish_diagnostics(self, stamp) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

@@ -181,8 +181,19 @@ def test_timing_overrides_keep_the_control_period_consistent():
     nodes = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
     rt = timing_overrides(nodes, realtime=True)
     assert rt["sim_bridge"] == {"mode": "realtime"}
-    assert all(rt[n]["skip_stale"] == "true" for n in nodes[1:])
-    assert rt["wbc_controller"]["wait_for_behavior"] == "false"
+    assert all(rt[n]["skip_stale"] == "true" and "use_sim_time" not in rt[n] for n in nodes[1:]), \
+        "every node runs on sim time, in real time too"
+    assert rt["wbc_controller"]["wait_for_behavior"] == "false", "a decimated behaviour must not be waited for"
+    periods = {n: float(rt[n][p]) for n, p in (("behavior", "step_period"), ("wbc_controller", "diagnostics_period"),
+                                               ("state_estimator", "odometry_period"))}
+    assert all(0.0 < v <= 0.02 for v in periods.values()), periods
+    from thor_wbc.ros import interfaces as itf
+    for topic, node, param in ((itf.BEHAVIOR_STATUS, "behavior", "step_period"),
+                               (itf.WBC_DIAG, "wbc_controller", "diagnostics_period"),
+                               (itf.STATE_ODOM, "state_estimator", "odometry_period")):
+        assert topic.rate == itf.decimated(node, param, round(1.0 / periods[node])), "the contract states the rate"
+    assert float(rt["state_estimator"]["input_timeout"]) > periods["wbc_controller"] + \
+        load_params("state_estimator")["input_timeout"], "the held Kalman input is not timed out by the period"
     r = timing_overrides(nodes, rate_hz=250)
     assert float(r["sim_bridge"]["control_rate_hz"]) == float(r["sim_bridge"]["can.control_rate_hz"]) == 250.0
     assert float(r["state_estimator"]["dt"]) == float(r["wbc_controller"]["dt"]) == 0.004
@@ -193,3 +204,129 @@ def test_timing_overrides_keep_the_control_period_consistent():
     for bad in (0.0, -5.0, float("nan"), float("inf")):
         with pytest.raises(RunnerError, match="control rate"):
             timing_overrides(nodes, rate_hz=bad)
+
+
+def _robot_state(frame_id: str = "world", reverse: bool = False, forces: int = 2, seed: int = 0):
+    """A RobotState with random values, joints in stack or reverse order, as the estimator sends it."""
+    from geometry_msgs.msg import Point
+    from thor_msgs.msg import RobotState
+
+    from thor_wbc.estimation.contacts import CONTACT_NAMES
+    from thor_wbc.robot import JOINT_NAMES
+
+    rng = np.random.default_rng(seed)
+    n = len(JOINT_NAMES)
+    m = RobotState()
+    m.header.frame_id = m.contacts.header.frame_id = frame_id
+    m.sensor_stamp.sec, m.sensor_stamp.nanosec = 3, int(rng.integers(0, 10**9))
+    m.joint_names = list(JOINT_NAMES)[::-1] if reverse else list(JOINT_NAMES)
+    m.position, m.velocity = rng.normal(size=n).tolist(), rng.normal(size=n).tolist()
+    q = rng.normal(size=4)
+    o = m.pelvis_pose.orientation
+    o.x, o.y, o.z, o.w = (q / np.linalg.norm(q)).tolist()
+    for v in (m.pelvis_pose.position, m.pelvis_twist.linear, m.pelvis_twist.angular, m.com, m.com_velocity, m.dcm,
+              m.linear_momentum, m.angular_momentum):
+        v.x, v.y, v.z = rng.normal(size=3).tolist()
+    m.omega, m.support_height = float(rng.uniform(2, 4)), float(rng.normal())
+    m.foot_normal_force = rng.normal(size=forces).tolist()
+    c = m.contacts
+    c.phase, c.names = 2, list(CONTACT_NAMES)
+    c.active = [bool(a) for a in rng.integers(0, 2, len(CONTACT_NAMES))]
+    c.positions = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in rng.normal(size=(len(CONTACT_NAMES), 3))]
+    return m
+
+
+@pytest.mark.parametrize("frame_id, reverse, forces", [("world", False, 2), ("w", True, 2), ("abcdefg", False, 0),
+                                                       ("", True, 3)])
+def test_estimate_from_cdr_bytes_equals_the_decoded_message(frame_id, reverse, forces):
+    """The controller and behaviour read RobotState from raw bytes: field for field what rclpy decodes
+    (alignment after strings of any length, an empty sequence, joints in another order)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from thor_msgs.msg import RobotState
+
+    from thor_wbc.ros.convert import cdr_stamp_ns
+    from thor_wbc.ros.messages import EstimateFromMsg
+
+    decoded, raw = EstimateFromMsg(), EstimateFromMsg()
+    for seed in range(3):                          # the second message on: the cached name lists
+        data = serialize_message(_robot_state(frame_id, reverse, forces, seed))
+        want = decoded(deserialize_message(data, RobotState))
+        got = raw.from_cdr(data)
+        for name, value in vars(want).items():
+            assert (np.array_equal(value, getattr(got, name)) if isinstance(value, np.ndarray)
+                    else value == getattr(got, name)), name
+        assert got.valid and cdr_stamp_ns(data, "sensor_stamp") == got.stamp_ns
+        assert cdr_stamp_ns(data) == 0
+
+
+def test_estimate_from_cdr_bytes_rejects_what_the_decoded_path_rejects():
+    from rclpy.serialization import serialize_message
+
+    from thor_wbc.ros.messages import EstimateFromMsg, MessageError
+
+    read = EstimateFromMsg()
+    m = _robot_state()
+    m.joint_names = m.joint_names[1:]
+    with pytest.raises(MessageError, match="lacks joints"):
+        read.from_cdr(serialize_message(m))
+    m = _robot_state()
+    m.contacts.names = m.contacts.names[::-1]
+    with pytest.raises(MessageError, match="contacts must name"):
+        read.from_cdr(serialize_message(m))
+    m = _robot_state()
+    m.velocity = m.velocity[:-1]
+    with pytest.raises(MessageError, match="velocities"):
+        read.from_cdr(serialize_message(m))
+    with pytest.raises(MessageError, match="malformed"):
+        read.from_cdr(serialize_message(_robot_state())[:200])
+    m = _robot_state()
+    m.com.x = float("nan")
+    assert not read.from_cdr(serialize_message(m)).valid
+
+
+def test_robot_state_writer_serialises_what_rclpy_decodes():
+    """The estimator writes /state/robot as CDR bytes: rclpy decodes every field of the estimate
+    (stack joint order, frames, contacts), and the controller's reader gets the estimate back."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from thor_msgs.msg import RobotState
+
+    from thor_wbc.estimation.contacts import CONTACT_NAMES
+    from thor_wbc.robot import JOINT_NAMES
+    from thor_wbc.ros.messages import EstimateFromMsg, RobotStateWriter
+
+    e = EstimateFromMsg().from_cdr(serialize_message(_robot_state(seed=4)))   # an estimate with random values
+    e.stamp_ns, e.phase = 7_123_456_789, 1
+    m = deserialize_message(RobotStateWriter("odom", CONTACT_NAMES)(e, 0.45), RobotState)
+    assert m.header.stamp == m.sensor_stamp == m.contacts.header.stamp and m.header.stamp.sec == 7
+    assert m.header.stamp.nanosec == 123_456_789 and m.header.frame_id == m.contacts.header.frame_id == "odom"
+    assert list(m.joint_names) == list(JOINT_NAMES) and list(m.contacts.names) == list(CONTACT_NAMES)
+    p, o = m.pelvis_pose.position, m.pelvis_pose.orientation
+    np.testing.assert_array_equal([p.x, p.y, p.z, o.x, o.y, o.z, o.w], np.r_[e.pelvis_position, e.pelvis_quat])
+    np.testing.assert_array_equal(m.position, e.joint_position)
+    np.testing.assert_array_equal(m.velocity, e.joint_velocity)
+    np.testing.assert_array_equal([m.dcm.x, m.dcm.y, m.dcm.z, m.omega, m.support_height],
+                                  np.r_[e.dcm, e.omega, e.support_height])
+    np.testing.assert_array_equal([m.angular_momentum.z, *m.foot_normal_force], np.r_[e.angular_momentum[2],
+                                                                                    e.foot_normal_force])
+    assert m.contacts.phase == 1 and m.contacts.friction_coefficient == 0.45
+    np.testing.assert_array_equal(m.contacts.active, e.contact_active)
+    np.testing.assert_array_equal([[q.x, q.y, q.z] for q in m.contacts.positions], e.contact_positions)
+
+
+def test_joint_command_writer_serialises_what_rclpy_decodes():
+    from types import SimpleNamespace
+
+    from rclpy.serialization import deserialize_message
+    from thor_msgs.msg import JointCommand
+
+    from thor_wbc.robot import JOINT_NAMES
+    from thor_wbc.ros.messages import JointCommandWriter
+
+    n = len(JOINT_NAMES)
+    cmd = SimpleNamespace(mode=JointCommand.MODE_DAMPING, **{f: np.arange(n) * (k + 1.5)
+                                                             for k, f in enumerate(JointCommandWriter.FIELDS)})
+    m = deserialize_message(JointCommandWriter()(12_000_000_002, cmd), JointCommand)
+    assert m.header.stamp == m.sensor_stamp and (m.sensor_stamp.sec, m.sensor_stamp.nanosec) == (12, 2)
+    assert m.header.frame_id == "" and m.mode == JointCommand.MODE_DAMPING and list(m.joint_names) == list(JOINT_NAMES)
+    for field in JointCommandWriter.FIELDS:
+        np.testing.assert_array_equal(getattr(m, field), getattr(cmd, field))

@@ -7,6 +7,7 @@ import os
 import signal
 import time
 
+import numpy as np
 import pytest
 
 from harness import pid_alive
@@ -62,15 +63,18 @@ def _readline(run) -> bool:
 
 def test_full_stack_stands_in_real_time(stack, probe):
     """``run_stack.py --realtime``: the sim on the wall clock, every node answering only the
-    newest sample. Measured here: 250 Hz keeps up (~97 % answered) and 500 Hz does not
-    (~50 %, bench.py loop); both stand. Without skip_stale the latency grew to 0.17 s in
-    0.3 s and the robot fell, so this is also the test of the one-switch configuration."""
+    newest sample, the behaviour and the controller's diagnostics at 100 Hz. Measured here:
+    250 Hz keeps up (~95 % answered) and 500 Hz does not (~75 %; bench.py loop, whose probe
+    costs more, ~90 % and ~65 %); both stand.
+    Without skip_stale the latency grew to 0.17 s in 0.3 s and the robot fell, so this is also
+    the test of the one-switch configuration."""
     from geometry_msgs.msg import PointStamped
-    from thor_msgs.msg import JointCommand
+    from thor_msgs.msg import ControllerDiagnostics, JointCommand
 
     stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller", "--realtime", "--rate-hz=250")
     com = probe.collect("/ground_truth/com", PointStamped)
     commands = probe.collect("/joint_command", JointCommand)
+    diagnostics = probe.collect("/wbc/diagnostics", ControllerDiagnostics)
     assert probe.spin_until(lambda: len(commands) > 0, 30), "no commands in real-time mode"
     probe.spin_for(8.0)
     z = [m.point.z for m in com]
@@ -79,3 +83,6 @@ def test_full_stack_stands_in_real_time(stack, probe):
     assert sim_seconds > 5.0, f"the sim ran only {sim_seconds:.1f} s of 8 s wall"
     assert min(z) > 0.85, f"CoM dropped to {min(z):.3f} m (start {z[0]:.3f} m): the robot fell in real time"
     assert len(commands) > 100 * sim_seconds, f"{len(commands)} commands in {sim_seconds:.1f} s"
+    stamps = sorted({d.sensor_stamp.sec * 1_000_000_000 + d.sensor_stamp.nanosec for d in diagnostics})
+    assert len(stamps) > 50 * sim_seconds and min(np.diff(stamps)) >= 10_000_000, \
+        "real time: /wbc/diagnostics at most every diagnostics_period (0.01 s of sim time)"

@@ -23,7 +23,6 @@ import argparse
 import os
 import re
 import shutil
-import struct
 import tempfile
 import time
 from pathlib import Path
@@ -42,22 +41,6 @@ STANDING_COM_FRACTION = 0.85
 _STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
 
 
-def stamp_from_cdr(data: bytes, field: str) -> int:
-    """Stamp [ns] of a serialised message that starts with ``std_msgs/Header``.
-
-    ``field`` is ``"header"`` (``header.stamp``) or ``"sensor_stamp"`` (the ``Time`` right
-    after the header). CDR: 4-byte encapsulation (byte 1: 0 big, 1 little endian), then
-    stamp sec int32, nanosec uint32, frame_id (uint32 length incl. NUL, chars), 4-aligned.
-    """
-    e = "<" if data[1] & 1 else ">"
-    offset = 4
-    if field == "sensor_stamp":
-        (n,) = struct.unpack_from(e + "I", data, 12)
-        offset = 4 + ((12 + n + 3) & ~3)
-    sec, nsec = struct.unpack_from(e + "iI", data, offset)
-    return sec * 1_000_000_000 + nsec
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per mode")
     parser.add_argument("--modes", nargs="+", default=["lockstep", "realtime"], choices=["lockstep", "realtime"])
@@ -74,6 +57,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
     from sensor_msgs.msg import JointState
     from thor_msgs.msg import BehaviorStatus, JointCommand, RobotState
 
+    from thor_wbc.ros.convert import cdr_stamp_ns
     from thor_wbc.ros.qos import qos
     from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command, timing_overrides
 
@@ -99,7 +83,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
                 table = sent[topic]
 
                 def cb(data: bytes, info) -> None:
-                    table.setdefault(stamp_from_cdr(data, field), info["source_timestamp"])
+                    table.setdefault(cdr_stamp_ns(data, field), info["source_timestamp"])
                 return cb
 
             # best effort: the writers need not wait for or resend to the probe (reliable writers

@@ -7,11 +7,15 @@
   the newest complete sample and skip the older queued ones, so a node slower than the sensor
   rate does not work through a stale backlog and its latency stays bounded. False (default,
   lockstep): answer every sample exactly once, in stamp order.
-* :class:`LoopStats`: samples answered and skipped, and wall time spent per callback section
-  (``time.perf_counter_ns``), logged once when the node shuts down.
+* :func:`declare_period` / :class:`PeriodGate`: a node parameter ``<name>`` [s] of sim time
+  that decimates an output or a step (real time: a supervisory step or a diagnostics topic
+  need not run at the control rate). 0 (default, lockstep): every sample.
+* :class:`LoopStats`: samples answered, skipped and decimated, and wall time spent per callback
+  section (``time.perf_counter_ns``), logged once when the node shuts down.
 """
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -28,6 +32,39 @@ def declare_skip_stale(node: Node) -> bool:
     return bool(node.declare_parameter(SKIP_STALE, False, ParameterDescriptor(
         description="real time: answer only the newest complete sample, skip (and count) older queued ones; "
                     "false: answer every sample once, in stamp order (lockstep)")).value)
+
+
+class PeriodGate:
+    """Lets a sample through when its stamp is at least ``period`` [s] after the last one let through.
+
+    ``period`` 0 lets every sample through. The first sample always passes, and so does one
+    older than the last (time went back: a restarted simulator). ``last_ns`` is the stamp of
+    the last sample let through (None before the first).
+    """
+
+    def __init__(self, period: float) -> None:
+        self.period_ns = round(period * 1e9)
+        self.last_ns: int | None = None
+
+    def due(self, stamp_ns: int) -> bool:
+        """True, and ``stamp_ns`` remembered, when the sample of ``stamp_ns`` is let through."""
+        if self.period_ns and self.last_ns is not None and 0 <= stamp_ns - self.last_ns < self.period_ns:
+            return False
+        self.last_ns = stamp_ns
+        return True
+
+
+def declare_period(node: Node, name: str, description: str) -> PeriodGate:
+    """Declare the node parameter ``name`` [s] of sim time (default 0.0: every sample); its gate.
+
+    Raises:
+        ValueError: the period is negative or not finite.
+    """
+    period = float(node.declare_parameter(name, 0.0, ParameterDescriptor(
+        description=f"{description} [s of sim time]; 0: every sample")).value)
+    if not (math.isfinite(period) and period >= 0.0):
+        raise ValueError(f"parameter {name} must be a finite period >= 0 s, got {period}")
+    return PeriodGate(period)
 
 
 def take_queued(subscription: Subscription) -> list:
@@ -50,11 +87,14 @@ class LoopStats:
     Attributes:
         answered: samples answered (an output published for them).
         skipped: samples not answered because a newer one was already queued (real time).
+        decimated: samples not answered because they came less than the node's step period
+            (a :class:`PeriodGate`) after the last answered one.
     """
 
     def __init__(self) -> None:
         self.answered = 0
         self.skipped = 0
+        self.decimated = 0
         self._ns: dict[str, int] = {}
         self._calls: dict[str, int] = {}
 
@@ -72,4 +112,5 @@ class LoopStats:
         """One line: counts, then mean wall time per call of every section [us]."""
         sections = ", ".join(f"{name} {self._ns[name] / self._calls[name] / 1e3:.0f} us x{self._calls[name]}"
                              for name in self._ns)
-        return f"answered {self.answered} samples, skipped {self.skipped} stale; mean wall time: {sections or '-'}"
+        return (f"answered {self.answered} samples, skipped {self.skipped} stale, {self.decimated} decimated; "
+                f"mean wall time: {sections or '-'}")

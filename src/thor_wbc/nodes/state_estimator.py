@@ -10,22 +10,33 @@ input (NaN, wrong joint names) is logged and not answered. Each sensor callback 
 is already queued on the four sensor topics (:mod:`thor_wbc.nodes.queues`). When that completes
 several samples at once they are all answered in stamp order, or, with ``skip_stale`` (real
 time: the loop slower than the sensors), only the newest, the older complete ones skipped and
-counted.
+counted. Sensor messages are taken serialised and read straight from their CDR bytes
+(:class:`thor_wbc.ros.convert.CdrReader`) when their sample is answered: ~20 us per sample
+instead of ~0.1 ms for rclpy's decoding into Python objects, and none for a skipped one;
+``/state/robot`` is likewise written as CDR bytes (:class:`thor_wbc.ros.messages.RobotStateWriter`).
 
 ``/behavior/contacts`` sets the requested contact set; ``/wbc/diagnostics`` provides the Kalman
-input u = q̈_a (Eq. 29). Parameters: section ``state_estimator`` of ``params/state_estimator.yaml``
-(declared with descriptions; a ``--params-file`` overrides them).
+input u = q̈_a (Eq. 29), held until a newer one arrives or it is older than ``input_timeout``
+(real time, the controller's ``diagnostics_period``: the timeout is raised to cover it,
+``runner.REALTIME_OVERRIDES``). Parameters: section ``state_estimator`` of
+``params/state_estimator.yaml`` (declared with descriptions; a ``--params-file`` overrides them),
+and ``skip_stale`` and ``odometry_period`` (real time; 0 = every sample: ``/state/odom`` only for a
+sample at least that much sim time after the last one sent; ``/state/robot`` answers every sample).
 """
 from __future__ import annotations
+
+import struct
+
 import numpy as np
 from rclpy.node import Node
 
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
-                                 SensorInput, StateEstimator, joint_index)
+                                 SensorInput, StateEstimate, StateEstimator, joint_index)
 from thor_wbc.robot import JOINT_NAMES
-from thor_wbc.nodes.queues import LoopStats, declare_skip_stale, take_queued
-from thor_wbc.ros.convert import FloatArray
+from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
+from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
+from thor_wbc.ros.messages import RobotStateWriter
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -67,7 +78,7 @@ class StateEstimatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        from geometry_msgs.msg import Point, WrenchStamped
+        from geometry_msgs.msg import WrenchStamped
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import Imu, JointState
         from thor_msgs.msg import ContactState, ControllerDiagnostics, RobotState
@@ -76,6 +87,9 @@ class StateEstimatorNode(Node):
         self.estimator = StateEstimator(EstimatorConfig.from_params(params))
         self._sync_queue = int(params["sync_queue"])
         self._skip_stale = declare_skip_stale(self)
+        self._odom_gate = declare_period(self, "odometry_period",
+                                         "publish /state/odom only for a sample this much newer than the last one "
+                                         "sent (/state/robot: every sample)")
 
         types = {"/joint_states": JointState, "/imu": Imu, "/ft/left": WrenchStamped, "/ft/right": WrenchStamped,
                  "/behavior/contacts": ContactState, "/wbc/diagnostics": ControllerDiagnostics,
@@ -86,8 +100,8 @@ class StateEstimatorNode(Node):
         self._pub_state = self.create_publisher(RobotState, "/state/robot", qos(topics["/state/robot"].qos))
         self._pub_odom = self.create_publisher(Odometry, "/state/odom", qos(topics["/state/odom"].qos))
         self._sensor_subs = [
-            self.create_subscription(types[name], name, lambda msg, slot=slot: self._on_sensor(slot, msg),
-                                     qos(topics[name].qos))
+            self.create_subscription(types[name], name, lambda data, slot=slot: self._on_sensor(slot, data),
+                                     qos(topics[name].qos), raw=True)
             for slot, name in enumerate(SENSOR_TOPICS)]
         self.create_subscription(ContactState, "/behavior/contacts", self._on_contacts,
                                  qos(topics["/behavior/contacts"].qos))
@@ -97,20 +111,15 @@ class StateEstimatorNode(Node):
         self._pending: dict[int, list] = {}
         self._last_answered = -1
         self._last_published = -1
-        self._joint_names: tuple[str, ...] | None = None
+        self._names_cdr = b""                   # serialised JointState.name of the current permutation
+        self._n_names = len(JOINT_NAMES)
         self._perm = np.arange(len(JOINT_NAMES))
         self._input = SensorInput.zeros()
         self.dropped = 0
         self.rejected = 0
         self.stats = LoopStats()
-        self._state = RobotState()
-        self._state.header.frame_id = params["world_frame"]
-        self._state.joint_names = list(JOINT_NAMES)
-        self._state.contacts.header.frame_id = params["world_frame"]
-        self._state.contacts.names = list(self.estimator.estimate.contact_names)
-        self._state.contacts.positions = [Point() for _ in self._state.contacts.names]
-        self._buf_q, self._buf_qd = FloatArray(len(JOINT_NAMES)), FloatArray(len(JOINT_NAMES))
-        self._buf_fz = FloatArray(2)
+        self._write_state = RobotStateWriter(params["world_frame"], self.estimator.estimate.contact_names)
+        self._state = b""                             # the last /state/robot sent, serialised
         self._odom = Odometry()
         self._odom.header.frame_id = params["world_frame"]
         self._odom.child_frame_id = params["base_frame"]
@@ -134,15 +143,16 @@ class StateEstimatorNode(Node):
         except AccelerationInputError as exc:
             self.get_logger().error(f"/wbc/diagnostics ignored: {exc}", throttle_duration_sec=2.0)
 
-    def _on_sensor(self, slot: int, msg) -> None:
-        batch = [(slot, msg)]
+    def _on_sensor(self, slot: int, data: bytes) -> None:
+        """A serialised sensor message (raw: a sample is read only when it is answered)."""
+        batch = [(cdr_stamp_ns(data), slot, data)]
         for other, sub in enumerate(self._sensor_subs):
-            batch += [(other, m) for m in take_queued(sub)]
+            batch += [(cdr_stamp_ns(d), other, d) for d in take_queued(sub)]
         if len(batch) > 1:                            # stable: per topic, arrival order is kept
-            batch.sort(key=lambda item: _stamp_ns(item[1].header.stamp))
+            batch.sort(key=lambda item: item[0])
         newest = None                                 # skip_stale: the newest complete sample so far
-        for slot_, m in batch:
-            stamp = self._add(slot_, m)
+        for stamp_, slot_, d in batch:
+            stamp = self._add(stamp_, slot_, d)
             if stamp is None:
                 continue
             if not self._skip_stale:
@@ -154,21 +164,21 @@ class StateEstimatorNode(Node):
         if newest is not None:
             self._complete(*newest)
 
-    def _add(self, slot: int, msg) -> int | None:
-        """File ``msg`` under its sample's stamp; return that stamp once the sample is complete."""
-        stamp = _stamp_ns(msg.header.stamp)
+    def _add(self, stamp: int, slot: int, data: bytes) -> int | None:
+        """File ``data`` under its sample's ``stamp``; return that stamp once the sample is complete."""
         if stamp == self._last_published and slot == 0:
             # sim_bridge republishes a sample nobody has answered yet (lockstep start-up): a
             # subscriber of ours may have joined late, so answer it again, without re-filtering
             self._pub_state.publish(self._state)
-            self._pub_odom.publish(self._odom)
+            if self._odom_gate.last_ns == stamp:
+                self._pub_odom.publish(self._odom)
             return None
         if stamp <= self._last_answered:
             self.get_logger().warn(f"{SENSOR_TOPICS[slot]} at t={stamp * 1e-9:.4f} s arrived after that sample "
                                    "was answered or dropped: ignored", throttle_duration_sec=2.0)
             return None
         entry = self._pending.setdefault(stamp, [None] * len(SENSOR_TOPICS))
-        entry[slot] = msg
+        entry[slot] = data
         if all(m is not None for m in entry):
             return stamp
         while len(self._pending) > self._sync_queue:
@@ -191,35 +201,51 @@ class StateEstimatorNode(Node):
                                f"{self.dropped} dropped so far", throttle_duration_sec=2.0)
 
     # ------------------------------------------------------------------ one sample
-    def _fill_input(self, stamp: int, js, imu, ft_left, ft_right) -> None:
-        names = tuple(js.name)
-        if names != self._joint_names:
-            self._perm = joint_index(names)
-            self._joint_names = names
-        if len(js.position) != len(names):
-            raise JointNameError(f"/joint_states has {len(names)} names but {len(js.position)} positions")
+    def _fill_input(self, stamp: int, js: bytes, imu: bytes, ft_left: bytes, ft_right: bytes) -> None:
+        """The core's input from the serialised messages of one sample (fields in their .msg order).
+
+        Raises:
+            JointNameError: joint names or array sizes that do not fit the robot.
+            ValueError, struct.error: data that are not such messages.
+        """
         s = self._input
         s.stamp_ns = stamp
-        s.joint_position[:] = np.asarray(js.position)[self._perm]
-        if len(js.velocity) == len(names):
-            s.joint_velocity[:] = np.asarray(js.velocity)[self._perm]
+        self._read_joint_states(CdrReader(js), s)
+        r = CdrReader(imu)                            # sensor_msgs/Imu: orientation, covariance, angular_velocity
+        r.skip_header()
+        s.imu_quat[:] = r.f64(4)
+        r.f64(9)
+        s.imu_gyro[:] = r.f64(3)
+        for data, out in ((ft_left, s.ft_left), (ft_right, s.ft_right)):
+            r = CdrReader(data)                       # geometry_msgs/WrenchStamped: force, torque
+            r.skip_header()
+            out[:] = r.f64(6)
+
+    def _read_joint_states(self, r: CdrReader, s: SensorInput) -> None:
+        """sensor_msgs/JointState: name (permutation recomputed only when it changes), position, velocity."""
+        r.skip_header()
+        r.align(4)
+        if not r.skip_if_next(self._names_cdr):
+            start = r.pos
+            names = r.strings()
+            self._perm, self._n_names = joint_index(names), len(names)
+            self._names_cdr = r.raw_since(start)
+        position, velocity, n = r.f64_seq(), r.f64_seq(), self._n_names
+        if len(position) != n:
+            raise JointNameError(f"/joint_states has {n} names but {len(position)} positions")
+        s.joint_position[:] = position[self._perm]
+        if len(velocity) == n:
+            s.joint_velocity[:] = velocity[self._perm]
         elif self.estimator.config.joint_velocity_source == "message":
-            raise JointNameError(f"/joint_states has {len(names)} names but {len(js.velocity)} velocities "
+            raise JointNameError(f"/joint_states has {n} names but {len(velocity)} velocities "
                                  "(joint_velocity_source: message)")
         else:
             s.joint_velocity[:] = 0.0
-        o, w = imu.orientation, imu.angular_velocity
-        s.imu_quat[:] = (o.x, o.y, o.z, o.w)
-        s.imu_gyro[:] = (w.x, w.y, w.z)
-        for msg, out in ((ft_left, s.ft_left), (ft_right, s.ft_right)):
-            f, t = msg.wrench.force, msg.wrench.torque
-            out[:] = (f.x, f.y, f.z, t.x, t.y, t.z)
 
     def _answer(self, stamp: int, entry: list) -> None:
-        js = entry[0]
         try:
             self._fill_input(stamp, *entry)
-        except JointNameError as exc:
+        except (JointNameError, ValueError, struct.error) as exc:
             self.rejected += 1
             self.get_logger().error(f"sample t={stamp * 1e-9:.4f} s not answered: {exc}", throttle_duration_sec=2.0)
             return
@@ -230,43 +256,25 @@ class StateEstimatorNode(Node):
             self.get_logger().error(f"sample t={stamp * 1e-9:.4f} s not answered, estimate invalid: {e.reason} "
                                     f"({self.rejected} rejected so far)", throttle_duration_sec=2.0)
             return
-        m = self._state
-        m.header.stamp = js.header.stamp
-        m.sensor_stamp = js.header.stamp
-        _vec(m.pelvis_pose.position, e.pelvis_position)
-        qx, qy, qz, qw = e.pelvis_quat
-        o = m.pelvis_pose.orientation
-        o.x, o.y, o.z, o.w = float(qx), float(qy), float(qz), float(qw)
-        _vec(m.pelvis_twist.linear, e.pelvis_linear_velocity)
-        _vec(m.pelvis_twist.angular, e.pelvis_angular_velocity)
-        m.position = self._buf_q.set(e.joint_position)
-        m.velocity = self._buf_qd.set(e.joint_velocity)
-        _vec(m.com, e.com)
-        _vec(m.com_velocity, e.com_velocity)
-        _vec(m.dcm, e.dcm)
-        m.omega = e.omega
-        _vec(m.linear_momentum, e.linear_momentum)
-        _vec(m.angular_momentum, e.angular_momentum)
-        m.support_height = float(e.support_height)
-        m.foot_normal_force = self._buf_fz.set(e.foot_normal_force)
-        c = m.contacts
-        c.header.stamp = js.header.stamp
-        c.phase = e.phase
-        c.active = e.contact_active.tolist()
-        for point, p in zip(c.positions, e.contact_positions):
-            _vec(point, p)
-        c.friction_coefficient = self.estimator.friction_coefficient
         with self.stats.timed("publish state"):
-            self._pub_state.publish(m)
+            self._state = self._write_state(e, self.estimator.friction_coefficient)
+            self._pub_state.publish(self._state)
         self._last_published = stamp
+        if self._odom_gate.due(stamp):
+            self._publish_odometry(e)
+        self.stats.answered += 1
 
+    def _publish_odometry(self, e: StateEstimate) -> None:
         od = self._odom                               # nav_msgs convention: twist in the child (pelvis) frame
-        od.header.stamp = js.header.stamp
-        od.pose.pose = m.pelvis_pose
+        od.header.stamp = ns_to_stamp(e.stamp_ns)
+        pose = od.pose.pose
+        _vec(pose.position, e.pelvis_position)
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in e.pelvis_quat)
         _vec(od.twist.twist.linear, e.v[0:3])
         _vec(od.twist.twist.angular, e.v[3:6])
-        self._pub_odom.publish(od)
-        self.stats.answered += 1
+        with self.stats.timed("publish odometry"):
+            self._pub_odom.publish(od)
 
     def destroy_node(self) -> None:
         self.get_logger().info(f"{NAME}: {self.stats.summary()}; {self.dropped} incomplete dropped, "

@@ -9,11 +9,21 @@ once ``/behavior/status`` has answered the same stamp and the references it name
 arrived, so results do not depend on process timing. A failed tick never stalls the loop:
 the core's fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples
 are ticked in stamp order, or, with ``skip_stale`` (real time), only the newest ready one, the
-older ones still waiting skipped and counted (:mod:`thor_wbc.nodes.queues`).
+older ones still waiting skipped and counted (:mod:`thor_wbc.nodes.queues`). State samples are
+taken serialised and read straight from their CDR bytes when ticked (``EstimateFromMsg.from_cdr``,
+~0.1 ms less per tick than rclpy's decoding); a skipped one is never read. The command is written
+as CDR bytes too (``JointCommandWriter``).
+
+``diagnostics_period`` (real time; 0 = every tick): ``/wbc/diagnostics`` is published only for a
+tick at least that much sim time after the last published one; ``/joint_command`` answers every
+tick (``fallback_count`` counts since start, so a failed tick in between still shows). The
+estimator then holds the last q̈_a as its Kalman input (its ``input_timeout`` must
+cover the period plus the loop latency: ``runner.REALTIME_OVERRIDES``).
 """
 from __future__ import annotations
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, DCMTrajectory, JointCommand, RobotState
@@ -23,9 +33,10 @@ from thor_wbc.controller.config import ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
-from thor_wbc.ros.convert import FloatArray, set_vectors
-from thor_wbc.ros.messages import EstimateFromMsg, MessageError, dcm_trajectory_from_msg, references_from_msg
-from thor_wbc.nodes.queues import LoopStats, declare_skip_stale, take_queued
+from thor_wbc.ros.convert import FloatArray, cdr_stamp_ns, ns_to_stamp, set_vectors
+from thor_wbc.ros.messages import (EstimateFromMsg, JointCommandWriter, MessageError, dcm_trajectory_from_msg,
+                                   references_from_msg)
+from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -48,26 +59,29 @@ class WbcControllerNode(Node):
                 description="tick a state sample only after /behavior/status answered it (deterministic lockstep); "
                             "false: use the newest references at once (lower latency in real time)")).value
         self.skip_stale = declare_skip_stale(self)
+        self.diag_gate = declare_period(self, "diagnostics_period",
+                                        "publish /wbc/diagnostics only for a tick this much newer than the last "
+                                        "published one (/joint_command: every tick)")
         config = ControllerConfig.from_params(params)
         self.core = WholeBodyController(controller_dynamics(*config.contact_inset), config, params)
         self.read = EstimateFromMsg()
         self.revision = -1
-        self.states: dict[int, RobotState] = {}
+        self.states: dict[int, bytes] = {}           # stamp → serialised state sample (read when ticked)
         self.answered: dict[int, int] = {}           # stamp → reference revision the behaviour used
         self.last_tick = -1
         self.pub_cmd = self.create_publisher(JointCommand, itf.JOINT_COMMAND.name, qos(itf.JOINT_COMMAND.qos))
         self.pub_diag = self.create_publisher(ControllerDiagnostics, itf.WBC_DIAG.name, qos(itf.WBC_DIAG.qos))
         self.sub_state = self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state,
-                                                  qos(itf.ROBOT_STATE.qos))
+                                                  qos(itf.ROBOT_STATE.qos), raw=True)
         self.create_subscription(TaskReferencesMsg, itf.REFERENCES.name, self._on_references,
                                  qos(itf.REFERENCES.qos))
         self.sub_status = self.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, self._on_status,
                                                    qos(itf.BEHAVIOR_STATUS.qos))
         self.create_subscription(DCMTrajectory, itf.DCM_TRAJECTORY.name, self._on_plan, qos(itf.DCM_TRAJECTORY.qos))
-        self.cmd_msg = JointCommand(joint_names=list(JOINT_NAMES))
+        self.write_cmd = JointCommandWriter()
+        self.cmd_data = b""                          # the last /joint_command sent, serialised
         self.diag_msg = ControllerDiagnostics()
         n = len(JOINT_NAMES)
-        self.buf_cmd = {f: FloatArray(n) for f in ("effort", "velocity", "position", "stiffness", "damping")}
         self.buf_qdd, self.buf_tau = FloatArray(n + 6), FloatArray(n)
         self.stats = LoopStats()
 
@@ -93,9 +107,9 @@ class WbcControllerNode(Node):
             self.answered[_ns(m.sensor_stamp)] = m.reference_revision
         self._try_ticks()
 
-    def _on_state(self, msg: RobotState) -> None:
-        for m in (msg, *take_queued(self.sub_state)):
-            self.states[_ns(m.sensor_stamp)] = m
+    def _on_state(self, data: bytes) -> None:
+        for d in (data, *take_queued(self.sub_state)):
+            self.states[cdr_stamp_ns(d, "sensor_stamp")] = d
         self._try_ticks()
 
     # -- ticking ---------------------------------------------------------------------------------
@@ -118,42 +132,41 @@ class WbcControllerNode(Node):
         for stamp in sorted(self.states):
             if stamp <= self.last_tick:
                 if stamp == self.last_tick:  # the same sample again (start-up republish): answer again
-                    self.pub_cmd.publish(self.cmd_msg)
-                    self.pub_diag.publish(self.diag_msg)
+                    self.pub_cmd.publish(self.cmd_data)
+                    if self.diag_gate.last_ns == stamp:
+                        self.pub_diag.publish(self.diag_msg)
                 del self.states[stamp]
                 continue
             if not self._ready(stamp):
                 break
             with self.stats.timed("tick"):
-                self._tick(self.states.pop(stamp))
+                self._tick(stamp, self.states.pop(stamp))
             self.last_tick = stamp
             self.stats.answered += 1
         for stamp in [s for s in self.answered if s <= self.last_tick]:
             del self.answered[stamp]
 
-    def _tick(self, msg: RobotState) -> None:
+    def _tick(self, stamp: int, data: bytes) -> None:
+        """One control tick on the serialised state sample ``data`` of ``stamp``."""
         try:
-            est = self.read(msg)
+            est = self.read.from_cdr(data)
             with self.stats.timed("core"):
                 cmd, diag = self.core.tick(est)
         except (MessageError, ControllerError) as exc:
-            self.get_logger().error(f"tick at {_ns(msg.sensor_stamp) * 1e-9:.4f} s failed: {exc}",
-                                    throttle_duration_sec=2.0)
-            self.core.command.sensor_stamp_ns = _ns(msg.sensor_stamp)
+            self.get_logger().error(f"tick at {stamp * 1e-9:.4f} s failed: {exc}", throttle_duration_sec=2.0)
+            self.core.command.sensor_stamp_ns = stamp
             cmd, diag = self.core.command, self.core.diagnostics
             cmd.mode = JointCommand.MODE_DAMPING
-        self._publish(msg, cmd, diag)
+        self._publish(stamp, cmd, diag)
 
-    def _publish(self, state: RobotState, cmd, diag) -> None:
-        stamp = state.sensor_stamp
-        c = self.cmd_msg
-        c.header.stamp = stamp
-        c.sensor_stamp = stamp
-        c.mode = int(cmd.mode)
-        for field, buf in self.buf_cmd.items():
-            setattr(c, field, buf.set(getattr(cmd, field)))
+    def _publish(self, stamp: int, cmd, diag) -> None:
         with self.stats.timed("publish command"):
-            self.pub_cmd.publish(c)
+            self.cmd_data = self.write_cmd(stamp, cmd)
+            self.pub_cmd.publish(self.cmd_data)
+        if self.diag_gate.due(stamp):
+            self._publish_diagnostics(ns_to_stamp(stamp), diag)
+
+    def _publish_diagnostics(self, stamp: Time, diag) -> None:
         d = self.diag_msg
         d.header.stamp = stamp
         d.sensor_stamp = stamp
@@ -173,7 +186,6 @@ class WbcControllerNode(Node):
         d.contact_forces = set_vectors(d.contact_forces, np.reshape(diag.contact_forces, (-1, 3)))
         with self.stats.timed("publish diagnostics"):
             self.pub_diag.publish(d)
-
 
     def destroy_node(self) -> None:
         self.get_logger().info(f"wbc_controller: {self.stats.summary()}")

@@ -62,6 +62,13 @@ class NodeInterface:
 
 CONTROL_RATE = "500 Hz (sim_bridge control_rate_hz)"
 
+
+def decimated(node: str, parameter: str, realtime_hz: int) -> str:
+    """Rate of an output sent at most every ``parameter`` [s] of ``node``: 0 (every sample) in lockstep,
+    ``1 / realtime_hz`` in real time (``runner.REALTIME_OVERRIDES``; a test keeps the two equal)."""
+    return f"{CONTROL_RATE}; real time {realtime_hz} Hz ({node} {parameter})"
+
+
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "stream", CONTROL_RATE, "simulation time")
 JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState", "stream", CONTROL_RATE,
                      "encoder positions [rad] (quantised, noisy), velocities [rad/s], load-cell joint torques [Nm]")
@@ -81,8 +88,8 @@ JOINT_COMMAND = Topic("/joint_command", "thor_msgs/msg/JointCommand", "stream", 
                       "torque/velocity setpoints for the drives, keyed by the sensor stamp they answer")
 ROBOT_STATE = Topic("/state/robot", "thor_msgs/msg/RobotState", "stream", CONTROL_RATE,
                     "estimated base/joint state, CoM, DCM, momentum (eqs. 28-30)")
-STATE_ODOM = Topic("/state/odom", "nav_msgs/msg/Odometry", "stream", CONTROL_RATE,
-                   "estimated pelvis pose and twist")
+STATE_ODOM = Topic("/state/odom", "nav_msgs/msg/Odometry", "stream",
+                   decimated("state_estimator", "odometry_period", 100), "estimated pelvis pose and twist")
 GOAL_POSE = Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", "status", "on demand",
                   "operator waypoint: goal pelvis pose, world frame")
 FOOTSTEPS = Topic("/planner/footsteps", "thor_msgs/msg/FootstepPlan", "latched", "on (re)plan",
@@ -93,12 +100,14 @@ PLANNER_STATUS = Topic("/planner/status", "thor_msgs/msg/BehaviorStatus", "latch
                        "outcome of the last goal or replan: planned, or rejected with the reason")
 CONTACTS = Topic("/behavior/contacts", "thor_msgs/msg/ContactState", "latched", "on change",
                  "support phase and active contact points requested by the behaviour")
-BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "stream", CONTROL_RATE,
-                        "state machine state, last request outcome; answers every state sample "
-                        "(sensor_stamp, reference revision in force)")
+BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "stream",
+                        decimated("behavior", "step_period", 100),
+                        "state machine state, last request outcome; answers every state sample it steps (all in "
+                        "lockstep) with its sensor_stamp and the reference revision in force")
 REFERENCES = Topic("/behavior/references", "thor_msgs/msg/TaskReferences", "latched", "on change",
                    "task references (contacts, DCM, pelvis, swing foot, upper body) sampled by time")
-WBC_DIAG = Topic("/wbc/diagnostics", "thor_msgs/msg/ControllerDiagnostics", "stream", CONTROL_RATE,
+WBC_DIAG = Topic("/wbc/diagnostics", "thor_msgs/msg/ControllerDiagnostics", "stream",
+                 decimated("wbc_controller", "diagnostics_period", 100),
                  "QP status, timing, admissible accelerations/forces, DCM/VRP/CoP")
 
 SIM_BRIDGE = NodeInterface(

@@ -1,14 +1,20 @@
-"""Message ↔ core conversions for the controller and behaviour nodes.
+"""Message ↔ core conversions for the estimator, controller and behaviour nodes.
 
-* :class:`EstimateFromMsg`: ``thor_msgs/RobotState`` → the estimator core's
-  :class:`~thor_wbc.estimation.StateEstimate` (what the controller and behaviour cores read),
-  into one preallocated object.
+* :class:`EstimateFromMsg`: ``thor_msgs/RobotState`` (decoded, or its CDR bytes) → the
+  estimator core's :class:`~thor_wbc.estimation.StateEstimate` (what the controller and
+  behaviour cores read), into one preallocated object.
+* :class:`RobotStateWriter`: the estimator's :class:`~thor_wbc.estimation.StateEstimate` →
+  serialised ``thor_msgs/RobotState`` (what ``from_cdr`` reads); :class:`JointCommandWriter`:
+  the controller's command → serialised ``thor_msgs/JointCommand``.
 * :func:`references_to_msg` / :func:`references_from_msg`: the behaviour's
   :class:`~thor_wbc.controller.references.TaskReferences` ↔ ``thor_msgs/TaskReferences``.
 * :func:`dcm_trajectory_from_msg`: ``thor_msgs/DCMTrajectory`` → a sampled
   :class:`~thor_wbc.planning.DCMTrajectory`.
 """
 from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
 
 import numpy as np
 from geometry_msgs.msg import Point, Quaternion
@@ -20,7 +26,7 @@ from thor_wbc.estimation import StateEstimate
 from thor_wbc.estimation.contacts import CONTACT_NAMES
 from thor_wbc.planning import DCMTrajectory
 from thor_wbc.robot import JOINT_NAMES
-from thor_wbc.ros.convert import stamp_to_sec
+from thor_wbc.ros.convert import CdrReader, CdrWriter, stamp_to_sec
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, quat_to_matrix
 
 
@@ -36,7 +42,9 @@ class EstimateFromMsg:
     """Fills one :class:`StateEstimate` from ``RobotState`` messages (joint order by name).
 
     Called every tick by the behaviour and the controller: the joint permutation is computed
-    only when the names change, the contact names are compared, not copied.
+    only when the names change, the contact names are compared, not copied. :meth:`from_cdr`
+    reads the same from the serialised message of a raw subscription, ~10x faster than
+    rclpy's decoding into Python objects (which alone costs ~0.1 ms per ``RobotState``).
     """
 
     _CONTACT_NAMES = list(CONTACT_NAMES)
@@ -45,15 +53,12 @@ class EstimateFromMsg:
         self.estimate = StateEstimate()
         self._names: list[str] | None = None
         self._perm = np.arange(len(JOINT_NAMES))
+        self._names_cdr = b""            # serialised joint_names of the last from_cdr message
+        self._contact_names_cdr = b""    # serialised CONTACT_NAMES, once seen
 
     def __call__(self, msg: RobotState) -> StateEstimate:
         if msg.joint_names != self._names:
-            index = {n: i for i, n in enumerate(msg.joint_names)}
-            missing = [n for n in JOINT_NAMES if n not in index]
-            if missing:
-                raise MessageError(f"RobotState lacks joints {missing}")
-            self._perm = np.array([index[n] for n in JOINT_NAMES])
-            self._names = list(msg.joint_names)
+            self._set_joint_names(list(msg.joint_names))
         e = self.estimate
         e.stamp_ns = msg.sensor_stamp.sec * 1_000_000_000 + msg.sensor_stamp.nanosec
         p, o = msg.pelvis_pose.position, msg.pelvis_pose.orientation
@@ -63,9 +68,6 @@ class EstimateFromMsg:
         e.pelvis_angular_velocity[:] = _xyz(msg.pelvis_twist.angular)
         e.joint_position[:] = np.asarray(msg.position)[self._perm]
         e.joint_velocity[:] = np.asarray(msg.velocity)[self._perm]
-        R = quat_to_matrix(e.pelvis_quat)
-        e.q[:3], e.q[3:7], e.q[7:] = e.pelvis_position, e.pelvis_quat, e.joint_position
-        e.v[:3], e.v[3:6], e.v[6:] = R.T @ e.pelvis_linear_velocity, R.T @ e.pelvis_angular_velocity, e.joint_velocity
         e.com[:], e.com_velocity[:], e.dcm[:] = _xyz(msg.com), _xyz(msg.com_velocity), _xyz(msg.dcm)
         e.omega = msg.omega
         e.support_height = msg.support_height
@@ -78,10 +80,143 @@ class EstimateFromMsg:
         e.contact_active[:] = c.active
         e.contact_positions[:] = [_xyz(q) for q in c.positions]
         e.phase = c.phase
+        return self._finish()
+
+    def from_cdr(self, data: bytes) -> StateEstimate:
+        """The same as calling it with the decoded message, from the CDR bytes of a ``RobotState``.
+
+        Raises:
+            MessageError: as for a decoded message, and for data that are not a ``RobotState``.
+        """
+        try:
+            return self._read_cdr(CdrReader(data))
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
+            raise MessageError(f"malformed serialised RobotState: {exc}") from None
+
+    def _read_cdr(self, r: CdrReader) -> StateEstimate:
+        """Fields in the order of msgs/msg/RobotState.msg."""
+        e = self.estimate
+        r.skip_header()
+        e.stamp_ns = r.stamp_ns()
+        base = r.f64(13)                                   # pose (position, quaternion x y z w), twist
+        e.pelvis_position[:], e.pelvis_quat[:] = base[0:3], base[3:7]
+        e.pelvis_linear_velocity[:], e.pelvis_angular_velocity[:] = base[7:10], base[10:13]
+        r.align(4)
+        if not r.skip_if_next(self._names_cdr):
+            start = r.pos
+            self._set_joint_names(r.strings())
+            self._names_cdr = r.raw_since(start)
+        position, velocity = r.f64_seq(), r.f64_seq()
+        if not len(position) == len(velocity) == len(self._names):
+            raise MessageError(f"RobotState has {len(self._names)} joint names but {len(position)} positions "
+                               f"and {len(velocity)} velocities")
+        e.joint_position[:], e.joint_velocity[:] = position[self._perm], velocity[self._perm]
+        x = r.f64(17)                                      # com, com_velocity, dcm, omega, l, k, support_height
+        e.com[:], e.com_velocity[:], e.dcm[:], e.omega = x[0:3], x[3:6], x[6:9], float(x[9])
+        e.linear_momentum[:], e.angular_momentum[:], e.support_height = x[10:13], x[13:16], float(x[16])
+        force = r.f64_seq()
+        if len(force) == 2:
+            e.foot_normal_force[:] = force
+        self._read_contacts_cdr(r)
+        return self._finish()
+
+    def _read_contacts_cdr(self, r: CdrReader) -> None:
+        e = self.estimate
+        r.skip_header()
+        e.phase = r.u8()
+        r.align(4)
+        if not r.skip_if_next(self._contact_names_cdr):
+            start = r.pos
+            names = r.strings()
+            if names != self._CONTACT_NAMES:
+                raise MessageError(f"RobotState contacts must name {CONTACT_NAMES} in order, got {names}")
+            self._contact_names_cdr = r.raw_since(start)
+        active, positions = r.bool_seq(), r.points()
+        if len(active) != len(CONTACT_NAMES) or len(positions) != len(CONTACT_NAMES):
+            raise MessageError(f"RobotState contacts have {len(active)} active flags and {len(positions)} "
+                               f"positions for {len(CONTACT_NAMES)} names")
+        e.contact_active[:], e.contact_positions[:] = active, positions
+
+    def _set_joint_names(self, names: list[str]) -> None:
+        index = {n: i for i, n in enumerate(names)}
+        missing = [n for n in JOINT_NAMES if n not in index]
+        if missing:
+            raise MessageError(f"RobotState lacks joints {missing}")
+        self._perm = np.array([index[n] for n in JOINT_NAMES])
+        self._names = names
+        self._names_cdr = b""
+
+    def _finish(self) -> StateEstimate:
+        """The generalized coordinates from the pose and joints; valid when all is finite."""
+        e = self.estimate
+        R = quat_to_matrix(e.pelvis_quat)
+        e.q[:3], e.q[3:7], e.q[7:] = e.pelvis_position, e.pelvis_quat, e.joint_position
+        e.v[:3], e.v[3:6], e.v[6:] = R.T @ e.pelvis_linear_velocity, R.T @ e.pelvis_angular_velocity, e.joint_velocity
         finite = (np.isfinite(e.q).all() and np.isfinite(e.v).all() and np.isfinite(e.com).all()
                   and np.isfinite(e.dcm).all())
         e.valid, e.reason = (True, "") if finite else (False, "non-finite values in RobotState")
         return e
+
+
+class RobotStateWriter:
+    """Serialises a :class:`StateEstimate` as the estimator's ``RobotState``, straight to CDR bytes.
+
+    Joints in stack order, both frames ``frame_id``, both stamps the estimate's. rclpy's own
+    conversion of the message costs ~70 us per publish on this machine, this ~15 us.
+    """
+
+    def __init__(self, frame_id: str, contact_names: Sequence[str]) -> None:
+        self.frame_id = frame_id
+        self._joint_names = CdrWriter.block(JOINT_NAMES)
+        self._contact_names = CdrWriter.block(contact_names)
+        self._base = np.zeros(13)       # pose (position, quaternion x y z w), twist
+        self._centroidal = np.zeros(17)  # com, com_velocity, dcm, omega, l, k, support_height
+
+    def __call__(self, e: StateEstimate, friction_coefficient: float) -> bytes:
+        """The ``RobotState`` of ``e``; ``friction_coefficient`` for its contact state. Fields in .msg order."""
+        b, x, w = self._base, self._centroidal, CdrWriter()
+        b[0:3], b[3:7], b[7:10], b[10:13] = (e.pelvis_position, e.pelvis_quat, e.pelvis_linear_velocity,
+                                             e.pelvis_angular_velocity)
+        x[0:3], x[3:6], x[6:9], x[9] = e.com, e.com_velocity, e.dcm, e.omega
+        x[10:13], x[13:16], x[16] = e.linear_momentum, e.angular_momentum, e.support_height
+        w.header(e.stamp_ns, self.frame_id)
+        w.stamp(e.stamp_ns)
+        w.f64(b)
+        w.raw(self._joint_names)
+        w.f64_seq(e.joint_position)
+        w.f64_seq(e.joint_velocity)
+        w.f64(x)
+        w.f64_seq(e.foot_normal_force)
+        w.header(e.stamp_ns, self.frame_id)                # contacts
+        w.u8(e.phase)
+        w.raw(self._contact_names)
+        w.bool_seq(e.contact_active)
+        w.points(e.contact_positions)
+        w.f64((friction_coefficient,))
+        return w.data()
+
+
+class JointCommandWriter:
+    """Serialises a controller command as ``thor_msgs/JointCommand`` CDR bytes (joints in stack order).
+
+    ``cmd`` has ``mode`` and the (n,) arrays of :data:`FIELDS`; both stamps are the answered
+    sample's, ``frame_id`` empty. ~25 us less per publish than rclpy's conversion of the message.
+    """
+
+    FIELDS = ("effort", "velocity", "position", "stiffness", "damping")
+
+    def __init__(self) -> None:
+        self._joint_names = CdrWriter.block(JOINT_NAMES)
+
+    def __call__(self, sensor_stamp_ns: int, cmd) -> bytes:
+        w = CdrWriter()
+        w.header(sensor_stamp_ns, "")
+        w.stamp(sensor_stamp_ns)
+        w.u8(int(cmd.mode))
+        w.raw(self._joint_names)
+        for field in self.FIELDS:
+            w.f64_seq(getattr(cmd, field))
+        return w.data()
 
 
 def _points(a) -> list[Point]:

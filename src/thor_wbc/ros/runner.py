@@ -77,13 +77,30 @@ def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool,
 
 REALTIME_OVERRIDES: dict[str, dict[str, str]] = {
     "sim_bridge": {"mode": "realtime"},
-    "state_estimator": {"skip_stale": "true"},
-    "behavior": {"skip_stale": "true"},
-    "wbc_controller": {"skip_stale": "true", "wait_for_behavior": "false"},
+    "state_estimator": {"skip_stale": "true", "odometry_period": "0.01", "input_timeout": "0.03"},
+    "behavior": {"skip_stale": "true", "step_period": "0.01"},
+    "wbc_controller": {"skip_stale": "true", "wait_for_behavior": "false", "diagnostics_period": "0.01"},
 }
 """Real time as one switch: the sim runs on the wall clock, and every node answers only the
 newest sample. Without ``skip_stale`` a node slower than the sensor rate works through a
-backlog: its latency grows without bound (0.17 s after 0.3 s, measured) and the robot falls."""
+backlog: its latency grows without bound (0.17 s after 0.3 s, measured) and the robot falls.
+
+The rest saves CPU for the 500 Hz loop on 2 cores (``scripts/bench.py loop``); none of it changes
+what a node computes from a sample, except that the estimator's Kalman input may be older:
+
+* ``step_period`` 0.01 s: the behaviour (a supervisory state machine whose references are
+  trajectories the controller samples by time) steps and answers at 100 Hz; the controller must
+  not wait for it (``wait_for_behavior`` false).
+* ``diagnostics_period`` 0.01 s: ``/wbc/diagnostics`` at 100 Hz (``/joint_command`` every tick).
+  The estimator holds the last q̈_a as its Kalman input, so its ``input_timeout`` is raised from
+  0.01 s to 0.03 s: measured at 500 Hz, the input's age (sample stamp minus the stamp the QP
+  answered) was 10 ms median, 20 ms p99, 30 ms at most (without the decimation 4 / 14 / 24 ms);
+  with 0.01 s the filter would have dropped it for 31 % of the samples.
+* ``odometry_period`` 0.01 s: ``/state/odom`` at 100 Hz (``/state/robot`` every sample).
+
+Measured with all of it and the nodes' CDR fast paths (bench.py loop, 10 s, medians of 6 runs):
+64 % of the samples answered at 500 Hz (43 % before), 91 % at 250 Hz (83 %); without the bench's
+probe ~75 % and ~95 %. The rates are in the topic contract (``interfaces.decimated``)."""
 
 
 def timing_overrides(nodes: Sequence[str], realtime: bool = False,
