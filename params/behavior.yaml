@@ -33,3 +33,4 @@ behavior:
       touchdown_fraction: 0.7       # touchdown accepted only after this fraction of swing_duration
       replan_window: 0.04           # the re-plan at the end of the lift averages the targets planned over this long before it [s]
       landing_offset: 0.05          # the swing sole lands this far beyond the predicted DCM, along its travel [m]
+      max_steps: 6                  # capture steps in a row without standing settled: then safe mode (falling)

@@ -26,7 +26,7 @@ from test_controller_core import references, standing_estimate
 SQUARE = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
 CAPTURE = CaptureConfig(in_single_support=True, in_double_support=True, trigger_margin_double=0.06, trigger_margin_single=0.02, swing_duration=0.35, step_height=0.06, lift_fraction=0.3, com_drop=0.06,
                         reach=0.45, min_width=0.18, vrp_margin_along=0.04, vrp_margin_across=0.03,
-                        touchdown_fraction=0.9, replan_window=0.04, landing_offset=0.05)
+                        touchdown_fraction=0.9, replan_window=0.04, landing_offset=0.05, max_steps=6)
 DT = 0.002
 
 
@@ -120,6 +120,60 @@ def test_a_dcm_outside_the_support_starts_a_capture_step_that_ends_in_double_sup
     assert beh.state == "shifting_to_center" and beh.refs.dcm_mode == DCM_HOLD
     assert beh.refs.contacts == CONTACT_NAMES and beh.refs.swing_side == ""
     np.testing.assert_allclose(beh.refs.dcm.final[:2], landed[:, :2].mean(axis=0), atol=1e-9)
+
+
+def _swing_and_land(beh: StandBehavior, t: float, dcm, corners) -> tuple[float, np.ndarray]:
+    """Fly the capture step in progress with the DCM at ``dcm``; land the swing sole on its final
+    target. Returns the time and the sole corners after touchdown."""
+    swing, cap = beh.refs.swing_side, beh.config.capture
+    unloaded = [-5.0, 580.0] if swing == "left" else [580.0, -5.0]
+    n = int(round(cap.swing_duration / DT))
+    for _ in range(n):
+        t += DT
+        beh.step(_input(t, dcm, unloaded, corners))
+    target = beh.refs.swing_position.final + np.array([0.0, 0.0, beh.config.touchdown_depth])
+    start, _ = foot_pose(corners, swing)
+    landed = corners.copy()
+    landed[[CONTACT_NAMES.index(c) for c in CONTACT_SITES[swing]]] += target - start
+    t += DT
+    beh.step(_input(t, dcm, [300.0, 280.0], landed))
+    return t, landed
+
+
+def test_a_run_of_capture_steps_that_never_catches_the_dcm_ends_in_safe_mode(corners):
+    """The DCM always 0.1 m ahead of the support: after ``max_steps`` steps the behaviour gives up
+    (safe mode, with the reason) instead of stepping on while the robot falls."""
+    beh = _behavior(in_double_support=True, max_steps=2)
+    t, feet = 10.0, corners
+    beh.start(_input(t, np.r_[corners[:, :2].mean(axis=0), 0.9], [290.0, 290.0], feet))
+    for step in (1, 2):
+        dcm = np.array([feet[:, 0].max() + 0.1, feet[:, 1].mean(), 0.9])
+        t += DT
+        beh.step(_input(t, dcm, [290.0, 290.0], feet))
+        assert beh.state.startswith("capture_step_") and beh.capture_steps == step, beh.status
+        t, feet = _swing_and_land(beh, t, dcm, feet)
+        assert beh.state == "shifting_to_center", beh.status
+    dcm = np.array([feet[:, 0].max() + 0.1, feet[:, 1].mean(), 0.9])
+    t += DT
+    beh.step(_input(t, dcm, [290.0, 290.0], feet))
+    assert beh.state == "safe" and beh.refs.safe and beh.capture_steps == 2, beh.status
+    assert "2 capture steps in a row" in beh.status.message and not beh.status.ok
+
+
+def test_standing_settled_between_pushes_starts_a_new_run_of_capture_steps(corners):
+    beh = _behavior(in_double_support=True, max_steps=1)
+    t, feet = 10.0, corners
+    beh.start(_input(t, np.r_[corners[:, :2].mean(axis=0), 0.9], [290.0, 290.0], feet))
+    for push in (1, 2):
+        dcm = np.array([feet[:, 0].max() + 0.1, feet[:, 1].mean(), 0.9])
+        t += DT
+        beh.step(_input(t, dcm, [290.0, 290.0], feet))
+        assert beh.state.startswith("capture_step_") and beh.capture_steps == push, beh.status
+        t, feet = _swing_and_land(beh, t, dcm, feet)
+        while beh.state == "shifting_to_center" and t < 30.0:     # the DCM follows its reference
+            t += DT
+            beh.step(_input(t, beh.refs.dcm.sample(t)[0], [290.0, 290.0], feet))
+        assert beh.state == "double_support", beh.status
 
 
 def test_no_capture_step_inside_the_margin_when_disabled_or_when_no_step_would_help(corners):

@@ -42,6 +42,8 @@ class CaptureConfig:
         touchdown_fraction: touchdown accepted only after this fraction of ``swing_duration``.
         replan_window: the re-plan averages the targets planned over this long before it [s].
         landing_offset: the swing sole lands this far beyond the predicted DCM, along its travel [m].
+        max_steps: capture steps in a row (without standing settled in between) before the
+            behaviour gives up and goes to safe mode.
     """
 
     in_single_support: bool
@@ -59,6 +61,7 @@ class CaptureConfig:
     touchdown_fraction: float
     replan_window: float
     landing_offset: float
+    max_steps: int
 
 
 def support_distance(points: Vector, p: Vector) -> float:

@@ -63,8 +63,8 @@ class BehaviorConfig:
                 raise BehaviorConfigError(f"behavior.stance_offset must have 2 entries, got {offset}")
             c = dict(p.pop("capture"))
             switches = {name: bool(c.pop(name)) for name in ("in_single_support", "in_double_support")}
-            capture = CaptureConfig(**switches, **{f.name: float(c[f.name]) for f in fields(CaptureConfig)
-                                                   if f.name not in switches})
+            capture = CaptureConfig(**switches, **{f.name: (int if f.name == "max_steps" else float)(c[f.name])
+                                                   for f in fields(CaptureConfig) if f.name not in switches})
             values = {f.name: p[f.name] for f in fields(cls)
                       if not f.name.startswith("stance_offset") and f.name != "capture"}
         except KeyError as exc:
@@ -102,6 +102,8 @@ class BehaviorConfig:
                 raise BehaviorConfigError(f"behavior.capture.{name} must be > 0, got {getattr(c, name)}")
         if not 0.0 < c.lift_fraction < 1.0:
             raise BehaviorConfigError(f"behavior.capture.lift_fraction must be in (0, 1), got {c.lift_fraction}")
+        if c.max_steps < 1:
+            raise BehaviorConfigError(f"behavior.capture.max_steps must be >= 1, got {c.max_steps}")
         if c.touchdown_fraction > 1.0:
             raise BehaviorConfigError(f"behavior.capture.touchdown_fraction must be in [0, 1], got "
                                       f"{c.touchdown_fraction}")

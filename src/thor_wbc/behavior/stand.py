@@ -13,6 +13,9 @@ touchdown). Capture steps (:mod:`thor_wbc.behavior.capture`), from any state but
     (DCM > capture.trigger_margin outside the support polygon) ──▶ capture_step_<swing>
         ──(touchdown: F/T force, after touchdown_fraction of the swing)──▶ shifting_to_center
 
+and ``safe`` instead of a further step once ``capture.max_steps`` steps in a row have not let the
+robot stand settled again (it is falling: the drives go to safe damping, the status says why).
+
 In double support the swing foot is the one on the side the DCM left towards; in single
 support the lifted foot. The swing foot's contacts are removed at once, the DCM runs free
 about the VRP on the stance sole (``dcm_mode`` ``free``) while the foot is lifted straight up and
@@ -53,6 +56,8 @@ Vector = NDArray[np.float64]
 
 REQUESTS = ("stand_double", "stand_left", "stand_right", "safe")
 SIDES = ("left", "right")
+SETTLED_STATES = ("double_support", "single_support_left", "single_support_right")
+"""Standing still: reaching one of these ends a run of capture steps (``capture.max_steps``)."""
 OTHER = {"left": "right", "right": "left"}
 _UPPER = np.array([JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS])
 
@@ -160,6 +165,7 @@ class StandBehavior:
         self._replan_targets: list[Vector] = []
         self.capture_steps = 0
         """Capture steps taken since start."""
+        self._steps_in_a_row = 0   # capture steps since the behaviour last stood settled
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -176,6 +182,8 @@ class StandBehavior:
     # ------------------------------------------------------------------ helpers
     def _enter(self, state: str, message: str) -> None:
         self.state, self._entered, self._message = state, self._t, message
+        if state in SETTLED_STATES:
+            self._steps_in_a_row = 0
 
     def _publish(self, **changes) -> None:
         self.refs = replace(self.refs, revision=self.refs.revision + 1, **changes)
@@ -362,6 +370,11 @@ class StandBehavior:
         choice = self._choose_capture(inp)
         if choice is None:
             return False
+        if self._steps_in_a_row >= cap.max_steps:
+            self._go_safe(f"{self._steps_in_a_row} capture steps in a row did not bring the DCM back into the "
+                          "support: falling, drives to safe damping")
+            return True
+        self._steps_in_a_row += 1
         swing, vrp, target = choice
         outside = support_distance(self._support_points(inp), inp.dcm)
         if self.refs.swing_side:

@@ -5,7 +5,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 # Stream depth: a reliable writer drops samples beyond its history depth even when a reader
 # has not acknowledged them, so a reader starved of CPU for longer than depth/rate loses
-# messages silently. 500 samples = 1 s at the 500 Hz control rate.
+# messages silently: 250 samples = 0.5 s at the 500 Hz control rate (a test probe starved
+# longer than that by other load misses samples; in lockstep the loop nodes cannot fall that
+# far behind, the sim waits for their command).
 STREAM_DEPTH = 250
 
 _PROFILES = {
