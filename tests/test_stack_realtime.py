@@ -64,8 +64,8 @@ def _readline(run) -> bool:
 def test_full_stack_stands_in_real_time(stack, probe):
     """``run_stack.py --realtime``: the sim on the wall clock, every node answering only the
     newest sample, the behaviour and the controller's diagnostics at 100 Hz. Measured here:
-    250 Hz keeps up (~95 % answered) and 500 Hz does not (~75 %; bench.py loop, whose probe
-    costs more, ~90 % and ~65 %); both stand.
+    250 Hz nearly keeps up (86-88 % answered, bench.py loop) and 500 Hz does not (51-57 %);
+    both stand.
     Without skip_stale the latency grew to 0.17 s in 0.3 s and the robot fell, so this is also
     the test of the one-switch configuration."""
     from geometry_msgs.msg import PointStamped

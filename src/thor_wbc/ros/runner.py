@@ -98,9 +98,10 @@ what a node computes from a sample, except that the estimator's Kalman input may
   with 0.01 s the filter would have dropped it for 31 % of the samples.
 * ``odometry_period`` 0.01 s: ``/state/odom`` at 100 Hz (``/state/robot`` every sample).
 
-Measured with all of it and the nodes' CDR fast paths (bench.py loop, 10 s, medians of 6 runs):
-64 % of the samples answered at 500 Hz (43 % before), 91 % at 250 Hz (83 %); without the bench's
-probe ~75 % and ~95 %. The rates are in the topic contract (``interfaces.decimated``)."""
+Measured with all of it and the nodes' CDR fast paths (bench.py loop, three 10 s runs each on
+the idle machine): 51-57 % of the samples answered at 500 Hz (32-39 % before), 86-88 % at 250 Hz
+(76-81 %); loop latency 4.3-4.7 ms median, 12-13 ms p99 at 500 Hz (5.5-7.2 / 19-22 ms before).
+The rates are in the topic contract (``interfaces.decimated``)."""
 
 
 def timing_overrides(nodes: Sequence[str], realtime: bool = False,
