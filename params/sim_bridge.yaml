@@ -19,6 +19,7 @@ sim_bridge:
       initial_republish_period: 0.2   # [s wall] republish the first sample until a command arrives (also realtime)
     realtime:
       max_catchup_periods: 5  # control periods stepped per timer tick at most when behind
+      time_scale: 1.0         # sim s per wall s, (0, 1]: < 1 runs real time slowed for a slow machine
     terrain:
       name: flat              # flat | slope | compliant | debris | low_friction
       parameter: 0.0          # slope [deg], stiffness [N/m], debris height [m], friction [-]

@@ -72,6 +72,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="sim on the wall clock, nodes answer only the newest sample (runner.REALTIME_OVERRIDES)")
     parser.add_argument("--rate-hz", type=float, default=None,
                         help="control rate for sim_bridge, its CAN host, estimator and controller (default: params)")
+    parser.add_argument("--time-scale", type=float, default=None,
+                        help="with --realtime: sim seconds per wall second, (0, 1], for a machine too slow "
+                             "for real time (default: params, 1)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID of this run (default: $ROS_DOMAIN_ID, else a random one in 1..100)")
     parser.add_argument("--log-dir", type=Path, default=None, help="default: out/runs/<time>")
@@ -92,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         missing = [n for n in swaps if n not in names]
         if missing:
             raise RunnerError(f"--swap names nodes not in --nodes: {missing}")
-        overrides = timing_overrides(names, args.realtime, args.rate_hz)
+        overrides = timing_overrides(names, args.realtime, args.rate_hz, args.time_scale)
         for node, params in parse_overrides(args.set).items():   # explicit --set wins
             overrides.setdefault(node, {}).update(params)
         stray = [n for n in overrides if n not in names]

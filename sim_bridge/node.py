@@ -8,7 +8,9 @@ A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``
   ``lockstep.initial_republish_period`` (wall) so late joiners get it.
 - ``mode: realtime``: a wall-clock timer steps the simulation with the newest command (commands
   queued behind it are taken at once and only the newest is decoded); a command older than
-  ``command_timeout`` puts the drives into safe damping.
+  ``command_timeout`` puts the drives into safe damping. ``realtime.time_scale`` (sim seconds
+  per wall second, default 1) slows the sim clock for a machine too slow for real time: every
+  node still answers only the newest sample, with 1/time_scale times the wall time per period.
 
 Every sample goes out on each of its topics that has a subscriber; a topic nobody subscribes to
 (ground truth outside evaluation) is neither filled nor published.
@@ -86,15 +88,20 @@ class SimBridgeNode(Node):
             self.create_timer(max(0.1, self._warn_after / 2), self._check_waiting)
         else:
             self._max_catchup = int(params["realtime"]["max_catchup_periods"])
+            self._time_scale = float(params["realtime"]["time_scale"])
+            if not 0.0 < self._time_scale <= 1.0:
+                raise ValueError(f"realtime.time_scale must be in (0, 1] sim s per wall s, got {self._time_scale}")
+            self._wall_period = self.core.period / self._time_scale
             self._republish_period = float(params["lockstep"]["initial_republish_period"])
             self._started = False
             self._wall0 = time.monotonic()
             self._ticks0 = self.core.tick
             self._overruns = 0
-            self.create_timer(self.core.period, self._on_realtime_timer)
+            self.create_timer(self._wall_period, self._on_realtime_timer)
         self._publish(self.core.sample)
         self.get_logger().info(
-            f"sim_bridge up: mode {self.mode}, drives {self.core.drive_mode}, "
+            f"sim_bridge up: mode {self.mode}"
+            f"{f' x{self._time_scale:g}' if self.mode == 'realtime' else ''}, drives {self.core.drive_mode}, "
             f"{1 / self.core.period:g} Hz, terrain {self.core.options.terrain.name}, "
             f"fixed_base {self.core.options.fixed_base}")
 
@@ -275,10 +282,10 @@ class SimBridgeNode(Node):
                 return
             self._started = True
             self._wall0, self._ticks0 = time.monotonic(), self.core.tick
-        due = int((time.monotonic() - self._wall0) / self.core.period) - (self.core.tick - self._ticks0)
+        due = int((time.monotonic() - self._wall0) / self._wall_period) - (self.core.tick - self._ticks0)
         if due > self._max_catchup:
             self._overruns += 1
-            self._wall0 += (due - self._max_catchup) * self.core.period
+            self._wall0 += (due - self._max_catchup) * self._wall_period
             due = self._max_catchup
         for _ in range(due):
             cmd, self._latest_cmd = self._latest_cmd, None

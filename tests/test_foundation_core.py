@@ -204,6 +204,14 @@ def test_timing_overrides_keep_the_control_period_consistent():
     for bad in (0.0, -5.0, float("nan"), float("inf")):
         with pytest.raises(RunnerError, match="control rate"):
             timing_overrides(nodes, rate_hz=bad)
+    slow = timing_overrides(nodes, realtime=True, time_scale=0.25)
+    assert float(slow["sim_bridge"]["realtime.time_scale"]) == 0.25
+    assert "time_scale" in load_params("sim_bridge")["realtime"], "the override names a parameter that exists"
+    for bad in (0.0, -0.5, 1.5, float("nan")):
+        with pytest.raises(RunnerError, match="time scale"):
+            timing_overrides(nodes, realtime=True, time_scale=bad)
+    with pytest.raises(RunnerError, match="real-time mode only"):
+        timing_overrides(nodes, time_scale=0.5)
 
 
 def _robot_state(frame_id: str = "world", reverse: bool = False, forces: int = 2, seed: int = 0):

@@ -16,6 +16,11 @@ newer one was already queued) is read from its shutdown log line. Real time runs
 rate of ``--rates``; the true CoM height (``/ground_truth/com``, evaluation only) tells
 whether the robot was still standing at the end. Goal: a 500 Hz loop that keeps up with
 real time.
+
+Real-time figures depend on the machine, so the bench first times the whole-body QP tick in
+this one process (``bench.py wbc``'s 8-contact case, 200 ticks) and reports it with them:
+the README's figures came from a machine where that tick took ~465 µs. On a slower machine
+``--time-scale`` runs the same loop slowed down (sim_bridge ``realtime.time_scale``).
 """
 from __future__ import annotations
 
@@ -38,6 +43,10 @@ HOPS = (("/joint_states", "header"), ("/state/robot", "sensor_stamp"), ("/behavi
         ("/joint_command", "sensor_stamp"))
 STANDING_COM_FRACTION = 0.85
 """Still standing at the end: true CoM height above this fraction of its start (0.908 m)."""
+REFERENCE_TICKS = 200
+"""Whole-body QP ticks timed in this process as the machine's speed reference."""
+README_REFERENCE_US = 465.0
+"""That reference on the machine where the README's real-time figures were measured."""
 _STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
 
 
@@ -47,9 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rates", nargs="+", type=float, default=None,
                         help="control rates [Hz] measured in real-time mode (default: the params' rate and half "
                              "of it; lockstep: the params' rate)")
+    parser.add_argument("--time-scale", type=float, default=1.0,
+                        help="real time slowed to this many sim seconds per wall second, (0, 1] "
+                             "(sim_bridge realtime.time_scale; for a machine too slow for real time)")
 
 
-def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None) -> dict:
+def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None,
+             time_scale: float = 1.0) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -61,7 +74,9 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
     from thor_wbc.ros.qos import qos
     from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command, timing_overrides
 
-    overrides = timing_overrides(NODES, realtime=mode == "realtime", rate_hz=rate_hz)
+    realtime = mode == "realtime"
+    overrides = timing_overrides(NODES, realtime=realtime, rate_hz=rate_hz,
+                                 time_scale=time_scale if realtime and time_scale != 1.0 else None)
     specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in NODES]
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
         runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)
@@ -136,9 +151,18 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
     return out
 
 
+def machine_reference_us() -> float:
+    """Median whole-body QP tick [µs] in this process, 8 contacts (``bench.py wbc``'s case)."""
+    from thor_wbc.bench.wbc import run_case
+    return run_case(8, REFERENCE_TICKS, warmup=20)["median_us"]
+
+
 def run(args: argparse.Namespace) -> BenchResult:
     domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
-    rows, figures = [], {}
+    reference = machine_reference_us()
+    print(f"[bench loop] this machine: whole-body QP tick {reference:.0f} µs median in one process "
+          f"(README's real-time figures: ~{README_REFERENCE_US:.0f} µs)", flush=True)
+    rows, figures = [], {"reference_qp_tick_us": reference}
     base = float(load_params("sim_bridge")["control_rate_hz"])            # rate None: the params' rate
     runs = [(mode, rate) for mode in args.modes
             for rate in ((None,) if mode == "lockstep" else (args.rates or (base, base / 2)))]
@@ -146,7 +170,8 @@ def run(args: argparse.Namespace) -> BenchResult:
         key = mode if rate is None else f"realtime_{rate:g}hz"
         print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
               flush=True)
-        r = figures[key] = _measure(mode, args.seconds, domain, rate)
+        r = figures[key] = _measure(mode, args.seconds, domain, rate, args.time_scale)
+        r["time_scale"] = args.time_scale if mode == "realtime" else 1.0
         rate = r["control_rate_hz"] = rate or base
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
             skipped = r["skipped"].get(name)
@@ -158,16 +183,20 @@ def run(args: argparse.Namespace) -> BenchResult:
                          f"{r['com_z_min']:.3f}/{r['com_z_end']:.3f}" if last else ""])
     goals = {}
     for key, r in figures.items():
+        if key == "reference_qp_tick_us":
+            continue
         if key == "lockstep":
             goals["lockstep loop >= 500 Hz"] = (r["rate_hz"] >= 500, f"{r['rate_hz']:.0f} ticks/s "
                                                 f"(real-time factor {r['rate_hz'] / 500:.2f})")
             continue
-        rate = r["control_rate_hz"]
-        keeps_up = r["rate_hz"] >= 0.98 * rate and r["answered_fraction"] > 0.95
-        goals[f"{rate:g} Hz in real time, standing"] = (
+        rate, scale = r["control_rate_hz"], r["time_scale"]
+        keeps_up = r["rate_hz"] >= 0.98 * rate * scale and r["answered_fraction"] > 0.95
+        pace = "in real time" if scale == 1.0 else f"at {scale:g}x real time"
+        goals[f"{rate:g} Hz {pace}, standing"] = (
             keeps_up and r["standing"], f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
             f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
-    return BenchResult(title="Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller)",
+    return BenchResult(title=("Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller); "
+                              f"machine reference: QP tick {reference:.0f} µs"),
                        columns=["mode", "rate", "hop", "median ms", "p99 ms", "cmd/s", "answered", "skipped",
                                 "CoM z min/end"],
                        rows=rows, figures=figures, goals=goals)

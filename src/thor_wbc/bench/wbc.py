@@ -102,7 +102,8 @@ def _stats(values_ns: np.ndarray) -> tuple[float, float, float]:
     return float(us.min()), float(np.median(us)), float(np.percentile(us, 99))
 
 
-def _run_case(n_contacts: int, ticks: int, warmup: int) -> dict:
+def run_case(n_contacts: int, ticks: int, warmup: int) -> dict:
+    """Time ``ticks`` OSQP ticks along the moving trajectory and compare each with DAQP's exact solve."""
     from thor_wbc.dynamics.model import RobotDynamics
     from thor_wbc.robot import CONTACT_SITES
     from thor_wbc.wbc.defaults import build_qp
@@ -205,7 +206,7 @@ def add_arguments(parser) -> None:
 def run(args) -> BenchResult:
     rows, figures, goals = [], {}, {}
     for n_contacts in (8, 4):
-        case = _run_case(n_contacts, args.ticks, args.warmup)
+        case = run_case(n_contacts, args.ticks, args.warmup)
         peer = ({"measured": False, "reason": "--no-tsid"} if args.no_tsid
                 else _run_tsid(n_contacts, args.ticks, args.warmup))
         case["tsid"] = peer

@@ -104,21 +104,29 @@ the idle machine): 51-57 % of the samples answered at 500 Hz (32-39 % before), 8
 The rates are in the topic contract (``interfaces.decimated``)."""
 
 
-def timing_overrides(nodes: Sequence[str], realtime: bool = False,
-                     rate_hz: float | None = None) -> dict[str, dict[str, str]]:
+def timing_overrides(nodes: Sequence[str], realtime: bool = False, rate_hz: float | None = None,
+                     time_scale: float | None = None) -> dict[str, dict[str, str]]:
     """Parameter overrides for real-time mode and/or another control rate, for ``nodes``.
 
     The control period appears in three nodes' parameters (sim_bridge ``control_rate_hz``,
     its CAN host's ``can.control_rate_hz``, the estimator's and controller's ``dt``); this
-    keeps them consistent.
+    keeps them consistent. ``time_scale`` (real time only) is sim_bridge's
+    ``realtime.time_scale``: sim seconds per wall second.
 
     Raises:
-        RunnerError: ``rate_hz`` not a positive finite number.
+        RunnerError: ``rate_hz`` not a positive finite number; ``time_scale`` outside (0, 1]
+            or given without ``realtime``.
     """
     out: dict[str, dict[str, str]] = {}
     if realtime:
         for name, params in REALTIME_OVERRIDES.items():
             out.setdefault(name, {}).update(params)
+    if time_scale is not None:
+        if not realtime:
+            raise RunnerError("a time scale applies to real-time mode only (add --realtime)")
+        if not (math.isfinite(time_scale) and 0.0 < time_scale <= 1.0):
+            raise RunnerError(f"time scale must be in (0, 1] sim seconds per wall second, got {time_scale}")
+        out.setdefault("sim_bridge", {})["realtime.time_scale"] = repr(float(time_scale))
     if rate_hz is not None:
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise RunnerError(f"control rate must be a positive number of Hz, got {rate_hz}")
