@@ -6,6 +6,7 @@ and y, as the band between the extreme contact points) and the joint torque setp
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -90,10 +91,16 @@ def plot_run(bag: Path, out: Path, title: str = "", events: dict[str, float] | N
     axes[2].set_ylabel("leg torque setpoints [Nm]")
     axes[2].set_xlabel("time [s]")
     axes[2].grid(alpha=0.3)
+    # each event: a dotted line with its number on every plot, and the full label in a list
+    # above the top plot (labels written at the lines would overlap where events are close)
     for ax in axes:
         for label, t in (events or {}).items():
             ax.axvline(t, color="m", lw=1, ls=":")
-            ax.text(t, ax.get_ylim()[1], f" {label}", color="m", va="top", fontsize=8)
+            ax.text(t, 1.0, f" {label.split(':')[0]}", color="m", va="top", fontsize=8,
+                    transform=ax.get_xaxis_transform())
+    if events:
+        listing = "   ".join(f"{label} ({t:.1f} s)" for label, t in events.items())
+        axes[0].set_title("\n".join(textwrap.wrap(listing, 150)), color="m", fontsize=8, loc="left")
     fig.suptitle(title or f"run {Path(bag).name}: DCM tracking (cf. paper Fig. 8)")
     fig.tight_layout()
     out = Path(out)
