@@ -50,13 +50,20 @@ README_REFERENCE_US = 465.0
 _STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
 
 
+def _time_scale(text: str) -> float:
+    value = float(text)
+    if not 0.0 < value <= 1.0:   # also NaN
+        raise argparse.ArgumentTypeError(f"must be in (0, 1] sim seconds per wall second, got {text}")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per mode")
     parser.add_argument("--modes", nargs="+", default=["lockstep", "realtime"], choices=["lockstep", "realtime"])
     parser.add_argument("--rates", nargs="+", type=float, default=None,
                         help="control rates [Hz] measured in real-time mode (default: the params' rate and half "
                              "of it; lockstep: the params' rate)")
-    parser.add_argument("--time-scale", type=float, default=1.0,
+    parser.add_argument("--time-scale", type=_time_scale, default=1.0,
                         help="real time slowed to this many sim seconds per wall second, (0, 1] "
                              "(sim_bridge realtime.time_scale; for a machine too slow for real time)")
 
