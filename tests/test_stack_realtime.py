@@ -87,7 +87,7 @@ def test_full_stack_stands_in_real_time(stack, probe):
     z = [m.point.z for m in com]
     sim_seconds = (com[-1].header.stamp.sec + com[-1].header.stamp.nanosec * 1e-9) - (
         com[0].header.stamp.sec + com[0].header.stamp.nanosec * 1e-9)
-    assert sim_seconds > 0.6 * wall * scale, \
+    assert sim_seconds > 5.0 / 8.0 * wall * scale, \
         f"the sim ran only {sim_seconds:.1f} s in {wall:.0f} s wall at time scale {scale:.3f}"
     assert sim_seconds < 1.1 * (wall + 1.0) * scale, f"the sim ran {sim_seconds:.1f} s: time scale {scale:.3f} ignored"
     assert min(z) > 0.85, f"CoM dropped to {min(z):.3f} m (start {z[0]:.3f} m): the robot fell in real time"

@@ -51,10 +51,11 @@ _STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
 
 
 def _time_scale(text: str) -> float:
-    value = float(text)
-    if not 0.0 < value <= 1.0:   # also NaN
-        raise argparse.ArgumentTypeError(f"must be in (0, 1] sim seconds per wall second, got {text}")
-    return value
+    from thor_wbc.ros.runner import RunnerError, check_time_scale
+    try:
+        return check_time_scale(float(text))
+    except RunnerError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -83,7 +84,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
 
     realtime = mode == "realtime"
     overrides = timing_overrides(NODES, realtime=realtime, rate_hz=rate_hz,
-                                 time_scale=time_scale if realtime and time_scale != 1.0 else None)
+                                 time_scale=time_scale if realtime else None)
     specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in NODES]
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
         runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)

@@ -104,6 +104,17 @@ the idle machine): 51-57 % of the samples answered at 500 Hz (32-39 % before), 8
 The rates are in the topic contract (``interfaces.decimated``)."""
 
 
+def check_time_scale(value: float) -> float:
+    """``value`` as sim_bridge's ``realtime.time_scale`` (sim seconds per wall second).
+
+    Raises:
+        RunnerError: not in (0, 1] (NaN included).
+    """
+    if not 0.0 < value <= 1.0:
+        raise RunnerError(f"time scale must be in (0, 1] sim seconds per wall second, got {value}")
+    return float(value)
+
+
 def timing_overrides(nodes: Sequence[str], realtime: bool = False, rate_hz: float | None = None,
                      time_scale: float | None = None) -> dict[str, dict[str, str]]:
     """Parameter overrides for real-time mode and/or another control rate, for ``nodes``.
@@ -124,9 +135,7 @@ def timing_overrides(nodes: Sequence[str], realtime: bool = False, rate_hz: floa
     if time_scale is not None:
         if not realtime:
             raise RunnerError("a time scale applies to real-time mode only (add --realtime)")
-        if not (math.isfinite(time_scale) and 0.0 < time_scale <= 1.0):
-            raise RunnerError(f"time scale must be in (0, 1] sim seconds per wall second, got {time_scale}")
-        out.setdefault("sim_bridge", {})["realtime.time_scale"] = repr(float(time_scale))
+        out.setdefault("sim_bridge", {})["realtime.time_scale"] = repr(check_time_scale(time_scale))
     if rate_hz is not None:
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise RunnerError(f"control rate must be a positive number of Hz, got {rate_hz}")
