@@ -40,6 +40,7 @@ from thor_wbc.ros.params import declare_node_params
 
 from rclpy.node import Node  # noqa: E402  (after the ROS-free imports on purpose)
 from thor_wbc.ros.qos import qos  # noqa: E402
+from thor_wbc.ros.throttled_log import ThrottledLog  # noqa: E402
 
 if TYPE_CHECKING:
     from geometry_msgs.msg import PointStamped, WrenchStamped
@@ -58,6 +59,7 @@ class SimBridgeNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_bridge")
+        self._log = ThrottledLog(self.get_logger(), period=1.0)
         params = declare_node_params(self, files=(PARAMS_DIR / "sim_bridge.yaml", PARAMS_DIR / "drives.yaml"))
         drive_params = {"drives": params.pop("drives"), "can": params.pop("can")}
         self.core = SimCore(params, drive_params)
@@ -229,8 +231,7 @@ class SimBridgeNode(Node):
                                     msg.stiffness, msg.damping, st.sec * 1_000_000_000 + st.nanosec)
         except SimRequestError as exc:
             self._bad_commands += 1
-            self.get_logger().error(f"rejected joint command ({exc}): drives in safe damping",
-                                    throttle_duration_sec=1.0)
+            self._log.error("command", f"rejected joint command ({exc}): drives in safe damping")
             return None
 
     def _on_command(self, msg) -> None:
@@ -250,9 +251,8 @@ class SimBridgeNode(Node):
         verdict = self.core.gate.offer(st.sec * 1_000_000_000 + st.nanosec)
         if verdict is not Verdict.ACCEPT:
             if verdict is Verdict.FUTURE:
-                self.get_logger().warn(f"command answers a sample not published yet "
-                                       f"({st.sec}.{st.nanosec:09d} > t={self.core.time:.4f})",
-                                       throttle_duration_sec=1.0)
+                self._log.warning("future", f"command answers a sample not published yet "
+                                           f"({st.sec}.{st.nanosec:09d} > t={self.core.time:.4f})")
             return
         if self._republish is not None:
             self._republish.cancel()
@@ -269,8 +269,8 @@ class SimBridgeNode(Node):
     def _check_waiting(self) -> None:
         waited = time.monotonic() - self._last_publish_wall
         if self._republish is None and waited > self._warn_after:
-            self.get_logger().warn(f"lockstep: waiting {waited:.1f} s for the /joint_command answering "
-                                   f"t={self.core.time:.4f} s", throttle_duration_sec=5.0)
+            self._log.warning("waiting", f"lockstep: waiting {waited:.1f} s for the /joint_command answering "
+                                        f"t={self.core.time:.4f} s", period=5.0)
 
     def _on_realtime_timer(self) -> None:
         if not self._started:

@@ -39,11 +39,13 @@ from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale,
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
+from thor_wbc.ros.throttled_log import ThrottledLog
 
 
 class BehaviorNode(Node):
     def __init__(self) -> None:
         super().__init__("behavior")
+        self._log = ThrottledLog(self.get_logger(), period=2.0)
         params = declare_node_params(self)
         self.skip_stale = declare_skip_stale(self)
         self.step_gate = declare_period(
@@ -98,7 +100,7 @@ class BehaviorNode(Node):
         try:
             est = self.read.from_cdr(data)
         except MessageError as exc:
-            self.get_logger().error(f"state sample ignored: {exc}", throttle_duration_sec=2.0)
+            self._log.error("state", f"state sample ignored: {exc}")
             return
         inp = BehaviorInput.from_estimate(est)
         refs = self.core.step(inp) if self.started else self.core.start(inp)

@@ -22,6 +22,7 @@ from thor_wbc.ros.params import declare_node_params
 
 from rclpy.node import Node  # noqa: E402
 from thor_wbc.ros.qos import qos  # noqa: E402
+from thor_wbc.ros.throttled_log import ThrottledLog  # noqa: E402
 
 
 def _stamp_ns(stamp) -> int:
@@ -33,6 +34,7 @@ class GravityCompNode(Node):
 
     def __init__(self) -> None:
         super().__init__("gravity_comp")
+        self._log = ThrottledLog(self.get_logger(), period=2.0)
         from sensor_msgs.msg import Imu, JointState
         from thor_msgs.msg import JointCommand
 
@@ -83,7 +85,7 @@ class GravityCompNode(Node):
             index = {j: i for i, j in enumerate(js.name)}
             missing = [j for j in JOINT_NAMES if j not in index]
             if missing:
-                self.get_logger().error(f"/joint_states lacks joints {missing}", throttle_duration_sec=2.0)
+                self._log.error("joints", f"/joint_states lacks joints {missing}")
                 return
             self._names = list(js.name)
             self._perm = np.array([index[j] for j in JOINT_NAMES])
@@ -91,7 +93,7 @@ class GravityCompNode(Node):
         try:
             c = self.ctrl.compute(q, self._quat)
         except GravityCompError as exc:
-            self.get_logger().error(f"no command for t={stamp * 1e-9:.4f}: {exc}", throttle_duration_sec=2.0)
+            self._log.error("command", f"no command for t={stamp * 1e-9:.4f}: {exc}")
             return
         cmd = self._cmd
         cmd.header.stamp = js.header.stamp

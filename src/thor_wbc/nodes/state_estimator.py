@@ -40,6 +40,7 @@ from thor_wbc.ros.messages import RobotStateWriter
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
+from thor_wbc.ros.throttled_log import ThrottledLog
 
 NAME = STATE_ESTIMATOR.name
 
@@ -78,6 +79,7 @@ class StateEstimatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
+        self._log = ThrottledLog(self.get_logger(), period=2.0)
         from geometry_msgs.msg import WrenchStamped
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import Imu, JointState
@@ -141,7 +143,7 @@ class StateEstimatorNode(Node):
         try:
             self.estimator.set_acceleration_input(np.asarray(msg.qdd_admissible), _stamp_ns(msg.sensor_stamp))
         except AccelerationInputError as exc:
-            self.get_logger().error(f"/wbc/diagnostics ignored: {exc}", throttle_duration_sec=2.0)
+            self._log.error("diagnostics", f"/wbc/diagnostics ignored: {exc}")
 
     def _on_sensor(self, slot: int, data: bytes) -> None:
         """A serialised sensor message (raw: a sample is read only when it is answered)."""
@@ -174,8 +176,8 @@ class StateEstimatorNode(Node):
                 self._pub_odom.publish(self._odom)
             return None
         if stamp <= self._last_answered:
-            self.get_logger().warn(f"{SENSOR_TOPICS[slot]} at t={stamp * 1e-9:.4f} s arrived after that sample "
-                                   "was answered or dropped: ignored", throttle_duration_sec=2.0)
+            self._log.warning("late sensor", f"{SENSOR_TOPICS[slot]} at t={stamp * 1e-9:.4f} s arrived after that "
+                              "sample was answered or dropped: ignored")
             return None
         entry = self._pending.setdefault(stamp, [None] * len(SENSOR_TOPICS))
         entry[slot] = data
@@ -197,8 +199,8 @@ class StateEstimatorNode(Node):
         missing = [t for t, m in zip(SENSOR_TOPICS, self._pending.pop(stamp)) if m is None]
         self.dropped += 1
         self._last_answered = max(self._last_answered, stamp)
-        self.get_logger().warn(f"sample t={stamp * 1e-9:.4f} s dropped ({why}; missing {missing}); "
-                               f"{self.dropped} dropped so far", throttle_duration_sec=2.0)
+        self._log.warning("dropped", f"sample t={stamp * 1e-9:.4f} s dropped ({why}; missing {missing}); "
+                                     f"{self.dropped} dropped so far")
 
     # ------------------------------------------------------------------ one sample
     def _fill_input(self, stamp: int, js: bytes, imu: bytes, ft_left: bytes, ft_right: bytes) -> None:
@@ -247,14 +249,14 @@ class StateEstimatorNode(Node):
             self._fill_input(stamp, *entry)
         except (JointNameError, ValueError, struct.error) as exc:
             self.rejected += 1
-            self.get_logger().error(f"sample t={stamp * 1e-9:.4f} s not answered: {exc}", throttle_duration_sec=2.0)
+            self._log.error("unreadable", f"sample t={stamp * 1e-9:.4f} s not answered: {exc}")
             return
         with self.stats.timed("core"):
             e = self.estimator.step(self._input)
         if not e.valid:
             self.rejected += 1
-            self.get_logger().error(f"sample t={stamp * 1e-9:.4f} s not answered, estimate invalid: {e.reason} "
-                                    f"({self.rejected} rejected so far)", throttle_duration_sec=2.0)
+            self._log.error("invalid", f"sample t={stamp * 1e-9:.4f} s not answered, estimate invalid: {e.reason} "
+                                       f"({self.rejected} rejected so far)")
             return
         with self.stats.timed("publish state"):
             self._state = self._write_state(e, self.estimator.friction_coefficient)

@@ -40,6 +40,7 @@ from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale,
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
+from thor_wbc.ros.throttled_log import ThrottledLog
 
 
 def _ns(stamp) -> int:
@@ -53,6 +54,7 @@ def _point(target, v) -> None:
 class WbcControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("wbc_controller")
+        self._log = ThrottledLog(self.get_logger(), period=2.0)
         params = declare_node_params(self)
         self.wait_for_behavior = self.declare_parameter(
             "wait_for_behavior", True, ParameterDescriptor(
@@ -153,7 +155,7 @@ class WbcControllerNode(Node):
             with self.stats.timed("core"):
                 cmd, diag = self.core.tick(est)
         except (MessageError, ControllerError) as exc:
-            self.get_logger().error(f"tick at {stamp * 1e-9:.4f} s failed: {exc}", throttle_duration_sec=2.0)
+            self._log.error("tick", f"tick at {stamp * 1e-9:.4f} s failed: {exc}")
             self.core.command.sensor_stamp_ns = stamp
             cmd, diag = self.core.command, self.core.diagnostics
             cmd.mode = JointCommand.MODE_DAMPING
