@@ -30,10 +30,10 @@ import numpy as np
 from sim_bridge.core import SimCore
 from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
+from sim_bridge.sensor_cdr import SensorCdr
 from sim_bridge.sensors import SensorSample
 from thor_wbc.nodes.queues import take_queued
 from thor_wbc.params import PARAMS_DIR
-from thor_wbc.ros.convert import FloatArray
 from thor_wbc.ros.interfaces import SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -43,10 +43,8 @@ from thor_wbc.ros.qos import qos  # noqa: E402
 from thor_wbc.ros.throttled_log import ThrottledLog  # noqa: E402
 
 if TYPE_CHECKING:
-    from geometry_msgs.msg import PointStamped, WrenchStamped
+    from geometry_msgs.msg import PointStamped
     from nav_msgs.msg import Odometry
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import Imu, JointState
 
 
 def _msg_class(type_name: str):
@@ -109,21 +107,11 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ messages
     def _make_messages(self) -> None:
-        from geometry_msgs.msg import PointStamped, WrenchStamped
+        from geometry_msgs.msg import PointStamped
         from nav_msgs.msg import Odometry
         from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import Imu, JointState
-
-        n = self.core.n
         self._m_clock = Clock()
-        self._m_js = JointState()
-        self._m_js.name = list(self.core.joint_names)
-        self._js_buf = [FloatArray(n) for _ in range(3)]
-        self._m_imu = Imu()
-        self._m_imu.header.frame_id = "imu"
-        self._m_ft = {"/ft/left": WrenchStamped(), "/ft/right": WrenchStamped()}
-        self._m_ft["/ft/left"].header.frame_id = "l_ft"
-        self._m_ft["/ft/right"].header.frame_id = "r_ft"
+        self._cdr = SensorCdr(self.core.joint_names, imu_frame="imu")
         self._m_odom = Odometry()
         self._m_odom.header.frame_id = "world"
         self._m_odom.child_frame_id = "pelvis"
@@ -158,38 +146,22 @@ class SimBridgeNode(Node):
             self._publish_diagnostics(c.clock)
         self._last_publish_wall = time.monotonic()
 
-    def _fill_clock(self, s: SensorSample) -> Clock:
-        return self._m_clock
+    # the 500 Hz sensor messages go out as CDR bytes (sim_bridge.sensor_cdr); the ground truth
+    # (evaluation only) as messages
+    def _fill_clock(self, s: SensorSample) -> bytes:
+        return self._cdr.clock(s.stamp_ns)
 
-    def _fill_joint_states(self, s: SensorSample) -> JointState:
-        js = self._m_js
-        js.header.stamp = self._m_clock.clock
-        for buf, src in zip(self._js_buf, (s.q, s.qd, s.tau)):
-            buf.view[:] = src
-        js.position, js.velocity, js.effort = (b.array for b in self._js_buf)
-        return js
+    def _fill_joint_states(self, s: SensorSample) -> bytes:
+        return self._cdr.joint_state(s.stamp_ns, s.q, s.qd, s.tau)
 
-    def _fill_imu(self, s: SensorSample) -> Imu:
-        imu = self._m_imu
-        imu.header.stamp = self._m_clock.clock
-        o = imu.orientation
-        o.w, o.x, o.y, o.z = (float(v) for v in s.imu_quat)
-        av, la = imu.angular_velocity, imu.linear_acceleration
-        av.x, av.y, av.z = (float(v) for v in s.imu_gyro)
-        la.x, la.y, la.z = (float(v) for v in s.imu_accel)
-        return imu
+    def _fill_imu(self, s: SensorSample) -> bytes:
+        return self._cdr.imu(s.stamp_ns, s.imu_quat, s.imu_gyro, s.imu_accel)
 
-    def _fill_ft_left(self, s: SensorSample) -> WrenchStamped:
-        return self._fill_wrench(self._m_ft["/ft/left"], s.ft_left)
+    def _fill_ft_left(self, s: SensorSample) -> bytes:
+        return self._cdr.wrench(s.stamp_ns, "l_ft", s.ft_left)
 
-    def _fill_ft_right(self, s: SensorSample) -> WrenchStamped:
-        return self._fill_wrench(self._m_ft["/ft/right"], s.ft_right)
-
-    def _fill_wrench(self, m: WrenchStamped, w: np.ndarray) -> WrenchStamped:
-        m.header.stamp = self._m_clock.clock
-        f, t = m.wrench.force, m.wrench.torque
-        f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
-        return m
+    def _fill_ft_right(self, s: SensorSample) -> bytes:
+        return self._cdr.wrench(s.stamp_ns, "r_ft", s.ft_right)
 
     def _fill_odom(self, s: SensorSample) -> Odometry:
         od = self._m_odom
