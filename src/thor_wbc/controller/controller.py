@@ -296,8 +296,7 @@ class WholeBodyController:
         fz = res.forces[:, 2]
         total = float(fz.sum())
         if total > 1e-6:
-            r = np.array([self.dyn.position(f) for f in res.contact_frames])
-            diag.cop_admissible[:] = fz @ r / total
+            diag.cop_admissible[:] = fz @ res.contact_positions / total
         else:
             diag.cop_admissible[:] = np.nan
 

@@ -16,6 +16,7 @@ pass on request and cached until the next update.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,12 @@ class UnknownFrameError(KeyError):
 
 class NotUpdatedError(RuntimeError):
     """A state-dependent quantity was read before the first :meth:`RobotDynamics.update`."""
+
+
+def _non_finite(name: str, x: NDArray[np.float64]) -> str:
+    """Why ``x`` failed the finite check (NaN/inf entries, or entries too large to square)."""
+    bad = np.flatnonzero(~np.isfinite(x))
+    return f"non-finite entries in {name} at {bad}" if bad.size else f"entries of {name} too large (overflow)"
 
 
 def _readonly(array: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -118,9 +125,10 @@ class RobotDynamics:
         q = np.asarray(q, dtype=np.float64)
         if q.shape != (self.nq,):
             raise StateError(f"{what}: q must have shape ({self.nq},), got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise StateError(f"{what}: non-finite entries in q at {np.flatnonzero(~np.isfinite(q))}")
-        norm = float(np.linalg.norm(q[3:7]))
+        if not np.isfinite(q.dot(q)):  # one reduction per tick; the details only on failure
+            raise StateError(f"{what}: {_non_finite('q', q)}")
+        quat = q[3:7]
+        norm = math.sqrt(quat.dot(quat))
         if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
             raise StateError(f"{what}: base quaternion (x,y,z,w) norm {norm:.6g} is not 1")
         return q
@@ -129,8 +137,8 @@ class RobotDynamics:
         v = np.asarray(v, dtype=np.float64)
         if v.shape != (self.nv,):
             raise StateError(f"{what}: {name} must have shape ({self.nv},), got {v.shape}")
-        if not np.all(np.isfinite(v)):
-            raise StateError(f"{what}: non-finite entries in {name} at {np.flatnonzero(~np.isfinite(v))}")
+        if not np.isfinite(v.dot(v)):
+            raise StateError(f"{what}: {_non_finite(name, v)}")
         return v
 
     # ------------------------------------------------------------------ per-tick update

@@ -123,6 +123,7 @@ class _Layout:
         # result buffers and accuracy scratch
         self.result = WbcResult(qdd=np.zeros(nv), rho=np.zeros(n_rho), forces=np.zeros((N, 3)),
                                 tau=np.zeros(n), contact_frames=self.kin.frames,
+                                contact_positions=self.kin.r,
                                 backend=backend.name)
         self._eq_res = np.zeros(6)
         self._wrench = np.zeros(6)

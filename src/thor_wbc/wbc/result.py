@@ -66,6 +66,7 @@ class WbcResult:
         forces: (N, 3) world-frame contact forces f_c = β_c ρ_c, N.
         tau: (n,) joint torques τ_a, lower rows of Eq. (18), Nm.
         contact_frames: names of the N contacts (row order of ``forces``).
+        contact_positions: (N, 3) contact points r_c of this tick, world frame, m (same rows).
         status: :class:`WbcStatus`.
         message: human-readable reason when not OK.
         accuracy: :class:`Accuracy` figures.
@@ -82,6 +83,7 @@ class WbcResult:
     forces: np.ndarray
     tau: np.ndarray
     contact_frames: tuple[str, ...]
+    contact_positions: np.ndarray
     status: WbcStatus = WbcStatus.FAILED
     message: str = ""
     accuracy: Accuracy = field(default_factory=Accuracy)
