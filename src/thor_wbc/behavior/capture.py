@@ -11,6 +11,7 @@ state machine.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -70,7 +71,18 @@ def support_distance(points: Vector, p: Vector) -> float:
     The largest of the hull's edge-normal distances: 0 on the boundary, negative inside, and
     outside the exact distance in the normal cone of an edge (a lower bound near a corner).
     """
-    return _edge_distance(ConvexHull(np.asarray(points, dtype=float)[:, :2]), p)
+    return _edge_distance(_hull(points), p)
+
+
+def _hull(points: Vector) -> ConvexHull:
+    """The convex hull of ``points`` (N, ≥2; x, y used), cached: the support polygon's corners are
+    latched between touchdowns, so the behaviour asks for the same hull tick after tick."""
+    return _hull_of(np.ascontiguousarray(np.asarray(points, dtype=float)[:, :2]).tobytes())
+
+
+@functools.lru_cache(maxsize=16)
+def _hull_of(xy: bytes) -> ConvexHull:
+    return ConvexHull(np.frombuffer(xy).reshape(-1, 2))
 
 
 def _edge_distance(hull: ConvexHull, p: Vector) -> float:
@@ -83,7 +95,7 @@ def nearest_support_point(points: Vector, p: Vector, margin: float) -> Vector:
     towards the hull's centroid (``p`` itself when it lies that far inside); returns (x, y)."""
     pts = np.asarray(points, dtype=float)[:, :2]
     q = np.asarray(p, dtype=float)[:2]
-    hull = ConvexHull(pts)
+    hull = _hull(pts)
     if _edge_distance(hull, q) <= -margin:
         return q.copy()
     ring = pts[hull.vertices]
