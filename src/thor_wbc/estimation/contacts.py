@@ -43,7 +43,8 @@ def requested_mask(names: Sequence[str], active: Sequence[bool]) -> NDArray[np.b
 
 def support_phase(active: NDArray[np.bool_]) -> int:
     """ContactState phase from which feet have an active point."""
-    left, right = bool(active[:4].any()), bool(active[4:].any())
+    flags = active.tolist()                   # plain bools: cheaper than two numpy reductions
+    left, right = any(flags[:4]), any(flags[4:])
     if left and right:
         return PHASE_DOUBLE_SUPPORT
     if left:
@@ -67,7 +68,7 @@ class ContactLatch:
         self.latched = np.zeros((n, 3))
         self._kept = np.zeros(n, dtype=bool)
         self._new = np.zeros(n, dtype=bool)
-        self._sum = np.zeros(3)
+        self._diff = np.zeros((n, 3))
 
     def reset(self, active: NDArray[np.bool_], pelvis: NDArray[np.float64], offsets: NDArray[np.float64]) -> None:
         """Latch ``active`` points at ``pelvis + offsets`` (start of the estimate)."""
@@ -92,15 +93,18 @@ class ContactLatch:
         Returns:
             True when the pelvis came from leg kinematics (at least one kept point).
         """
-        np.logical_and(effective, self.active, out=self._kept)
-        np.greater(effective, self.active, out=self._new)
-        kinematic = bool(self._kept.any())
-        if kinematic:
-            diff = self.latched[self._kept] - offsets[self._kept]
-            np.mean(diff, axis=0, out=pelvis_out)
+        kept, new = self._kept, self._new
+        np.logical_and(effective, self.active, out=kept)
+        np.greater(effective, self.active, out=new)
+        n_kept = np.count_nonzero(kept)
+        if n_kept:
+            # masked sums over the rows instead of boolean indexing (no per-tick allocations)
+            np.subtract(self.latched, offsets, out=self._diff)
+            np.add.reduce(self._diff, axis=0, where=kept[:, None], out=pelvis_out)
+            pelvis_out /= n_kept
         else:
             np.copyto(pelvis_out, pelvis_predicted)
-        if self._new.any():
-            self.latched[self._new] = pelvis_out + offsets[self._new]
+        if np.count_nonzero(new):
+            np.add(pelvis_out, offsets, out=self.latched, where=new[:, None])
         np.copyto(self.active, effective)
-        return kinematic
+        return n_kept > 0

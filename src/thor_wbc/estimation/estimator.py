@@ -10,14 +10,20 @@ Per sensor sample (:meth:`StateEstimator.step`), from sensors only (never ground
    ⁰p_c latched at touchdown and ᵖr_c from forward kinematics (:class:`ContactLatch`);
 5. base linear velocity: the stationary-contact condition J_c q̇ = 0 solved for the pelvis
    velocity, ⁰ṗ_p = −(J_c q̇)|_{ṗ_p = 0}, averaged over the active points, filtered by Eq. (29);
-6. CoM x, ẋ, centroidal momentum h = [l; k] = A q̇ (Eq. 3) from :class:`RobotDynamics`, and the
-   DCM ξ = x + ẋ/ω (Eq. 4) with ω = sqrt(g / (z_com − z_support)) or a fixed ω.
+6. CoM x, ẋ, centroidal momentum h = [l; k] = A q̇ (Eq. 3) with the centroidal momentum matrix
+   A of the model, and the DCM ξ = x + ẋ/ω (Eq. 4) with ω = sqrt(g / (z_com − z_support)) or a
+   fixed ω.
 
 Conventions: q, q̇ are pinocchio's (base linear velocity in the pelvis frame), so the Kalman
 channels are the 36 components of q̇ and u_k = q̈_a maps one to one.
+
+Cost: a step evaluates only what it uses, on the estimator's own pinocchio data: one forward
+kinematics pass with velocity (contact offsets and point velocities) and one centroidal-map pass
+(A and x), not the full :meth:`RobotDynamics.update`.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -26,7 +32,6 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from thor_wbc.dynamics.conventions import QUAT_NORM_TOLERANCE
-from thor_wbc.dynamics.dcm import dcm_from_com
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation.config import EstimatorConfig
 from thor_wbc.estimation.contacts import CONTACT_NAMES, FOOT_OF_CONTACT, ContactLatch, requested_mask, support_phase
@@ -139,8 +144,9 @@ class StateEstimator:
 
     Args:
         config: :class:`EstimatorConfig` (``EstimatorConfig.from_params(load_params("state_estimator"))``).
-        dynamics: the robot model (default: ``RobotDynamics.from_mjcf()``); updated in place at
-            the estimated state every step, so its quantities are those of the estimate.
+        dynamics: the robot model (default: ``RobotDynamics.from_mjcf()``). Only its model,
+            frames and mass are used: :meth:`step` evaluates the kinematics on the estimator's own
+            pinocchio data and does not update ``dynamics``.
 
     Use :meth:`set_contacts` when the behaviour's contact set changes, :meth:`set_acceleration_input`
     with every QP answer, and :meth:`step` once per sensor sample.
@@ -157,8 +163,14 @@ class StateEstimator:
         if imu.parentJoint != 1:
             raise JointNameError(f"IMU site '{IMU_SITE}' must be on the floating-base (pelvis) body")
         self._R_pelvis_imu = np.array(imu.placement.rotation)        # ᵖR_imu
+        self._R_imu_pelvis = self._R_pelvis_imu.T.copy()
+        self._model, self._mass = dyn.model, dyn.mass
         self._contact_fids = [dyn.frame_id(name) for name in CONTACT_NAMES]
-        self._fk_data = dyn.model.createData()
+        data = self._data = dyn.model.createData()
+        # Views into ``data`` (pinocchio returns these by reference, refreshed by every pass):
+        # contact-frame origins, CoM x and the centroidal momentum matrix A.
+        self._contact_origins = [data.oMf[fid].translation for fid in self._contact_fids]
+        self._com, self._A = data.com[0], data.Ag
         # Kalman channels = the nv components of q̇: base linear, base angular, legs, upper body.
         groups = np.empty(self.nv, dtype=object)
         groups[0:3], groups[3:6] = "base_linear", "base_angular"
@@ -174,6 +186,9 @@ class StateEstimator:
         self._friction = 0.0
         self._effective = np.zeros(len(CONTACT_NAMES), dtype=bool)
         self._offsets = np.zeros((len(CONTACT_NAMES), 3))
+        self._offsets_flat = self._offsets.reshape(-1)                # a view, for np.concatenate
+        self._R = np.zeros((3, 3))
+        self._h = np.zeros(6)
         self._q_fk = np.zeros(dyn.nq)
         self._q_prev = np.zeros(self.n)
         self._u = np.zeros(self.nv)
@@ -223,14 +238,20 @@ class StateEstimator:
         self.estimate.reason = "reset"
 
     # ------------------------------------------------------------------ helpers
-    def _reject(self, s: SensorInput) -> str | None:
-        for name in ("joint_position", "joint_velocity", "imu_quat", "imu_gyro", "ft_left", "ft_right"):
-            value = getattr(s, name)
-            if not np.all(np.isfinite(value)):
-                return f"non-finite {name} at indices {np.flatnonzero(~np.isfinite(value)).tolist()}"
-        norm = float(np.linalg.norm(s.imu_quat))
-        if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
-            return f"IMU quaternion norm {norm:.6g} is not 1"
+    def _reject(self, s: SensorInput, quat_norm: float) -> str | None:
+        """Why the sample is unusable (NaN/inf, IMU quaternion norm ``quat_norm`` not 1), or None."""
+        # Fast path: a sum of squares is finite when every entry is (it may also overflow for
+        # huge finite entries; the per-field check then finds nothing and the sample passes on).
+        squares = (s.joint_position.dot(s.joint_position) + s.joint_velocity.dot(s.joint_velocity)
+                   + s.imu_quat.dot(s.imu_quat) + s.imu_gyro.dot(s.imu_gyro)
+                   + s.ft_left.dot(s.ft_left) + s.ft_right.dot(s.ft_right))
+        if not math.isfinite(squares):
+            for name in ("joint_position", "joint_velocity", "imu_quat", "imu_gyro", "ft_left", "ft_right"):
+                finite = np.isfinite(getattr(s, name))
+                if not finite.all():
+                    return f"non-finite {name} at indices {np.flatnonzero(~finite).tolist()}"
+        if abs(quat_norm - 1.0) > QUAT_NORM_TOLERANCE:
+            return f"IMU quaternion norm {quat_norm:.6g} is not 1"
         return None
 
     def _input(self, stamp_ns: int) -> Vector:
@@ -249,13 +270,14 @@ class StateEstimator:
         Raises:
             JointNameError: joint vectors of the wrong length.
         """
-        e, cfg, dyn = self.estimate, self.config, self.dynamics
-        for name in ("joint_position", "joint_velocity"):
-            if getattr(s, name).shape != (self.n,):
+        e, cfg, model, data = self.estimate, self.config, self._model, self._data
+        for name, value in (("joint_position", s.joint_position), ("joint_velocity", s.joint_velocity)):
+            if value.shape != (self.n,):
                 raise JointNameError(f"{name} must have {self.n} entries in the order {list(JOINT_NAMES)}, "
-                                     f"got shape {getattr(s, name).shape}")
+                                     f"got shape {value.shape}")
         e.stamp_ns = s.stamp_ns
-        reason = self._reject(s)
+        quat_norm = math.sqrt(s.imu_quat.dot(s.imu_quat))
+        reason = self._reject(s, quat_norm)
         if reason is not None:
             e.valid, e.reason = False, reason
             return e
@@ -264,14 +286,15 @@ class StateEstimator:
         e.acceleration_input = u is self._u
 
         # 1-2. orientation from the AHRS, joint positions from the encoders
-        R_imu = pin.Quaternion(s.imu_quat / np.linalg.norm(s.imu_quat)).toRotationMatrix()
-        R = R_imu @ self._R_pelvis_imu.T                           # ⁰R_p = ⁰R_imu ᵖR_imuᵀ
+        R_imu = pin.Quaternion(s.imu_quat / quat_norm).toRotationMatrix()
+        R = self._R
+        R_imu.dot(self._R_imu_pelvis, out=R)                       # ⁰R_p = ⁰R_imu ᵖR_imuᵀ
         np.copyto(e.pelvis_quat, pin.Quaternion(R).coeffs())
         q_n = s.joint_position
 
         # 3. Kalman filters on base angular (gyro, pelvis frame) and joint velocity channels
         y = self._y
-        np.matmul(self._R_pelvis_imu, s.imu_gyro, out=y[3:6])
+        self._R_pelvis_imu.dot(s.imu_gyro, out=y[3:6])
         if cfg.joint_velocity_source == "message":
             np.copyto(y[6:], s.joint_velocity)
         elif self._initialised:
@@ -286,13 +309,17 @@ class StateEstimator:
         else:
             self.kalman.reset(y[rest], u[rest], rest)
 
-        # 4. Eq. (28): forward kinematics at zero pelvis translation gives ⁰R_p ᵖr_c directly
-        q_fk = self._q_fk
+        # 4. Eq. (28): forward kinematics at zero pelvis translation gives ⁰R_p ᵖr_c directly. The
+        #    same pass carries q̇ with zero pelvis linear velocity for step 5 (neither the offsets
+        #    nor those point velocities depend on the pelvis translation).
+        q_fk, v_tmp = self._q_fk, self._v_tmp
         q_fk[3:7] = e.pelvis_quat
         q_fk[7:] = q_n
-        pin.framesForwardKinematics(dyn.model, self._fk_data, q_fk)
-        for i, fid in enumerate(self._contact_fids):
-            self._offsets[i] = self._fk_data.oMf[fid].translation
+        v_tmp[0:3] = 0.0
+        v_tmp[3:] = self.kalman.output[3:]
+        pin.forwardKinematics(model, data, q_fk, v_tmp)
+        pin.updateFramePlacements(model, data)
+        np.concatenate(self._contact_origins, out=self._offsets_flat)
         e.foot_normal_force[0] = s.ft_left[2]                     # +z of the F/T frame: ground on foot
         e.foot_normal_force[1] = s.ft_right[2]
         if not self._initialised:
@@ -313,22 +340,19 @@ class StateEstimator:
             self._pelvis_predicted += e.pelvis_position
             e.kinematic = self.contacts.update(eff, self._offsets, self._pelvis_predicted, e.pelvis_position)
         active = self.contacts.active
+        n_active = np.count_nonzero(active)
 
-        # 5. pelvis linear velocity from J_c q̇ = 0 at the active points, filtered (pelvis frame)
-        q = e.q
-        q[0:3], q[3:7], q[7:] = e.pelvis_position, e.pelvis_quat, q_n
-        v_tmp = self._v_tmp
-        v_tmp[0:3] = 0.0
-        v_tmp[3:] = self.kalman.output[3:]
-        dyn.update(q, v_tmp)
+        # 5. pelvis linear velocity from J_c q̇ = 0 at the active points, filtered (pelvis frame):
+        #    the LOCAL_WORLD_ALIGNED linear frame velocity of the pass above is (J_c q̇)|_{ṗ_p = 0}
         base = slice(0, 3)
-        if active.any():
+        if n_active:
+            total = pin.Motion.Zero()
+            for fid, on in zip(self._contact_fids, active.tolist()):
+                if on:
+                    total += pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             meas = self._pelvis_velocity_meas
-            meas[:] = 0.0
-            for i in np.flatnonzero(active):
-                meas -= dyn.point_jacobian(CONTACT_NAMES[i]) @ v_tmp
-            meas /= np.count_nonzero(active)
-            np.matmul(R.T, meas, out=y[base])
+            np.divide(total.linear, -n_active, out=meas)
+            meas.dot(R, out=y[base])                               # ⁰R_pᵀ meas, pelvis axes
             if self._initialised:
                 self.kalman.step(u[base], y[base], base)
             else:
@@ -339,33 +363,39 @@ class StateEstimator:
             self.kalman.reset(np.zeros(3), u[base], base)
         np.copyto(e.v, self.kalman.output)
 
-        # 6. centroidal quantities at the estimate: h = A q̇ (Eq. 3), ξ = x + ẋ/ω (Eq. 4)
-        np.matmul(R, e.v[0:3], out=e.pelvis_linear_velocity)
-        np.matmul(R, e.v[3:6], out=e.pelvis_angular_velocity)
+        # 6. centroidal quantities at the estimate: A and x from one centroidal-map pass,
+        #    h = A q̇ (Eq. 3), ẋ = l / m, ξ = x + ẋ/ω (Eq. 4)
+        q = e.q
+        q[0:3], q[3:7], q[7:] = e.pelvis_position, e.pelvis_quat, q_n
+        pin.computeCentroidalMap(model, data, q)
+        R.dot(e.v[0:3], out=e.pelvis_linear_velocity)
+        R.dot(e.v[3:6], out=e.pelvis_angular_velocity)
         np.copyto(e.joint_position, q_n)
         np.copyto(e.joint_velocity, e.v[6:])
-        h = dyn.A @ e.v
+        h = self._h
+        self._A.dot(e.v, out=h)
         np.copyto(e.linear_momentum, h[:3])
         np.copyto(e.angular_momentum, h[3:])
-        np.copyto(e.com, dyn.com)
-        np.divide(h[:3], dyn.mass, out=e.com_velocity)
-        if active.any():
-            e.support_height = float(self.contacts.latched[active, 2].mean())
+        np.copyto(e.com, self._com)
+        np.divide(h[:3], self._mass, out=e.com_velocity)
+        if n_active:
+            e.support_height = float(np.add.reduce(self.contacts.latched[:, 2], where=active)) / n_active
         self._initialised = True
         height = e.com[2] - e.support_height
         if cfg.omega > 0.0:
             e.omega = cfg.omega
         elif height >= cfg.min_com_height:
-            e.omega = float(np.sqrt(cfg.gravity / height))
+            e.omega = math.sqrt(cfg.gravity / height)
         else:
             e.valid, e.reason = False, (f"CoM {height:.3f} m above the support, below min_com_height "
                                         f"{cfg.min_com_height} m: omega undefined (robot down?)")
             return e
-        e.dcm[:] = dcm_from_com(e.com, e.com_velocity, e.omega)
+        np.divide(e.com_velocity, e.omega, out=e.dcm)              # Eq. (4), ω > 0 here
+        e.dcm += e.com
 
         np.copyto(e.contact_active, active)
         np.add(e.pelvis_position, self._offsets, out=e.contact_positions)
-        e.contact_positions[active] = self.contacts.latched[active]
+        np.copyto(e.contact_positions, self.contacts.latched, where=active[:, None])
         e.phase = support_phase(active)
         e.valid, e.reason = True, ""
         return e
