@@ -103,8 +103,15 @@ def test_node_answers_every_sensor_stamp_once(node_and_probe) -> None:
     publish(9)
     stamps.append(9)
     probe.spin_until(lambda: len(states) >= len(stamps) and len(odoms) >= len(stamps), timeout=10.0)
+    publish(9)                                         # sim_bridge's start-up republish: answered again
+    stamps.append(9)
+    probe.spin_until(lambda: len(states) >= len(stamps), timeout=10.0)
     probe.spin_for(0.5)
+    assert "arrived after" not in log.read_text(errors="replace")
+    publish(3, only=("/imu",))                         # really late: ignored with a warning
+    probe.spin_for(1.0)
     text = log.read_text(errors="replace")
+    assert "/imu at t=0.0060 s arrived after that sample was answered" in text
     got = [s.sensor_stamp.nanosec // PERIOD_NS for s in states]
     assert got == stamps, text[-3000:]
     assert [o.header.stamp.nanosec // PERIOD_NS for o in odoms] == stamps

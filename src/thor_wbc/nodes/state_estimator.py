@@ -168,12 +168,14 @@ class StateEstimatorNode(Node):
 
     def _add(self, stamp: int, slot: int, data: bytes) -> int | None:
         """File ``data`` under its sample's ``stamp``; return that stamp once the sample is complete."""
-        if stamp == self._last_published and slot == 0:
-            # sim_bridge republishes a sample nobody has answered yet (lockstep start-up): a
-            # subscriber of ours may have joined late, so answer it again, without re-filtering
-            self._pub_state.publish(self._state)
-            if self._odom_gate.last_ns == stamp:
-                self._pub_odom.publish(self._odom)
+        if stamp == self._last_published:
+            # sim_bridge republishes a sample nobody has answered yet (start-up, until the first
+            # command): a subscriber of ours may have joined late, so answer it again (once, on
+            # its joint states), without re-filtering; its other messages are expected, not late
+            if slot == 0:
+                self._pub_state.publish(self._state)
+                if self._odom_gate.last_ns == stamp:
+                    self._pub_odom.publish(self._odom)
             return None
         if stamp <= self._last_answered:
             self._log.warning("late sensor", f"{SENSOR_TOPICS[slot]} at t={stamp * 1e-9:.4f} s arrived after that "
