@@ -11,7 +11,9 @@ sensor stamp → estimate (state_estimator), → behaviour status (behavior), �
 (wbc_controller), and the whole loop sensor → command. The control rate is commands per
 wall second. The probe subscribes raw and reads only the stamps from the CDR bytes, so it
 costs the 2-core machine little. Each node's count of skipped stale samples (real time: a
-newer one was already queued) is read from its shutdown log line. Real time runs with
+newer one was already queued) and the mean wall time of its ROS-free core per answered sample
+(``core ms``: the compute; the rest of a hop is messaging and waiting for a CPU) are read from
+its shutdown log line. Real time runs with
 ``runner.timing_overrides`` (what ``run_stack.py --realtime --rate-hz R`` sets), at each
 rate of ``--rates``; the true CoM height (``/ground_truth/com``, evaluation only) tells
 whether the robot was still standing at the end. Goal: a 500 Hz loop that keeps up with
@@ -48,6 +50,7 @@ REFERENCE_TICKS = 200
 README_REFERENCE_US = 465.0
 """That reference on the machine where the README's real-time figures were measured."""
 _STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
+_CORE = re.compile(r"[:,] core (\d+) us x\d+")
 
 
 def _time_scale(text: str) -> float:
@@ -130,10 +133,12 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
             rclpy.try_shutdown(context=context)
         finally:
             runner.stop()
-        skipped = {}
+        skipped, core_ms = {}, {}
         for spec in specs:
-            found = _STATS.findall(spec.log_path.read_text(errors="replace")) if spec.log_path.exists() else []
+            text = spec.log_path.read_text(errors="replace") if spec.log_path.exists() else ""
+            found, core = _STATS.findall(text), _CORE.findall(text)
             skipped[spec.name] = int(found[-1][1]) if found else None
+            core_ms[spec.name] = int(core[-1]) * 1e-3 if core else None
         z = np.array(com_z or [np.nan])
         standing = bool(z[-1] > STANDING_COM_FRACTION * z[0])
         if not standing:   # keep the node logs of a run that fell: they say why
@@ -148,7 +153,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
            "com_z_start": float(z[0]), "com_z_min": float(np.min(z)), "com_z_end": float(z[-1]),
            "standing": standing,
            "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20),
-           "skipped": skipped}
+           "skipped": skipped, "core_ms": core_ms}
     for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
                        ("behavior", "/state/robot", "/behavior/status"),
                        ("wbc_controller", "/behavior/status", "/joint_command"),
@@ -182,9 +187,10 @@ def run(args: argparse.Namespace) -> BenchResult:
         r["time_scale"] = args.time_scale if mode == "realtime" else 1.0
         rate = r["control_rate_hz"] = rate or base
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
-            skipped = r["skipped"].get(name)
+            skipped, core = r["skipped"].get(name), r["core_ms"].get(name)
             last = name == "loop"
-            rows.append([mode, f"{rate:g}", name, r[name]["median_ms"], r[name]["p99_ms"],
+            rows.append([mode, f"{rate:g}", name, "" if core is None else f"{core:.2f}",
+                         r[name]["median_ms"], r[name]["p99_ms"],
                          f"{r['rate_hz']:.0f}" if last else "",
                          f"{r['answered_fraction']:.2f}" if last and mode == "realtime" else "",
                          "" if skipped is None else str(skipped),
@@ -205,6 +211,6 @@ def run(args: argparse.Namespace) -> BenchResult:
             f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
     return BenchResult(title=("Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller); "
                               f"machine reference: QP tick {reference:.0f} µs"),
-                       columns=["mode", "rate", "hop", "median ms", "p99 ms", "cmd/s", "answered", "skipped",
+                       columns=["mode", "rate", "hop", "core ms", "median ms", "p99 ms", "cmd/s", "answered", "skipped",
                                 "CoM z min/end"],
                        rows=rows, figures=figures, goals=goals)

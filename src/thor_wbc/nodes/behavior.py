@@ -103,7 +103,8 @@ class BehaviorNode(Node):
             self._log.error("state", f"state sample ignored: {exc}")
             return
         inp = BehaviorInput.from_estimate(est)
-        refs = self.core.step(inp) if self.started else self.core.start(inp)
+        with self.stats.timed("core"):
+            refs = self.core.step(inp) if self.started else self.core.start(inp)
         self.started = True
         if refs.revision != self.revision:
             self.revision = refs.revision

@@ -1,0 +1,21 @@
+"""bench.py loop reads each node's counts and core time from the LoopStats line the node logs at
+shutdown: the two formats must stay in step."""
+from __future__ import annotations
+
+from thor_wbc.bench.loop import _CORE, _STATS
+from thor_wbc.nodes.queues import LoopStats
+
+
+def test_bench_parses_the_nodes_shutdown_summary():
+    stats = LoopStats()
+    stats.answered, stats.skipped = 12, 3
+    for section in ("sample", "core", "publish state"):
+        with stats.timed(section):
+            sum(range(1000))
+    line = f"[INFO] [1.0] [state_estimator]: state_estimator: {stats.summary()}; 0 incomplete dropped"
+    assert _STATS.findall(line) == [("12", "3")]
+    (core_us,) = _CORE.findall(line)
+    assert f"core {core_us} us x1" in line
+    # "publish core ..."-like section names do not match: only the section named "core"
+    assert _CORE.findall("answered 1 samples, skipped 0 stale, 0 decimated; mean wall time: "
+                         "publish core 5 us x1") == []
