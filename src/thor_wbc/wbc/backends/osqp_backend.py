@@ -5,9 +5,16 @@
 ``solve`` gathers the current values with :func:`numpy.take` into preallocated buffers,
 pushes them to the solver (``update(Px=..., Ax=..., q=..., l=..., u=...)``, which refactors
 the KKT matrix) and solves warm-started from the previous solution.
+
+OSQP listens for SIGINT while it iterates: a Ctrl-C (or the runner's stop) that lands inside a
+solve stops that solve and is otherwise swallowed, so a node solving most of the time could
+not be stopped. :meth:`OsqpBackend.solve` hands such a signal on (``signal.raise_signal``) to
+whoever owns SIGINT once OSQP has restored that handler: rclpy's shutdown, Python's
+``KeyboardInterrupt``.
 """
 from __future__ import annotations
 
+import signal
 from typing import Any
 
 import numpy as np
@@ -97,6 +104,8 @@ class OsqpBackend:
         else:
             res = self._solver.solve(raise_error=False)
             info, solution = res.info, res
+        if info.status_val == osqp.SolverStatus.OSQP_SIGINT:
+            signal.raise_signal(signal.SIGINT)   # see the module docstring
         status = _STATUS.get(info.status_val, BackendStatus.FAILED)
         if status in (BackendStatus.SOLVED, BackendStatus.INACCURATE, BackendStatus.MAX_ITER):
             self._x[:] = solution.x
