@@ -11,7 +11,8 @@ Every node gets ``--ros-args -r __node:=NAME --params-file ... -p use_sim_time:=
 (sim_bridge, the clock source, gets ``use_sim_time:=false``), runs on this run's
 ROS_DOMAIN_ID with localhost-only discovery, and logs to ``<log-dir>/NAME.log``. A swapped
 command receives the same arguments and must honour the node's row of the topic contract
-(docs/interfaces.md); the runner checks it on the graph. Exit codes: 0 clean stop,
+(docs/interfaces.md); the runner checks it on the graph. In real time each node's process is
+pinned to CPUs (``--cpus``, ``--no-pin``; ``runner.cpu_layout``). Exit codes: 0 clean stop,
 1 startup failed, 3 a node died (named, with the tail of its log).
 """
 from __future__ import annotations
@@ -29,7 +30,8 @@ from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.interfaces import NODES
 from thor_wbc.ros.runner import (EXIT_NODE_DIED, EXIT_OK, EXIT_STARTUP_FAILED, NodeDied, ProcessSpec,
-                                 RunnerError, StackRunner, default_command, timing_overrides)
+                                 RunnerError, StackRunner, cpu_layout, default_command, parse_cpu_list,
+                                 timing_overrides)
 
 DEFAULT_NODES = ("sim_bridge", "gravity_comp")
 
@@ -57,6 +59,17 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
     return out
 
 
+def parse_pins(items: list[str]) -> dict[str, frozenset[int]]:
+    """``NODE=CPUS`` items (``--cpus``) → ``{node: cpus}``."""
+    out: dict[str, frozenset[int]] = {}
+    for item in items:
+        name, sep, cpus = item.partition("=")
+        if not sep or not name.strip() or not cpus.strip():
+            raise RunnerError(f"--cpus expects NODE=CPUS (e.g. wbc_controller=1), got {item!r}")
+        out[name.strip()] = parse_cpu_list(cpus)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
@@ -75,6 +88,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-scale", type=float, default=None,
                         help="with --realtime: sim seconds per wall second, (0, 1], for a machine too slow "
                              "for real time (default: params, 1)")
+    parser.add_argument("--cpus", action="append", default=[], metavar="NODE=CPUS",
+                        help="run NODE's process on these CPUs (taskset syntax: 1, 0,2, 0-3); with "
+                             "--realtime the default puts the estimator and the controller on the last "
+                             "CPU(s) and the other nodes on the rest (runner.cpu_layout)")
+    parser.add_argument("--no-pin", action="store_true",
+                        help="with --realtime: no default CPU layout (the OS schedules every node anywhere)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID of this run (default: $ROS_DOMAIN_ID, else a random one in 1..100)")
     parser.add_argument("--log-dir", type=Path, default=None, help="default: out/runs/<time>")
@@ -101,8 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         stray = [n for n in overrides if n not in names]
         if stray:
             raise RunnerError(f"--set names nodes not in --nodes: {stray}")
-        specs = [ProcessSpec(n, swaps.get(n, default_command(n)), swapped=n in swaps, overrides=overrides.get(n, {}))
-                 for n in names]
+        cpus = cpu_layout(names, args.realtime and not args.no_pin, parse_pins(args.cpus))
+        specs = [ProcessSpec(n, swaps.get(n, default_command(n)), swapped=n in swaps, overrides=overrides.get(n, {}),
+                             cpus=cpus.get(n)) for n in names]
         params = args.params or sorted(PARAMS_DIR.glob("*.yaml"))
         runner = StackRunner(specs, params, log_dir, domain, ready_timeout=args.ready_timeout)
     except RunnerError as exc:

@@ -338,3 +338,29 @@ def test_joint_command_writer_serialises_what_rclpy_decodes():
     assert m.header.frame_id == "" and m.mode == JointCommand.MODE_DAMPING and list(m.joint_names) == list(JOINT_NAMES)
     for field in JointCommandWriter.FIELDS:
         np.testing.assert_array_equal(getattr(m, field), getattr(cmd, field))
+
+
+def test_real_time_cpu_layout_isolates_the_control_chain():
+    from thor_wbc.ros.runner import RunnerError, cpu_layout, parse_cpu_list
+
+    nodes = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
+    two = cpu_layout(nodes, realtime=True, available=frozenset({0, 1}))
+    assert two == {"sim_bridge": {0}, "behavior": {0}, "state_estimator": {1}, "wbc_controller": {1}}
+    four = cpu_layout(nodes, realtime=True, available=frozenset({0, 1, 2, 3}))
+    assert four["wbc_controller"] == {3} and four["state_estimator"] == {2}
+    assert four["sim_bridge"] == four["behavior"] == {0, 1}
+    assert cpu_layout(nodes, realtime=False, available=frozenset({0, 1})) == {}, "lockstep: never pinned"
+    assert cpu_layout(nodes, realtime=True, available=frozenset({0})) == {}, "one CPU: nothing to isolate"
+    assert cpu_layout(("sim_bridge", "gravity_comp"), realtime=True, available=frozenset({0, 1})) == {}
+    pinned = cpu_layout(nodes, realtime=True, pins={"behavior": frozenset({1})}, available=frozenset({0, 1}))
+    assert pinned["behavior"] == {1} and pinned["sim_bridge"] == {0}, "a pin replaces one node's CPUs"
+    assert cpu_layout(nodes, realtime=False, pins={"sim_bridge": frozenset({1})},
+                      available=frozenset({0, 1})) == {"sim_bridge": {1}}
+    with pytest.raises(RunnerError, match="not all available"):
+        cpu_layout(nodes, realtime=True, pins={"sim_bridge": frozenset({7})}, available=frozenset({0, 1}))
+    with pytest.raises(RunnerError, match="not in --nodes"):
+        cpu_layout(nodes, realtime=True, pins={"planner": frozenset({0})}, available=frozenset({0, 1}))
+    assert parse_cpu_list("1") == {1} and parse_cpu_list("0,2-3") == {0, 2, 3}
+    for bad in ("", "a", "3-1", "-1", "1,,2"):
+        with pytest.raises(RunnerError, match="CPU list"):
+            parse_cpu_list(bad)

@@ -3,6 +3,7 @@ command timeout, and the runner names it (issue 6). The controller here is the b
 gravity_comp on the hanging robot: it keeps up with real time on this machine."""
 from __future__ import annotations
 
+import json
 import os
 import signal
 import time
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 from harness import pid_alive
+from thor_wbc.ros.runner import cpu_layout
 
 pytestmark = pytest.mark.ros
 
@@ -63,7 +65,8 @@ def _readline(run) -> bool:
 
 def test_full_stack_stands_in_real_time(stack, probe):
     """``run_stack.py --realtime``: the sim on the wall clock, every node answering only the
-    newest sample, the behaviour and the controller's diagnostics at 100 Hz. Measured on the
+    newest sample, the behaviour and the controller's diagnostics at 100 Hz, each node's process
+    pinned to its CPUs (runner.cpu_layout, checked on the running processes). Measured on the
     machine of the README's figures: 250 Hz nearly keeps up (86-88 % answered, bench.py loop)
     and 500 Hz does not (51-57 %); both stand.
     Without skip_stale the latency grew to 0.17 s in 0.3 s and the robot fell, so this is also
@@ -76,8 +79,12 @@ def test_full_stack_stands_in_real_time(stack, probe):
     from thor_wbc.bench.loop import README_REFERENCE_US, machine_reference_us
 
     scale = min(1.0, README_REFERENCE_US / machine_reference_us())
-    stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller", "--realtime", "--rate-hz=250",
-          f"--time-scale={scale:.3f}")
+    nodes = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
+    run = stack(f"--nodes={','.join(nodes)}", "--realtime", "--rate-hz=250", f"--time-scale={scale:.3f}")
+    pids = json.loads((run.log_dir / "pids.json").read_text())["nodes"]
+    layout = cpu_layout(nodes, realtime=True)
+    assert {n: frozenset(os.sched_getaffinity(pid)) for n, pid in pids.items()} == \
+        {n: layout.get(n, frozenset(os.sched_getaffinity(0))) for n in nodes}, "real time pins the nodes' CPUs"
     com = probe.collect("/ground_truth/com", PointStamped)
     commands = probe.collect("/joint_command", JointCommand)
     diagnostics = probe.collect("/wbc/diagnostics", ControllerDiagnostics)

@@ -70,10 +70,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time-scale", type=_time_scale, default=1.0,
                         help="real time slowed to this many sim seconds per wall second, (0, 1] "
                              "(sim_bridge realtime.time_scale; for a machine too slow for real time)")
+    parser.add_argument("--no-pin", action="store_true",
+                        help="real time without the default CPU layout (runner.cpu_layout: estimator and "
+                             "controller on the last CPU, the rest elsewhere): the OS schedules every node anywhere")
 
 
 def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None,
-             time_scale: float = 1.0) -> dict:
+             time_scale: float = 1.0, pin: bool = True) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -83,12 +86,16 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
 
     from thor_wbc.ros.convert import cdr_stamp_ns
     from thor_wbc.ros.qos import qos
-    from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command, timing_overrides
+    from thor_wbc.ros.runner import ProcessSpec, StackRunner, cpu_layout, default_command, timing_overrides
 
     realtime = mode == "realtime"
     overrides = timing_overrides(NODES, realtime=realtime, rate_hz=rate_hz,
                                  time_scale=time_scale if realtime else None)
-    specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in NODES]
+    cpus = cpu_layout(NODES, realtime and pin)
+    specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {}), cpus=cpus.get(n)) for n in NODES]
+    own_cpus = os.sched_getaffinity(0)
+    if cpus:   # this probe is one more busy process: keep it off the controller's CPU too
+        os.sched_setaffinity(0, cpus["sim_bridge"])
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
         runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)
         sent: dict[str, dict[int, int]] = {t: {} for t, _ in HOPS}
@@ -133,6 +140,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
             rclpy.try_shutdown(context=context)
         finally:
             runner.stop()
+            os.sched_setaffinity(0, own_cpus)
         skipped, core_ms = {}, {}
         for spec in specs:
             text = spec.log_path.read_text(errors="replace") if spec.log_path.exists() else ""
@@ -153,7 +161,8 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
            "com_z_start": float(z[0]), "com_z_min": float(np.min(z)), "com_z_end": float(z[-1]),
            "standing": standing,
            "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20),
-           "skipped": skipped, "core_ms": core_ms}
+           "skipped": skipped, "core_ms": core_ms,
+           "cpus": {n: sorted(c) for n, c in cpus.items()}}
     for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
                        ("behavior", "/state/robot", "/behavior/status"),
                        ("wbc_controller", "/behavior/status", "/joint_command"),
@@ -183,7 +192,7 @@ def run(args: argparse.Namespace) -> BenchResult:
         key = mode if rate is None else f"realtime_{rate:g}hz"
         print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
               flush=True)
-        r = figures[key] = _measure(mode, args.seconds, domain, rate, args.time_scale)
+        r = figures[key] = _measure(mode, args.seconds, domain, rate, args.time_scale, pin=not args.no_pin)
         r["time_scale"] = args.time_scale if mode == "realtime" else 1.0
         rate = r["control_rate_hz"] = rate or base
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
@@ -209,8 +218,12 @@ def run(args: argparse.Namespace) -> BenchResult:
         goals[f"{rate:g} Hz {pace}, standing"] = (
             keeps_up and r["standing"], f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
             f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
+    from thor_wbc.ros.runner import cpu_layout
+    layout = cpu_layout(NODES, realtime=not args.no_pin)
+    pinning = ("real time pinned: " + ", ".join(f"{n} on CPU {','.join(map(str, sorted(c)))}" for n, c in layout.items())
+               if layout else "real time unpinned")
     return BenchResult(title=("Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller); "
-                              f"machine reference: QP tick {reference:.0f} µs"),
+                              f"machine reference: QP tick {reference:.0f} µs; {pinning}"),
                        columns=["mode", "rate", "hop", "core ms", "median ms", "p99 ms", "cmd/s", "answered", "skipped",
                                 "CoM z min/end"],
                        rows=rows, figures=figures, goals=goals)

@@ -49,12 +49,15 @@ class ProcessSpec:
         argv: command; the runner appends the ROS arguments (node name, params, sim time).
         swapped: True when ``argv`` came from ``--swap`` instead of the registry.
         overrides: ``{parameter: value}`` given with ``-p`` after the params files.
+        cpus: the CPUs the process (and every thread it starts) may run on; None: any
+            (see :func:`cpu_layout`).
     """
 
     name: str
     argv: list[str]
     swapped: bool = False
     overrides: dict[str, str] = field(default_factory=dict)
+    cpus: frozenset[int] | None = None
     process: subprocess.Popen | None = field(default=None, repr=False)
     log_path: Path | None = None
 
@@ -146,6 +149,73 @@ def timing_overrides(nodes: Sequence[str], realtime: bool = False, rate_hz: floa
     return {n: p for n, p in out.items() if n in nodes}
 
 
+REALTIME_CONTROL_CHAIN = ("state_estimator", "wbc_controller")
+"""Real time on a machine with two or more CPUs: these nodes (the loop's chain, sensor → estimate
+→ command) get the highest CPUs to themselves and every other node (the simulator, the
+behaviour, a bench probe) shares the rest (:func:`cpu_layout`), as on a control computer whose
+real-time chain runs on isolated cores. Unpinned, the four processes preempt each other in the
+middle of their work on 2 cores: the controller's QP tick took 3.2-4.1 ms instead of ~2 ms and
+it answered 60 % of the samples at 250 Hz. Pinned, the control chain answers nearly every sample
+and the simulator's own cost, sharing the other CPU with the behaviour and any probe, sets the
+pace (it then runs behind the wall clock, ~0.7x). On the 2-core machine (QP tick 1.2-1.4 ms in
+one process), ``scripts/bench.py loop`` two runs each, pinned vs ``--no-pin``: 250 Hz answered
+95-98 % vs 12-58 %, 165-176 vs 30-130 commands/s, standing in both runs vs one fall; 500 Hz
+73-78 % vs 7-16 %, 168-173 vs 37-67 commands/s, standing vs falling in both. With two CPUs the
+chain shares the second one; with three or more the controller has one alone and the estimator
+the next (not measured here)."""
+
+
+def parse_cpu_list(text: str) -> frozenset[int]:
+    """CPUs written as ``taskset -c`` does: ``"1"``, ``"0,2"``, ``"0-3"``, ``"0,2-3"``.
+
+    Raises:
+        RunnerError: not such a list.
+    """
+    cpus: set[int] = set()
+    try:
+        for part in text.split(","):
+            first, _, last = part.strip().partition("-")
+            lo, hi = int(first), int(last or first)
+            if lo < 0 or hi < lo:
+                raise ValueError
+            cpus.update(range(lo, hi + 1))
+    except ValueError:
+        raise RunnerError(f"CPU list {text!r} is not like '1', '0,2' or '0-3'") from None
+    return frozenset(cpus)
+
+
+def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[int]] | None = None,
+               available: frozenset[int] | None = None) -> dict[str, frozenset[int]]:
+    """CPUs of each node's process: the real-time default, then the explicit ``pins``.
+
+    Lockstep: none (results do not depend on scheduling). Real time with two or more
+    ``available`` CPUs (default: this process's affinity): :data:`REALTIME_CONTROL_CHAIN` on the
+    highest CPUs (with two CPUs both on the second; with more, the controller alone on the last
+    and the estimator on the one before), every other node on the remaining ones; nothing is
+    pinned in a run without either of them. ``pins``
+    (``run_stack.py --cpus``) set or replace single nodes' CPUs.
+
+    Raises:
+        RunnerError: a pin names a node not in ``nodes`` or CPUs this machine does not offer.
+    """
+    cpus = frozenset(os.sched_getaffinity(0)) if available is None else frozenset(available)
+    out: dict[str, frozenset[int]] = {}
+    if realtime and len(cpus) >= 2 and any(n in nodes for n in REALTIME_CONTROL_CHAIN):
+        ordered = sorted(cpus)
+        chain = {REALTIME_CONTROL_CHAIN[1]: frozenset(ordered[-1:]),
+                 REALTIME_CONTROL_CHAIN[0]: frozenset(ordered[-1:] if len(cpus) == 2 else ordered[-2:-1])}
+        rest = cpus.difference(*chain.values())
+        out = {n: chain.get(n, rest) for n in nodes}
+    for name, want in (pins or {}).items():
+        if name not in nodes:
+            raise RunnerError(f"--cpus names a node not in --nodes: {name!r}")
+        if not want or not want <= cpus:
+            raise RunnerError(f"--cpus {name}: CPUs {sorted(want)} not all available here "
+                              f"(this machine offers {sorted(cpus)})")
+        out[name] = want
+    return out
+
+
 def default_command(name: str) -> list[str]:
     """``python -m <module>`` of a registered node, with this interpreter."""
     return [sys.executable, "-u", "-m", NODES[name].module]
@@ -204,7 +274,14 @@ class StackRunner:
                 raise RunnerError(f"cannot start node '{spec.name}' ({argv[0]}): {exc}") from exc
             finally:
                 log.close()
+            if spec.cpus:
+                # set before the interpreter has started any thread: every later one inherits it
+                try:
+                    os.sched_setaffinity(spec.process.pid, spec.cpus)
+                except OSError as exc:
+                    raise RunnerError(f"cannot pin node '{spec.name}' to CPUs {sorted(spec.cpus)}: {exc}") from exc
             self.say(f"[runner] started {spec.name:<16} pid {spec.process.pid}"
+                     f"{'  cpus ' + ','.join(map(str, sorted(spec.cpus))) if spec.cpus else ''}"
                      f"{'  (swapped: ' + ' '.join(spec.argv) + ')' if spec.swapped else ''}")
         (self.log_dir / "pids.json").write_text(json.dumps(
             {"runner": os.getpid(), "domain_id": self.domain_id,
