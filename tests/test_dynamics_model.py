@@ -213,7 +213,7 @@ def test_bad_input_raises_clear_errors():
     with pytest.raises(StateError, match=r"non-finite entries in v at \[3\]"):
         dyn.update(q, bad_v)
     bad_v[3] = 1e200  # finite, but no physical rate: refused as well, with its own reason
-    with pytest.raises(StateError, match="too large"):
+    with pytest.raises(StateError, match="too large"), np.errstate(over="ignore"):
         dyn.update(q, bad_v)
     bad = q.copy()
     bad[3:7] = (0, 0, 0, 2)
