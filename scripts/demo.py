@@ -177,7 +177,7 @@ def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, flo
             print(f"[demo] t = {op.sim_time - t0:6.2f} s  {step.label}: {reply}", flush=True)
         else:
             print(f"[demo] t = {op.sim_time - t0:6.2f} s  {step.label} ({step.after:.1f} s)", flush=True)
-        events[f"{k}: {' '.join(step.label.split(':')[0].split()[:3])}"] = op.sim_time - t0
+        events[f"{k}: {step.label.split(' (')[0]}"] = op.sim_time - t0   # listed in full above the plot
         while True:
             now = time.monotonic()
             op.spin()

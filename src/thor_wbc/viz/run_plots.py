@@ -99,7 +99,8 @@ def plot_run(bag: Path, out: Path, title: str = "", events: dict[str, float] | N
             ax.text(t, 1.0, f" {label.split(':')[0]}", color="m", va="top", fontsize=8,
                     transform=ax.get_xaxis_transform())
     if events:
-        listing = "   ".join(f"{label} ({t:.1f} s)" for label, t in events.items())
+        # no-break spaces inside an entry: the list wraps between events, never inside one
+        listing = "   ".join(f"{label} ({t:.1f} s)".replace(" ", "\u00a0") for label, t in events.items())
         axes[0].set_title("\n".join(textwrap.wrap(listing, 150)), color="m", fontsize=8, loc="left")
     fig.suptitle(title or f"run {Path(bag).name}: DCM tracking (cf. paper Fig. 8)")
     fig.tight_layout()
