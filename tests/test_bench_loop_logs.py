@@ -1,8 +1,11 @@
-"""bench.py loop reads each node's counts and core time from the LoopStats line the node logs at
-shutdown: the two formats must stay in step."""
+"""bench.py loop: it reads each node's counts and core time from the LoopStats line the node logs
+at shutdown (the two formats must stay in step), and times the stages in one process."""
 from __future__ import annotations
 
-from thor_wbc.bench.loop import _CORE, _STATS
+import math
+
+from thor_wbc.bench.loop import _CORE, _STATS, in_process_stages_us
+from thor_wbc.controller.closed_loop import ClosedLoop
 from thor_wbc.nodes.queues import LoopStats
 
 
@@ -19,3 +22,15 @@ def test_bench_parses_the_nodes_shutdown_summary():
     # "publish core ..."-like section names do not match: only the section named "core"
     assert _CORE.findall("answered 1 samples, skipped 0 stale, 0 decimated; mean wall time: "
                          "publish core 5 us x1") == []
+
+
+def test_in_process_stage_timing_covers_every_node_and_leaves_the_classes_alone():
+    stages = in_process_stages_us(seconds=0.1)
+    assert set(stages) == {"sim_bridge", "state_estimator", "behavior", "wbc_controller"}
+    assert all(math.isfinite(us) and us > 0.0 for us in stages.values()), stages
+    assert stages["wbc_controller"] > stages["behavior"], "the QP tick is the controller's stage"
+    loop = ClosedLoop("ideal")
+    try:
+        assert "step" not in vars(loop.estimator), "only the timed loop's instances were wrapped"
+    finally:
+        loop.close()

@@ -19,6 +19,10 @@ rate of ``--rates``; the true CoM height (``/ground_truth/com``, evaluation only
 whether the robot was still standing at the end. Goal: a 500 Hz loop that keeps up with
 real time.
 
+Before the stack runs, each stage's own cost is timed with no ROS in between
+(:func:`in_process_stages_us`: simulator, estimator, behaviour and controller as function calls,
+``ClosedLoop``), printed and put in the JSON as ``in_process_us``.
+
 Real-time figures depend on the machine, so the bench first times the whole-body QP tick in
 this one process (``bench.py wbc``'s 8-contact case, 200 ticks) and reports it with them:
 the README's figures came from a machine where that tick took ~465 µs. On a slower machine
@@ -179,12 +183,49 @@ def machine_reference_us() -> float:
     return run_case(8, REFERENCE_TICKS, warmup=20)["median_us"]
 
 
+IN_PROCESS_SECONDS = 2.0
+"""Sim time of the in-process stage timing (after 0.5 s of settling)."""
+
+
+def in_process_stages_us(seconds: float = IN_PROCESS_SECONDS) -> dict[str, float]:
+    """Median wall time per call [µs] of each stage of the loop with no ROS in between.
+
+    ``ClosedLoop("ideal")`` (the same cores as the four nodes, as function calls) stands for
+    ``seconds`` of sim time at the params' rate; every tick runs all four stages. What a node
+    adds to its stage in the ROS graph is messaging and waiting for a CPU.
+    """
+    from thor_wbc.controller.closed_loop import ClosedLoop
+
+    loop = ClosedLoop("ideal")
+    loop.run(0.5)
+    stages = {"sim_bridge": (loop.sim, "step"), "state_estimator": (loop.estimator, "step"),
+              "behavior": (loop.behavior, "step"), "wbc_controller": (loop.controller, "tick")}
+    times: dict[str, list[int]] = {name: [] for name in stages}
+    for name, (obj, method) in stages.items():
+        inner = getattr(obj, method)
+
+        def timed(*args, _inner=inner, _out=times[name], **kwargs):
+            t0 = time.perf_counter_ns()
+            result = _inner(*args, **kwargs)
+            _out.append(time.perf_counter_ns() - t0)
+            return result
+        setattr(obj, method, timed)    # this loop's instances only
+    try:
+        loop.run(seconds)
+    finally:
+        loop.close()
+    return {name: float(np.median(v)) * 1e-3 for name, v in times.items()}
+
+
 def run(args: argparse.Namespace) -> BenchResult:
     domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
     reference = machine_reference_us()
     print(f"[bench loop] this machine: whole-body QP tick {reference:.0f} µs median in one process "
           f"(README's real-time figures: ~{README_REFERENCE_US:.0f} µs)", flush=True)
-    rows, figures = [], {"reference_qp_tick_us": reference}
+    stages = in_process_stages_us()
+    print("[bench loop] in one process, median per call: "
+          + ", ".join(f"{n} {us:.0f} µs" for n, us in stages.items()), flush=True)
+    rows, figures = [], {"reference_qp_tick_us": reference, "in_process_us": stages}
     base = float(load_params("sim_bridge")["control_rate_hz"])            # rate None: the params' rate
     runs = [(mode, rate) for mode in args.modes
             for rate in ((None,) if mode == "lockstep" else (args.rates or (base, base / 2)))]
@@ -206,7 +247,7 @@ def run(args: argparse.Namespace) -> BenchResult:
                          f"{r['com_z_min']:.3f}/{r['com_z_end']:.3f}" if last else ""])
     goals = {}
     for key, r in figures.items():
-        if key == "reference_qp_tick_us":
+        if key in ("reference_qp_tick_us", "in_process_us"):
             continue
         if key == "lockstep":
             goals["lockstep loop >= 500 Hz"] = (r["rate_hz"] >= 500, f"{r['rate_hz']:.0f} ticks/s "

@@ -158,11 +158,13 @@ middle of their work on 2 cores: the controller's QP tick took 3.2-4.1 ms instea
 it answered 60 % of the samples at 250 Hz. Pinned, the control chain answers nearly every sample
 and the simulator's own cost, sharing the other CPU with the behaviour and any probe, sets the
 pace (it then runs behind the wall clock, ~0.7x). On the 2-core machine (QP tick 1.2-1.4 ms in
-one process), ``scripts/bench.py loop`` two runs each, pinned vs ``--no-pin``: 250 Hz answered
-95-98 % vs 12-58 %, 165-176 vs 30-130 commands/s, standing in both runs vs one fall; 500 Hz
-73-78 % vs 7-16 %, 168-173 vs 37-67 commands/s, standing vs falling in both. With two CPUs the
-chain shares the second one; with three or more the controller has one alone and the estimator
-the next (not measured here)."""
+one process), ``scripts/bench.py loop``, six 10 s runs pinned vs five unpinned (``--no-pin``):
+250 Hz answered 93-98 % vs 12-62 %, 165-185 vs 30-151 commands/s; 500 Hz 62-86 % vs 7-30 %,
+158-194 vs 37-117 commands/s; standing in every pinned run, falling in 3 of the 10 unpinned
+measurements. Other layouts tried: the controller alone on the second CPU (the estimator with
+the simulator) 97 % / 93 % answered but 130 / 165 commands/s; the behaviour on the chain's CPU
+57-59 % / 38-44 %. With two CPUs the chain shares the second one; with three or more the
+controller has one alone and the estimator the next (not measured here)."""
 
 
 def parse_cpu_list(text: str) -> frozenset[int]:
