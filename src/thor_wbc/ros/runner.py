@@ -200,7 +200,9 @@ def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[i
     Raises:
         RunnerError: a pin names a node not in ``nodes`` or CPUs this machine does not offer.
     """
-    cpus = frozenset(os.sched_getaffinity(0)) if available is None else frozenset(available)
+    if available is None:   # no affinity API (not Linux): nothing can be pinned
+        available = frozenset(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else frozenset()
+    cpus = frozenset(available)
     out: dict[str, frozenset[int]] = {}
     if realtime and len(cpus) >= 2 and any(n in nodes for n in REALTIME_CONTROL_CHAIN):
         ordered = sorted(cpus)
