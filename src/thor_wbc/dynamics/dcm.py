@@ -19,6 +19,7 @@ the error dynamics ė = −k_ξ e − k_Ξ ∫e (e = ξ_r − ξ); :class:`DCMTr
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -58,7 +59,7 @@ def _vec3(name: str, value: Any) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (3,):
         raise DCMInputError(f"{name} must have shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not math.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):   # fast path: a finite sum
         raise DCMInputError(f"{name} is not finite: {arr}")
     return arr
 

@@ -32,6 +32,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from thor_wbc.dynamics.conventions import QUAT_NORM_TOLERANCE
+from thor_wbc.dynamics.dcm import dcm_from_com
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation.config import EstimatorConfig
 from thor_wbc.estimation.contacts import CONTACT_NAMES, FOOT_OF_CONTACT, ContactLatch, requested_mask, support_phase
@@ -390,8 +391,7 @@ class StateEstimator:
             e.valid, e.reason = False, (f"CoM {height:.3f} m above the support, below min_com_height "
                                         f"{cfg.min_com_height} m: omega undefined (robot down?)")
             return e
-        np.divide(e.com_velocity, e.omega, out=e.dcm)              # Eq. (4), ω > 0 here
-        e.dcm += e.com
+        e.dcm[:] = dcm_from_com(e.com, e.com_velocity, e.omega)
 
         np.copyto(e.contact_active, active)
         np.add(e.pelvis_position, self._offsets, out=e.contact_positions)
