@@ -259,12 +259,11 @@ def run(args: argparse.Namespace) -> BenchResult:
         goals[f"{rate:g} Hz {pace}, standing"] = (
             keeps_up and r["standing"], f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
             f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
-    from thor_wbc.ros.runner import cpu_layout
-    layout = cpu_layout(NODES, realtime=not args.no_pin)
-    pinning = ("real time pinned: " + ", ".join(f"{n} on CPU {','.join(map(str, sorted(c)))}" for n, c in layout.items())
-               if layout else "real time unpinned")
+    layouts = [r["cpus"] for k, r in figures.items() if k.startswith("realtime")]   # the same in every run
+    pinning = ("" if not layouts else "; real time unpinned" if not layouts[0] else
+               "; real time pinned: " + ", ".join(f"{n} on CPU {','.join(map(str, c))}" for n, c in layouts[0].items()))
     return BenchResult(title=("Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller); "
-                              f"machine reference: QP tick {reference:.0f} µs; {pinning}"),
+                              f"machine reference: QP tick {reference:.0f} µs{pinning}"),
                        columns=["mode", "rate", "hop", "core ms", "median ms", "p99 ms", "cmd/s", "answered", "skipped",
                                 "CoM z min/end"],
                        rows=rows, figures=figures, goals=goals)
