@@ -30,7 +30,7 @@ from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.interfaces import NODES
 from thor_wbc.ros.runner import (EXIT_NODE_DIED, EXIT_OK, EXIT_STARTUP_FAILED, NodeDied, ProcessSpec,
-                                 RunnerError, StackRunner, cpu_layout, default_command, parse_cpu_list,
+                                 RunnerError, StackRunner, cpu_layout, default_command, parse_pins,
                                  timing_overrides)
 
 DEFAULT_NODES = ("sim_bridge", "gravity_comp")
@@ -56,17 +56,6 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
         if not sep or not eq or not key:
             raise RunnerError(f"--set expects NODE:PARAM=VALUE, got '{item}'")
         out.setdefault(node, {})[key] = value
-    return out
-
-
-def parse_pins(items: list[str]) -> dict[str, frozenset[int]]:
-    """``NODE=CPUS`` items (``--cpus``) → ``{node: cpus}``."""
-    out: dict[str, frozenset[int]] = {}
-    for item in items:
-        name, sep, cpus = item.partition("=")
-        if not sep or not name.strip() or not cpus.strip():
-            raise RunnerError(f"--cpus expects NODE=CPUS (e.g. wbc_controller=1), got {item!r}")
-        out[name.strip()] = parse_cpu_list(cpus)
     return out
 
 

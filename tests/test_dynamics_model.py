@@ -140,6 +140,23 @@ def test_drift_terms_match_finite_differences(dyn, mj):
             np.testing.assert_array_equal(dyn.point_jdot_v(s), dyn.frame_jdot_v(s)[:3])
 
 
+def test_point_kinematics_stacks_the_per_frame_quantities(dyn, mj):
+    """The QP's batched call fills exactly what point_jacobian / point_jdot_v / position give."""
+    model, _ = mj
+    ids = [dyn.frame_id(s) for s in POINT_SITES]
+    J = np.full((3 * len(ids), dyn.nv), np.nan)
+    jdot_v, r = np.full(3 * len(ids), np.nan), np.full((len(ids), 3), np.nan)
+    for qpos, qvel in states(model, count=2, seed=7):
+        dyn.update(*mujoco_to_pinocchio(qpos, qvel))
+        dyn.point_kinematics(ids, J, jdot_v, r)
+        for i, s in enumerate(POINT_SITES):
+            np.testing.assert_array_equal(J[3 * i: 3 * i + 3], dyn.point_jacobian(s))
+            np.testing.assert_array_equal(jdot_v[3 * i: 3 * i + 3], dyn.point_jdot_v(s))
+            np.testing.assert_array_equal(r[i], dyn.position(s))
+    with pytest.raises(NotUpdatedError):
+        RobotDynamics.from_mjcf().point_kinematics(ids, J, jdot_v, r)
+
+
 def test_momentum_derivative_along_accelerated_trajectory(dyn, mj):
     """ḣ = Ȧq̇ + Aq̈ (Eq. 3) with q̈ ≠ 0: central differences of h along q(t) = q ⊕ (t v + t²/2 a)."""
     model, _ = mj

@@ -65,6 +65,17 @@ def _time_scale(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _pin(text: str) -> dict[str, frozenset[int]]:
+    """One ``--cpus NODE=CPUS``, checked against the loop's nodes and this machine's CPUs."""
+    from thor_wbc.ros.runner import RunnerError, cpu_layout, parse_pins
+    try:
+        pin = parse_pins([text])
+        cpu_layout(NODES, True, pin)
+    except RunnerError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return pin
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per mode")
     parser.add_argument("--modes", nargs="+", default=["lockstep", "realtime"], choices=["lockstep", "realtime"])
@@ -77,10 +88,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-pin", action="store_true",
                         help="real time without the default CPU layout (runner.cpu_layout: estimator and "
                              "controller on the last CPU, the rest elsewhere): the OS schedules every node anywhere")
+    parser.add_argument("--cpus", action="append", type=_pin, default=[], metavar="NODE=CPUS",
+                        help="real time: put NODE on CPUS instead of the default layout (repeatable, as "
+                             "run_stack.py --cpus), e.g. state_estimator=0")
 
 
 def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None,
-             time_scale: float = 1.0, pin: bool = True) -> dict:
+             time_scale: float = 1.0, pin: bool = True,
+             pins: dict[str, frozenset[int]] | None = None) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -95,10 +110,10 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
     realtime = mode == "realtime"
     overrides = timing_overrides(NODES, realtime=realtime, rate_hz=rate_hz,
                                  time_scale=time_scale if realtime else None)
-    cpus = cpu_layout(NODES, realtime and pin)
+    cpus = cpu_layout(NODES, realtime and pin, pins if realtime else None)
     specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {}), cpus=cpus.get(n)) for n in NODES]
     own_cpus = os.sched_getaffinity(0)
-    if cpus:   # this probe is one more busy process: keep it off the controller's CPU too
+    if "sim_bridge" in cpus:   # this probe is one more busy process: keep it off the controller's CPU too
         os.sched_setaffinity(0, cpus["sim_bridge"])
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
         runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), Path(tmp), domain, say=lambda *_: None)
@@ -218,6 +233,7 @@ def in_process_stages_us(seconds: float = IN_PROCESS_SECONDS) -> dict[str, float
 
 
 def run(args: argparse.Namespace) -> BenchResult:
+    pins = dict(item for pin in args.cpus for item in pin.items())
     domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
     reference = machine_reference_us()
     print(f"[bench loop] this machine: whole-body QP tick {reference:.0f} µs median in one process "
@@ -233,7 +249,8 @@ def run(args: argparse.Namespace) -> BenchResult:
         key = mode if rate is None else f"realtime_{rate:g}hz"
         print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
               flush=True)
-        r = figures[key] = _measure(mode, args.seconds, domain, rate, args.time_scale, pin=not args.no_pin)
+        r = figures[key] = _measure(mode, args.seconds, domain, rate, args.time_scale, pin=not args.no_pin,
+                                       pins=pins)
         r["time_scale"] = args.time_scale if mode == "realtime" else 1.0
         rate = r["control_rate_hz"] = rate or base
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):

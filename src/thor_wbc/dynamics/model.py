@@ -17,6 +17,7 @@ pass on request and cached until the next update.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,10 @@ def _non_finite(name: str, x: NDArray[np.float64]) -> str:
     """Why ``x`` failed the finite check (NaN/inf entries, or entries too large to square)."""
     bad = np.flatnonzero(~np.isfinite(x))
     return f"non-finite entries in {name} at {bad}" if bad.size else f"entries of {name} too large (overflow)"
+
+
+_LWA = pin.LOCAL_WORLD_ALIGNED
+_FRAME_JACOBIAN, _FRAME_ACCELERATION = pin.getFrameJacobian, pin.getFrameClassicalAcceleration
 
 
 def _readonly(array: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -258,6 +263,28 @@ class RobotDynamics:
     def point_jdot_v(self, frame: str) -> Vector:
         """(3,) J̇_c q̇ of Eq. (10): world acceleration of the frame origin when q̈ = 0 [m/s^2]."""
         return self.frame_jdot_v(frame)[:3]
+
+    def point_kinematics(self, frame_ids: Sequence[int], J_out: Matrix, jdot_v_out: Vector,
+                         r_out: Matrix) -> None:
+        """Stacked point quantities of several frames in one call (the QP's contact set).
+
+        Row block ``i`` of the outputs holds :meth:`point_jacobian`, :meth:`point_jdot_v` and
+        :meth:`position` of ``frame_ids[i]`` (from :meth:`frame_id`), equal to those calls but
+        without their per-call caching and copies.
+
+        Args:
+            frame_ids: N pinocchio frame indices.
+            J_out: (3N, nv) stacked J_c (Eq. 1), written in place.
+            jdot_v_out: (3N,) stacked J̇_c q̇ (Eq. 10) [m/s^2], written in place.
+            r_out: (N, 3) world positions [m], written in place.
+        """
+        self._require_update()
+        model, data, oMf = self.model, self.data, self.data.oMf
+        for i, fid in enumerate(frame_ids):
+            rows = slice(3 * i, 3 * i + 3)
+            J_out[rows] = _FRAME_JACOBIAN(model, data, fid, _LWA)[:3]
+            jdot_v_out[rows] = _FRAME_ACCELERATION(model, data, fid, _LWA).linear
+            r_out[i] = oMf[fid].translation
 
     def position(self, frame: str) -> Vector:
         """(3,) world position of the frame origin [m], a copy."""

@@ -186,6 +186,17 @@ def parse_cpu_list(text: str) -> frozenset[int]:
     return frozenset(cpus)
 
 
+def parse_pins(items: list[str]) -> dict[str, frozenset[int]]:
+    """``NODE=CPUS`` items (``run_stack.py --cpus``, ``bench.py loop --cpus``) → ``{node: cpus}``."""
+    out: dict[str, frozenset[int]] = {}
+    for item in items:
+        name, sep, cpus = item.partition("=")
+        if not sep or not name.strip() or not cpus.strip():
+            raise RunnerError(f"--cpus expects NODE=CPUS (e.g. wbc_controller=1), got {item!r}")
+        out[name.strip()] = parse_cpu_list(cpus)
+    return out
+
+
 def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[int]] | None = None,
                available: frozenset[int] | None = None) -> dict[str, frozenset[int]]:
     """CPUs of each node's process: the real-time default, then the explicit ``pins``.

@@ -68,22 +68,24 @@ class Contact:
 class ContactKinematics:
     """Per-tick kinematics of an ordered contact set, fetched once and shared by tasks/constraints.
 
+    Args:
+        contacts: the contact set, in QP order.
+        dyn: robot dynamics (:class:`thor_wbc.wbc.protocol.RobotModel`); resolves the frames.
+
     Attributes (preallocated, overwritten by :meth:`update`):
         J: (3N, nv) stacked world-aligned point Jacobians J_c (Eq. 1).
         jdot_v: (3N,) stacked classical accelerations J̇_c q̇ (Eq. 10).
         r: (N, 3) contact positions r_c, world frame.
     """
 
-    def __init__(self, contacts: tuple[Contact, ...], nv: int) -> None:
+    def __init__(self, contacts: tuple[Contact, ...], dyn) -> None:
         self.contacts = contacts
         self.frames = tuple(c.frame for c in contacts)
+        self._frame_ids = tuple(int(dyn.frame_id(f)) for f in self.frames)
         n = len(contacts)
-        self.J = np.zeros((3 * n, nv))
+        self.J = np.zeros((3 * n, dyn.nv))
         self.jdot_v = np.zeros(3 * n)
         self.r = np.zeros((n, 3))
 
     def update(self, dyn) -> None:
-        for i, frame in enumerate(self.frames):
-            self.J[3 * i: 3 * i + 3] = dyn.point_jacobian(frame)
-            self.jdot_v[3 * i: 3 * i + 3] = dyn.point_jdot_v(frame)
-            self.r[i] = dyn.position(frame)
+        dyn.point_kinematics(self._frame_ids, self.J, self.jdot_v, self.r)

@@ -41,13 +41,6 @@ _BACKEND_STATUS = {
 }
 
 
-def frame_id(dyn, frame: str) -> int:
-    """Pinocchio frame index of ``frame`` (``dyn.frame_id`` prefers sites over same-named bodies)."""
-    if hasattr(dyn, "frame_id"):
-        return int(dyn.frame_id(frame))
-    return int(dyn.model.getFrameId(frame))
-
-
 def make_backend(name: str, config: WbcConfig) -> QPBackend:
     """Backend instance by name (``"osqp"`` or ``"daqp"``) with the configured settings."""
     if name == "osqp":
@@ -68,7 +61,7 @@ class _Layout:
         self.n_rho = n_rho = N_GENERATORS * N
         self.nx = nx = nv + n_rho
         self.tasks = tasks
-        self.kin = ContactKinematics(contacts, nv)
+        self.kin = ContactKinematics(contacts, dyn)
         self.force_scale = dyn.mass * config.gravity / max(n_rho, 1)
         self.lambda_qdd = config.lambda_qdd
 
@@ -96,7 +89,7 @@ class _Layout:
         # constraints, Eqs. (13)-(16)
         JTB_pattern = np.zeros((nv, n_rho), bool)
         for i, c in enumerate(contacts):
-            JTB_pattern[frame_dof_pattern(dyn.model, frame_id(dyn, c.frame)), 4 * i: 4 * i + 4] = True
+            JTB_pattern[frame_dof_pattern(dyn.model, dyn.frame_id(c.frame)), 4 * i: 4 * i + 4] = True
         self.constraints: tuple[Constraint, ...] = (
             CentroidalDynamicsConstraint(nv, n_rho, dyn.mass, config.gravity),
             JointLimitConstraint(dyn.q_lower, dyn.q_upper, config.horizon),
