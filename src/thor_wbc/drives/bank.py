@@ -21,7 +21,6 @@ command), DAMPING or FAULT (safe damping ``τ* = −b q̇``, velocity setpoint 0
 from __future__ import annotations
 
 import enum
-import math
 from typing import Any, Sequence
 
 import numpy as np
@@ -30,6 +29,7 @@ from numpy.typing import NDArray
 from thor_wbc.drives.force_control import ForceController, ForceGains, NominalPlant
 from thor_wbc.drives.mechanisms import LinearMechanism, MechanismError, ParallelMechanism, inverse_statics
 from thor_wbc.drives.sea import SeaPlant, SeaSpec
+from thor_wbc.finite import is_finite, why_not_finite
 
 
 class DriveInputError(ValueError):
@@ -194,9 +194,8 @@ class DriveBank:
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n,):
             raise DriveInputError(f"{name}: expected shape ({self.n},), got {x.shape}")
-        if not math.isfinite(x.sum()) and not np.all(np.isfinite(x)):   # fast path: a finite sum
-            bad = [self.joint_names[k] for k in np.flatnonzero(~np.isfinite(x))]
-            raise DriveInputError(f"{name}: non-finite values for {bad}")
+        if not is_finite(x):
+            raise DriveInputError(f"{name}: {why_not_finite(name, x, self.joint_names)}")
         return x
 
     def _kinematics(self, q: NDArray) -> tuple[NDArray, NDArray]:

@@ -19,11 +19,12 @@ the error dynamics ė = −k_ξ e − k_Ξ ∫e (e = ξ_r − ξ); :class:`DCMTr
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
+
+from thor_wbc.finite import is_finite
 
 GRAVITY = 9.81
 """Default gravity magnitude g [m/s²] (planners take theirs from params)."""
@@ -59,7 +60,7 @@ def _vec3(name: str, value: Any) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (3,):
         raise DCMInputError(f"{name} must have shape (3,), got {arr.shape}")
-    if not math.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):   # fast path: a finite sum
+    if not is_finite(arr):
         raise DCMInputError(f"{name} is not finite: {arr}")
     return arr
 

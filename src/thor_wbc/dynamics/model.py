@@ -25,6 +25,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from thor_wbc.dynamics.conventions import QUAT_NORM_TOLERANCE, StateError
+from thor_wbc.finite import is_finite, why_not_finite
 from thor_wbc.robot import JOINT_NAMES, MODEL_PATH, STAND_KEYFRAME
 
 Vector = NDArray[np.float64]
@@ -41,12 +42,6 @@ class UnknownFrameError(KeyError):
 
 class NotUpdatedError(RuntimeError):
     """A state-dependent quantity was read before the first :meth:`RobotDynamics.update`."""
-
-
-def _non_finite(name: str, x: NDArray[np.float64]) -> str:
-    """Why ``x`` failed the finite check (NaN/inf entries, or entries too large to square)."""
-    bad = np.flatnonzero(~np.isfinite(x))
-    return f"non-finite entries in {name} at {bad}" if bad.size else f"entries of {name} too large (overflow)"
 
 
 _LWA = pin.LOCAL_WORLD_ALIGNED
@@ -130,8 +125,8 @@ class RobotDynamics:
         q = np.asarray(q, dtype=np.float64)
         if q.shape != (self.nq,):
             raise StateError(f"{what}: q must have shape ({self.nq},), got {q.shape}")
-        if not np.isfinite(q.dot(q)):  # one reduction per tick; the details only on failure
-            raise StateError(f"{what}: {_non_finite('q', q)}")
+        if not is_finite(q):
+            raise StateError(f"{what}: {why_not_finite('q', q)}")
         quat = q[3:7]
         norm = math.sqrt(quat.dot(quat))
         if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
@@ -142,8 +137,8 @@ class RobotDynamics:
         v = np.asarray(v, dtype=np.float64)
         if v.shape != (self.nv,):
             raise StateError(f"{what}: {name} must have shape ({self.nv},), got {v.shape}")
-        if not np.isfinite(v.dot(v)):
-            raise StateError(f"{what}: {_non_finite(name, v)}")
+        if not is_finite(v):
+            raise StateError(f"{what}: {why_not_finite(name, v)}")
         return v
 
     # ------------------------------------------------------------------ per-tick update

@@ -38,9 +38,11 @@ from thor_wbc.estimation.config import EstimatorConfig
 from thor_wbc.estimation.contacts import CONTACT_NAMES, FOOT_OF_CONTACT, ContactLatch, requested_mask, support_phase
 from thor_wbc.estimation.errors import JointNameError
 from thor_wbc.estimation.kalman import KinematicKalmanBank
+from thor_wbc.finite import is_finite, why_not_finite
 from thor_wbc.robot import IMU_SITE, JOINT_NAMES, SEA_JOINTS
 
 Vector = NDArray[np.float64]
+_SENSOR_FIELDS = ("joint_position", "joint_velocity", "imu_quat", "imu_gyro", "ft_left", "ft_right")
 
 
 class AccelerationInputError(ValueError):
@@ -226,8 +228,8 @@ class StateEstimator:
         if qdd.shape != (self.nv,):
             raise AccelerationInputError(f"qdd_admissible must have {self.nv} entries (base 6, joints "
                                          f"{self.n}), got shape {qdd.shape}")
-        if not np.all(np.isfinite(qdd)):
-            raise AccelerationInputError(f"qdd_admissible has non-finite entries at {np.flatnonzero(~np.isfinite(qdd))}")
+        if not is_finite(qdd):
+            raise AccelerationInputError(f"qdd_admissible: {why_not_finite('qdd_admissible', qdd)}")
         np.copyto(self._u, qdd)
         self._u_stamp_ns = int(answered_stamp_ns)
 
@@ -241,16 +243,10 @@ class StateEstimator:
     # ------------------------------------------------------------------ helpers
     def _reject(self, s: SensorInput, quat_norm: float) -> str | None:
         """Why the sample is unusable (NaN/inf, IMU quaternion norm ``quat_norm`` not 1), or None."""
-        # Fast path: a sum of squares is finite when every entry is (it may also overflow for
-        # huge finite entries; the per-field check then finds nothing and the sample passes on).
-        squares = (s.joint_position.dot(s.joint_position) + s.joint_velocity.dot(s.joint_velocity)
-                   + s.imu_quat.dot(s.imu_quat) + s.imu_gyro.dot(s.imu_gyro)
-                   + s.ft_left.dot(s.ft_left) + s.ft_right.dot(s.ft_right))
-        if not math.isfinite(squares):
-            for name in ("joint_position", "joint_velocity", "imu_quat", "imu_gyro", "ft_left", "ft_right"):
-                finite = np.isfinite(getattr(s, name))
-                if not finite.all():
-                    return f"non-finite {name} at indices {np.flatnonzero(~finite).tolist()}"
+        for name in _SENSOR_FIELDS:
+            x = getattr(s, name)
+            if not is_finite(x):
+                return why_not_finite(name, x)
         if abs(quat_norm - 1.0) > QUAT_NORM_TOLERANCE:
             return f"IMU quaternion norm {quat_norm:.6g} is not 1"
         return None

@@ -20,6 +20,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from thor_wbc.finite import is_finite, why_not_finite
 from thor_wbc.wbc.backends import (BackendStatus, DaqpBackend, OsqpBackend, QPBackend,
                                    QPProblem)
 from thor_wbc.wbc.config import WbcConfig
@@ -360,8 +361,9 @@ class WholeBodyQP:
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)  # no copy for float arrays
         if q.shape != (dyn.nq,) or v.shape != (dyn.nv,):
             raise WbcInputError(f"q must be ({dyn.nq},) and v ({dyn.nv},), got {q.shape}, {v.shape}")
-        if not (np.isfinite(q.dot(q)) and np.isfinite(v.dot(v))):  # no temporaries
-            raise WbcInputError("non-finite (or absurdly large) value in q or v")
+        for name, x in (("q", q), ("v", v)):
+            if not is_finite(x):
+                raise WbcInputError(why_not_finite(name, x))
         res = layout.result
         timing = res.timing
         t0 = time.perf_counter_ns()

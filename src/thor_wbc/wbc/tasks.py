@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from thor_wbc.finite import is_finite, why_not_finite
 from thor_wbc.wbc.contacts import ContactKinematics
 from thor_wbc.wbc.errors import WbcInputError
 
@@ -23,8 +24,8 @@ def _finite_vector(value, size: int, what: str, nonnegative: bool = False) -> np
         arr = np.full(size, float(arr))
     if arr.shape != (size,):
         raise WbcInputError(f"{what}: expected shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise WbcInputError(f"{what}: non-finite value in {arr}")
+    if not is_finite(arr):
+        raise WbcInputError(f"{what}: {why_not_finite('value', arr)}: {arr}")
     if nonnegative and np.any(arr < 0.0):
         raise WbcInputError(f"{what}: weights must be >= 0, got {arr}")
     return arr
