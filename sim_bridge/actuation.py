@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim_bridge.errors import SimRequestError
+from thor_wbc.finite import is_finite, why_not_finite
 
 MODE_IMPEDANCE, MODE_DAMPING, MODE_DISABLED = 0, 1, 2
 """Same values as ``thor_msgs/JointCommand.MODE_*``."""
@@ -57,8 +58,8 @@ def _field(name: str, values, n: int, required: bool) -> NDArray[np.float64]:
         return np.zeros(n)
     if arr.shape != (n,):
         raise CommandError(f"command field '{name}' has {arr.size} entries, expected {n}")
-    if not np.all(np.isfinite(arr)):
-        raise CommandError(f"command field '{name}' has non-finite entries at {np.flatnonzero(~np.isfinite(arr)).tolist()}")
+    if not is_finite(arr):   # the drives' own check: what passes here, they accept
+        raise CommandError(f"command field '{name}': {why_not_finite(name, arr)}")
     return arr
 
 

@@ -203,8 +203,8 @@ def test_malformed_commands_are_rejected():
     assert cmd.effort[0] == n - 1, "commands are reordered into the stack's joint order"
     for bad, reason in ((dict(mode=7), "mode"), (dict(joint_names=names[:-1]), "missing"),
                         (dict(effort=np.full(n, np.nan)), "non-finite"), (dict(effort=[]), "entries"),
-                        (dict(damping=-np.ones(n)), ">= 0")):
-        with pytest.raises(CommandError, match=reason):
+                        (dict(damping=-np.ones(n)), ">= 0"), (dict(velocity=np.full(n, 1e200)), "too large")):
+        with pytest.raises(CommandError, match=reason), np.errstate(over="ignore"):
             core.decode(**{**good, **bad})
 
 
