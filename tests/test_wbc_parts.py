@@ -7,8 +7,8 @@ import pytest
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.params import load_params
 from thor_wbc.robot import CONTACT_SITES
-from thor_wbc.wbc import (JointAccelerationTask, MomentumRateTask, WbcConfig, WbcInputError,
-                          friction_basis)
+from thor_wbc.wbc import (FrameAccelerationTask, JointAccelerationTask, MomentumRateTask, WbcConfig,
+                          WbcInputError, friction_basis)
 from thor_wbc.wbc.backends import BackendStatus, DaqpBackend, OsqpBackend, QPProblem
 from thor_wbc.wbc.defaults import build_qp
 from thor_wbc.wbc.sparsity import frame_dof_pattern, inertia_pattern
@@ -50,6 +50,30 @@ def test_structural_patterns_cover_every_nonzero(dyn):
         for frame in CONTACT_SITES["left"] + ("pelvis", "r_hand"):
             J = dyn.frame_jacobian(frame)
             assert not np.any((np.abs(J) > 0).any(axis=0) & ~frame_dof_pattern(dyn.model, dyn.frame_id(frame)))
+
+
+def test_a_task_of_weight_zero_adds_zero_rows_and_still_reports_its_error(dyn):
+    """A swing-foot task is kept in the QP with weight 0 while its foot is in contact."""
+    rng = np.random.default_rng(1)
+    q = np.array(dyn.q_nominal)
+    q[7:] += rng.uniform(-0.3, 0.3, dyn.n)
+    dyn.update(q, rng.normal(size=dyn.nv))
+    task = FrameAccelerationTask("r_sole_center", np.ones(6))
+    task.set_target(np.arange(6.0))
+    J, r = np.full((6, dyn.nv), np.nan), np.full(6, np.nan)
+    task.fill(dyn, None, J, r)
+    np.testing.assert_array_equal(J, dyn.frame_jacobian("r_sole_center"))
+    expected_error = task.error(dyn, None, np.zeros(dyn.nv))
+    task.weights = 0.0
+    assert not task.active
+    task.fill(dyn, None, J, r)
+    assert not J.any() and not r.any()
+    np.testing.assert_array_equal(task.error(dyn, None, np.zeros(dyn.nv)), expected_error)
+    assert not task.active and not task.weights.any(), "error() restores the weights"
+    task.weights = [0, 0, 2.0, 0, 0, 0]
+    task.fill(dyn, None, J, r)
+    np.testing.assert_allclose(J[2], np.sqrt(2.0) * dyn.frame_jacobian("r_sole_center")[2])
+    assert not J[[0, 1, 3, 4, 5]].any()
 
 
 def _tiny_problem() -> QPProblem:

@@ -16,11 +16,14 @@ value (zero velocity and acceleration). Quaternions are (x, y, z, w), as in pino
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
+
+from thor_wbc.finite import is_finite
 
 Vector = NDArray[np.float64]
 
@@ -129,9 +132,9 @@ class MinJerkTrajectory:
 
 def _unit_quat(q: ArrayLike) -> Vector:
     q = np.asarray(q, dtype=float).reshape(-1)
-    if q.shape != (4,) or not np.all(np.isfinite(q)):
+    if q.shape != (4,) or not is_finite(q):
         raise TrajectoryError(f"quaternion must be 4 finite numbers (x, y, z, w), got {q}")
-    norm = float(np.linalg.norm(q))
+    norm = math.sqrt(q.dot(q))
     if abs(norm - 1.0) > 1e-3:
         raise TrajectoryError(f"quaternion norm {norm:.6g} is not 1")
     return q / norm

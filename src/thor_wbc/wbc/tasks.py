@@ -55,6 +55,10 @@ class Task(ABC):
     @weights.setter
     def weights(self, value) -> None:
         self._sqrt_w[:] = np.sqrt(_finite_vector(value, self.nrows, f"{self.name} weights", True))
+        self.active = bool(self._sqrt_w.any())
+
+    active: bool
+    """False while every weight is 0: the task's rows are zero (e.g. the swing task of a foot in contact)."""
 
     @property
     def target(self) -> np.ndarray:
@@ -73,12 +77,12 @@ class Task(ABC):
         """Unweighted residual ``b_t - J̇_t q̇ - J_t q̈`` at the current tick (diagnostics, allocates)."""
         J = np.zeros((self.nrows, dyn.nv))
         r = np.zeros(self.nrows)
-        saved = self._sqrt_w.copy()
-        self._sqrt_w[:] = 1.0
+        saved = self.weights
+        self.weights = 1.0
         try:
             self.fill(dyn, contacts, J, r)
         finally:
-            self._sqrt_w[:] = saved
+            self.weights = saved
         return r - J @ qdd
 
     def __repr__(self) -> str:
@@ -143,6 +147,10 @@ class FrameAccelerationTask(Task):
         self.frame = frame
 
     def fill(self, dyn, contacts, J_out, r_out) -> None:
+        if not self.active:   # zero rows without fetching the frame's Jacobian and drift
+            J_out.fill(0.0)
+            r_out.fill(0.0)
+            return
         np.multiply(dyn.frame_jacobian(self.frame), self._sqrt_w[:, None], out=J_out)
         np.subtract(self._target, dyn.frame_jdot_v(self.frame), out=r_out)
         r_out *= self._sqrt_w
