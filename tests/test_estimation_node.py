@@ -181,3 +181,58 @@ def test_skip_stale_answers_the_newest_sample_of_a_backlog(node_and_probe) -> No
     answered, skipped, dropped = int(m[1]), int(m[2]), int(m[3])
     assert answered == len(got) and answered + skipped + dropped == sent, text[-3000:]
     assert skipped > 0, "a 200-sample burst must leave a backlog to skip"
+
+
+def test_reset_service_reinitialises_the_estimate(node_and_probe) -> None:
+    """``/state_estimator/reset`` (after ``/sim/reset``): the latched contacts are forgotten and the
+    next sample starts again from the configured start pose."""
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Point, WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+    from std_srvs.srv import Trigger
+    from thor_msgs.msg import ContactState, RobotState
+    from thor_wbc.ros.qos import qos
+
+    proc, probe, log = node_and_probe
+    node = probe.node
+    states = probe.collect("/state/robot", RobotState)
+    types = (("/joint_states", JointState), ("/imu", Imu), ("/ft/left", WrenchStamped), ("/ft/right", WrenchStamped))
+    pubs = {name: node.create_publisher(t, name, qos("stream")) for name, t in types}
+    contacts_pub = node.create_publisher(ContactState, "/behavior/contacts", qos("latched"))
+    reset = node.create_client(Trigger, "/state_estimator/reset")
+    assert probe.spin_until(lambda: proc.poll() is None and reset.service_is_ready() and all(
+        p.get_subscription_count() > 0 for p in (*pubs.values(), contacts_pub)), timeout=60.0), log.read_text()
+    contacts = ContactState(names=["l_toe_outer", "l_toe_inner", "l_heel_outer", "l_heel_inner",
+                                   "r_toe_outer", "r_toe_inner", "r_heel_outer", "r_heel_inner"],
+                            active=[True] * 8, friction_coefficient=0.7)
+    contacts.positions = [Point() for _ in contacts.names]
+    contacts_pub.publish(contacts)
+    probe.spin_for(0.5)
+
+    q = RobotDynamics.from_mjcf().q_nominal[7:].copy()
+    js, imu, ft = JointState(name=list(JOINT_NAMES)), Imu(), WrenchStamped()
+    imu.orientation.w = 1.0
+    ft.wrench.force.z = 296.0
+
+    def sample(k: int) -> RobotState:
+        js.position, js.velocity = q.tolist(), [0.0] * len(JOINT_NAMES)
+        for (name, _), msg in zip(types, (js, imu, ft, ft)):
+            msg.header.stamp = Time(sec=0, nanosec=k * PERIOD_NS)
+            pubs[name].publish(msg)
+        assert probe.spin_until(lambda: states and states[-1].sensor_stamp.nanosec == k * PERIOD_NS,
+                                timeout=10.0), log.read_text(errors="replace")[-3000:]
+        return states[-1]
+
+    start = sample(1).pelvis_pose.position
+    assert (start.x, start.y) == pytest.approx((0.0, 0.0), abs=1e-9)    # initial_pelvis_xy
+    for side in ("l", "r"):                       # swing both legs back, soles flat: the pelvis moves
+        q[JOINT_NAMES.index(f"{side}_hip_pitch")] += 0.1          # forward over the latched feet
+        q[JOINT_NAMES.index(f"{side}_ankle_pitch")] -= 0.1
+    moved = sample(2).pelvis_pose.position
+    assert abs(moved.x - start.x) > 0.05, "the pelvis moves over the latched contacts"
+    future = reset.call_async(Trigger.Request())
+    assert probe.spin_until(future.done, timeout=10.0)
+    assert future.result().success and "re-initialised" in future.result().message
+    again = sample(3).pelvis_pose.position
+    assert (again.x, again.y) == pytest.approx((0.0, 0.0), abs=1e-9), "started again from the start pose"
+    assert again.z == pytest.approx(moved.z, abs=1e-9), "same posture, same height over the soles"

@@ -109,6 +109,11 @@ class StateEstimatorNode(Node):
                                  qos(topics["/behavior/contacts"].qos))
         self._diag_sub = self.create_subscription(ControllerDiagnostics, "/wbc/diagnostics", self._on_diagnostics,
                                                   qos(topics["/wbc/diagnostics"].qos))
+        services = {s.name for s in STATE_ESTIMATOR.services}
+        if services != {"/state_estimator/reset"}:
+            raise RuntimeError(f"contract services {sorted(services)} differ from the node's")
+        from std_srvs.srv import Trigger
+        self.create_service(Trigger, "/state_estimator/reset", self._on_reset)
 
         self._pending: dict[int, list] = {}
         self._last_answered = -1
@@ -128,6 +133,16 @@ class StateEstimatorNode(Node):
         self.get_logger().info(f"{NAME} up: dt={self.estimator.config.dt} s, {self.estimator.kalman!r}")
 
     # ------------------------------------------------------------------ inputs
+    def _on_reset(self, req, resp):
+        """``/state_estimator/reset``: forget the latched contacts and filter states (after ``/sim/reset``)."""
+        self.estimator.reset()
+        xy = self.estimator.config.initial_pelvis_xy
+        resp.success = True
+        resp.message = (f"estimate re-initialised at the next sample: pelvis x, y = {xy[0]:g}, {xy[1]:g} m, "
+                        f"soles at z = {self.estimator.config.initial_ground_height:g} m")
+        self.get_logger().info(f"/state_estimator/reset: {resp.message}")
+        return resp
+
     def _on_contacts(self, msg) -> None:
         try:
             self.estimator.set_contacts(list(msg.names), list(msg.active), msg.friction_coefficient)

@@ -139,6 +139,8 @@ STATE_ESTIMATOR = NodeInterface(
     summary="pelvis from leg kinematics over the contacts, AHRS orientation, kinematic Kalman filters (eqs. 28-30)",
     publishes=(ROBOT_STATE, STATE_ODOM),
     subscribes=(JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, CONTACTS, WBC_DIAG),
+    services=(Service("/state_estimator/reset", "std_srvs/srv/Trigger",
+                      "forget latched contacts and filter states; re-initialise at the start pose (after /sim/reset)"),),
     ready_topic="/state/robot",
 )
 
