@@ -34,3 +34,21 @@ def test_in_process_stage_timing_covers_every_node_and_leaves_the_classes_alone(
         assert "step" not in vars(loop.estimator), "only the timed loop's instances were wrapped"
     finally:
         loop.close()
+
+
+def test_cpus_option_is_checked_when_parsed(capsys):
+    import argparse
+
+    import pytest
+
+    from thor_wbc.bench.loop import add_arguments
+
+    parser = argparse.ArgumentParser(prog="bench.py loop")
+    add_arguments(parser)
+    args = parser.parse_args(["--cpus", "state_estimator=0", "--cpus", "behavior=0"])
+    assert args.cpus == [{"state_estimator": {0}}, {"behavior": {0}}]
+    for bad, why in (("planner=0", "not one of the nodes started"), ("state_estimator=99", "not all available"),
+                     ("state_estimator", "NODE=CPUS")):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["--cpus", bad])
+        assert why in capsys.readouterr().err

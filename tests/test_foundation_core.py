@@ -358,7 +358,7 @@ def test_real_time_cpu_layout_isolates_the_control_chain():
                       available=frozenset({0, 1})) == {"sim_bridge": {1}}
     with pytest.raises(RunnerError, match="not all available"):
         cpu_layout(nodes, realtime=True, pins={"sim_bridge": frozenset({7})}, available=frozenset({0, 1}))
-    with pytest.raises(RunnerError, match="not in --nodes"):
+    with pytest.raises(RunnerError, match="not one of the nodes started"):
         cpu_layout(nodes, realtime=True, pins={"planner": frozenset({0})}, available=frozenset({0, 1}))
     assert parse_cpu_list("1") == {1} and parse_cpu_list("0,2-3") == {0, 2, 3}
     for bad in ("", "a", "3-1", "-1", "1,,2"):

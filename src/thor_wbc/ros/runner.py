@@ -223,7 +223,7 @@ def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[i
         out = {n: chain.get(n, rest) for n in nodes}
     for name, want in (pins or {}).items():
         if name not in nodes:
-            raise RunnerError(f"--cpus names a node not in --nodes: {name!r}")
+            raise RunnerError(f"--cpus names {name!r}, which is not one of the nodes started ({', '.join(nodes)})")
         if not want or not want <= cpus:
             raise RunnerError(f"--cpus {name}: CPUs {sorted(want)} not all available here "
                               f"(this machine offers {sorted(cpus)})")
