@@ -290,6 +290,13 @@ def test_estimate_from_cdr_bytes_rejects_what_the_decoded_path_rejects():
     m = _robot_state()
     m.com.x = float("nan")
     assert not read.from_cdr(serialize_message(m)).valid
+    for quat, why in (((0.0, 0.0, float("nan"), 1.0), "non-finite"), ((0.0, 0.0, 0.0, 2.0), "norm 2 is not 1")):
+        m = _robot_state()
+        o = m.pelvis_pose.orientation
+        o.x, o.y, o.z, o.w = quat
+        for e in (read.from_cdr(serialize_message(m)), read(m)):   # invalid with a reason, never raises
+            assert not e.valid and why in e.reason, e.reason
+    assert read.from_cdr(serialize_message(_robot_state())).valid
 
 
 def test_robot_state_writer_serialises_what_rclpy_decodes():

@@ -24,10 +24,11 @@ from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 from thor_wbc.controller.references import TaskReferences
 from thor_wbc.estimation import StateEstimate
 from thor_wbc.estimation.contacts import CONTACT_NAMES
+from thor_wbc.finite import is_finite
 from thor_wbc.planning import DCMTrajectory
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.convert import CdrReader, CdrWriter, stamp_to_sec
-from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, quat_to_matrix
+from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, TrajectoryError, quat_to_matrix
 
 
 class MessageError(ValueError):
@@ -149,12 +150,18 @@ class EstimateFromMsg:
     def _finish(self) -> StateEstimate:
         """The generalized coordinates from the pose and joints; valid when all is finite."""
         e = self.estimate
-        R = quat_to_matrix(e.pelvis_quat)
         e.q[:3], e.q[3:7], e.q[7:] = e.pelvis_position, e.pelvis_quat, e.joint_position
+        if not (is_finite(e.q) and is_finite(e.pelvis_linear_velocity) and is_finite(e.pelvis_angular_velocity)
+                and is_finite(e.joint_velocity) and is_finite(e.com) and is_finite(e.dcm)):
+            e.valid, e.reason = False, "non-finite values in RobotState"
+            return e
+        try:
+            R = quat_to_matrix(e.pelvis_quat)
+        except TrajectoryError as exc:
+            e.valid, e.reason = False, f"RobotState pelvis orientation: {exc}"
+            return e
         e.v[:3], e.v[3:6], e.v[6:] = R.T @ e.pelvis_linear_velocity, R.T @ e.pelvis_angular_velocity, e.joint_velocity
-        finite = (np.isfinite(e.q).all() and np.isfinite(e.v).all() and np.isfinite(e.com).all()
-                  and np.isfinite(e.dcm).all())
-        e.valid, e.reason = (True, "") if finite else (False, "non-finite values in RobotState")
+        e.valid, e.reason = True, ""
         return e
 
 
