@@ -302,3 +302,20 @@ def test_sim_bus_delivers_to_every_other_connection_in_order():
             bus.shutdown()
     with pytest.raises(can.CanOperationError):
         a.send(msgs[0])
+
+
+def test_sim_bus_fast_receive_keeps_python_cans_filters_and_frame_log(caplog):
+    a, b = SimBus("sb_filter"), SimBus("sb_filter", can_filters=[{"can_id": 0x12, "can_mask": 0x7FF}])
+    try:
+        msgs = [can.Message(arbitration_id=i, is_extended_id=False, data=bytes([i])) for i in (0x11, 0x12, 0x13)]
+        for m in msgs:
+            a.send(m)
+        assert b.recv(0.5) is msgs[1] and b.recv(0.0) is None, "filters still apply (BusABC.recv)"
+        b.set_filters(None)
+        a.send(msgs[0])
+        with caplog.at_level(b.RECV_LOGGING_LEVEL, logger="can.bus"):
+            assert b.recv(0.0) is msgs[0]
+        assert "Received" in caplog.text, "the frame log of BusABC.recv when that level is on"
+    finally:
+        for bus in (a, b):
+            bus.shutdown()

@@ -12,12 +12,14 @@ timestamps are not set. :class:`~thor_wbc.canbus.host.CanHost` and
 from __future__ import annotations
 
 import collections
+import logging
 import threading
 from typing import Any
 
 import can
 
 _CHANNELS: dict[str, list["SimBus"]] = {}
+_LOG = logging.getLogger("can.bus")   # where BusABC.recv logs every received frame
 _LOCK = threading.Lock()
 
 
@@ -52,6 +54,18 @@ class SimBus(can.BusABC):
                         bus._ready.notify_all()
 
     _waiting = 0
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """:meth:`can.BusABC.recv`; a queued frame on an unfiltered bus is handed over directly.
+
+        BusABC's loop (clock reads, the filter test, a level-9 log call per frame) costs as much
+        as the rest of a frame's trip here; it still runs when filters are set, when that log
+        level is enabled, or when there is nothing queued (waiting, timeouts).
+        """
+        rx = self._rx
+        if rx and self._filters is None and not _LOG.isEnabledFor(self.RECV_LOGGING_LEVEL):
+            return rx.popleft()
+        return super().recv(timeout)
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         rx = self._rx
