@@ -86,3 +86,10 @@ def test_plot_of_a_bag_without_controller_says_so(tmp_path):
         pass
     with pytest.raises(PlotError, match="/wbc/diagnostics"):
         plot_run(tmp_path / "empty", tmp_path / "x.png")
+
+
+def test_events_at_the_same_time_share_one_mark():
+    from thor_wbc.viz.run_plots import event_marks
+
+    events = {"1: stand": 0.0, "4: push": 7.0, "5: recover": 7.0, "6: push": 11.0, "7: step": 11.004}
+    assert event_marks(events) == [(0.0, "1"), (7.0, "4,5"), (11.0, "6,7")]

@@ -59,6 +59,18 @@ def load_run(bag: Path) -> dict[str, np.ndarray]:
     return out
 
 
+def event_marks(events: dict[str, float]) -> list[tuple[float, str]]:
+    """One mark per event time: (t [s], the numbers of the events at t, e.g. ``"4,5"``).
+
+    ``events`` maps labels ``"<number>: <text>"`` to times; events at the same time (to 10 ms) share
+    a mark, so their numbers do not print over each other.
+    """
+    marks: dict[float, list[str]] = {}
+    for label, t in events.items():
+        marks.setdefault(round(float(t), 2), []).append(label.split(":")[0])
+    return [(t, ",".join(numbers)) for t, numbers in marks.items()]
+
+
 def plot_run(bag: Path, out: Path, title: str = "", events: dict[str, float] | None = None) -> Path:
     """Write a PNG like Fig. 8: x and y of DCM/VRP/CoP with the support region, and leg torques.
 
@@ -93,11 +105,11 @@ def plot_run(bag: Path, out: Path, title: str = "", events: dict[str, float] | N
     axes[2].grid(alpha=0.3)
     # each event: a dotted line with its number on every plot, and the full label in a list
     # above the top plot (labels written at the lines would overlap where events are close)
+    marks = event_marks(events or {})
     for ax in axes:
-        for label, t in (events or {}).items():
+        for t, numbers in marks:
             ax.axvline(t, color="m", lw=1, ls=":")
-            ax.text(t, 1.0, f" {label.split(':')[0]}", color="m", va="top", fontsize=8,
-                    transform=ax.get_xaxis_transform())
+            ax.text(t, 1.0, f" {numbers}", color="m", va="top", fontsize=8, transform=ax.get_xaxis_transform())
     if events:
         # no-break spaces inside an entry: the list wraps between events, never inside one
         listing = "   ".join(f"{label} ({t:.1f} s)".replace(" ", "\u00a0") for label, t in events.items())
