@@ -131,6 +131,10 @@ def test_bad_inputs_raise(dyn):
         qp.solve(bad, v)
     with pytest.raises(WbcInputError):
         qp.solve(q[:-1], v)
+    bad = q.copy()
+    bad[3:7] = (0.0, 0.0, 0.0, 2.0)
+    with pytest.raises(WbcInputError, match="quaternion"):
+        qp.solve(bad, v)
     with pytest.raises(WbcInputError):
         qp.task("momentum_rate").set_target([0, 0, np.inf, 0, 0, 0])
     with pytest.raises(WbcInputError):

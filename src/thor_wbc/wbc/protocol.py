@@ -31,7 +31,8 @@ class RobotModel(Protocol):
     Adot_v: np.ndarray   # (6,) Ȧ q̇, Eq. (3)
     com: np.ndarray      # (3,) CoM x, world
 
-    def update(self, q: np.ndarray, v: np.ndarray) -> None: ...
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Raises :class:`thor_wbc.dynamics.conventions.StateError` for a bad q or v."""
     def frame_id(self, frame: str) -> int: ...
     def point_kinematics(self, frame_ids: Sequence[int], J_out: np.ndarray,
                          jdot_v_out: np.ndarray, r_out: np.ndarray) -> None: ...

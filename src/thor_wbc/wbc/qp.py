@@ -20,7 +20,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from thor_wbc.finite import is_finite, why_not_finite
+from thor_wbc.dynamics.conventions import StateError
 from thor_wbc.wbc.backends import (BackendStatus, DaqpBackend, OsqpBackend, QPBackend,
                                    QPProblem)
 from thor_wbc.wbc.config import WbcConfig
@@ -358,16 +358,13 @@ class WholeBodyQP:
         if layout is None:
             raise WbcInputError("set_contacts() must be called before solve() (may be empty)")
         dyn = self.dyn
-        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)  # no copy for float arrays
-        if q.shape != (dyn.nq,) or v.shape != (dyn.nv,):
-            raise WbcInputError(f"q must be ({dyn.nq},) and v ({dyn.nv},), got {q.shape}, {v.shape}")
-        for name, x in (("q", q), ("v", v)):
-            if not is_finite(x):
-                raise WbcInputError(why_not_finite(name, x))
         res = layout.result
         timing = res.timing
         t0 = time.perf_counter_ns()
-        dyn.update(q, v)
+        try:
+            dyn.update(q, v)        # checks q and v (shape, NaN/inf, quaternion norm)
+        except StateError as exc:
+            raise WbcInputError(f"QP state: {exc}") from None
         t1 = time.perf_counter_ns()
         layout.terms.q[:] = q
         layout.terms.v[:] = v
