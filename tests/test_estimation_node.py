@@ -41,33 +41,66 @@ def node_and_probe(tmp_path: Path, request):
         stop_processes([proc])
 
 
+CONTACTS_ALL = ["l_toe_outer", "l_toe_inner", "l_heel_outer", "l_heel_inner",
+                "r_toe_outer", "r_toe_inner", "r_heel_outer", "r_heel_inner"]
+
+
+def _sensor_publishers(proc, probe, log, ready=lambda: True) -> dict:
+    """Publishers of the four sensor topics, once the node subscribes to them and to the contact
+    request (and ``ready()`` holds); all eight sole corners requested, μ 0.7."""
+    from geometry_msgs.msg import Point, WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+    from thor_msgs.msg import ContactState
+    from thor_wbc.ros.qos import qos
+
+    node = probe.node
+    types = (("/joint_states", JointState), ("/imu", Imu), ("/ft/left", WrenchStamped), ("/ft/right", WrenchStamped))
+    pubs = {name: node.create_publisher(t, name, qos("stream")) for name, t in types}
+    contacts_pub = node.create_publisher(ContactState, "/behavior/contacts", qos("latched"))
+    assert probe.spin_until(lambda: proc.poll() is None and ready() and all(
+        p.get_subscription_count() > 0 for p in (*pubs.values(), contacts_pub)), timeout=60.0), \
+        "node did not subscribe:\n" + log.read_text(errors="replace")[-3000:]
+    contacts = ContactState(names=CONTACTS_ALL, active=[True] * 8, friction_coefficient=0.7)
+    contacts.positions = [Point() for _ in contacts.names]
+    contacts_pub.publish(contacts)
+    probe.spin_for(0.5)
+    return pubs
+
+
+def _standing_messages(q) -> tuple:
+    """(JointState at joint angles ``q`` in stack order with zero rates, a level IMU, one sole F/T of
+    296 N used for both feet), in the order of :func:`_sensor_publishers`."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+
+    js, imu, ft = JointState(name=list(JOINT_NAMES)), Imu(), WrenchStamped()
+    js.position, js.velocity = list(map(float, q)), [0.0] * len(JOINT_NAMES)
+    imu.orientation.w = 1.0
+    ft.wrench.force.z = 296.0
+    return js, imu, ft, ft
+
+
+def _publish_sample(pubs: dict, k: int, msgs: tuple) -> None:
+    """The four sensor messages of sample ``k`` (stamp k periods)."""
+    from builtin_interfaces.msg import Time
+
+    stamp = Time(sec=0, nanosec=k * PERIOD_NS)
+    for pub, msg in zip(pubs.values(), msgs):
+        msg.header.stamp = stamp
+        pub.publish(msg)
+
+
 def test_node_answers_every_sensor_stamp_once(node_and_probe) -> None:
     from builtin_interfaces.msg import Time
-    from geometry_msgs.msg import Point, WrenchStamped
+    from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import Imu, JointState
     from thor_msgs.msg import ContactState, RobotState
-    from thor_wbc.ros.qos import qos
 
     proc, probe, log = node_and_probe
-    node = probe.node
     states = probe.collect("/state/robot", RobotState)
     odoms = probe.collect("/state/odom", Odometry)
-    pubs = {name: node.create_publisher(t, name, qos("stream")) for name, t in
-            (("/joint_states", JointState), ("/imu", Imu), ("/ft/left", WrenchStamped), ("/ft/right", WrenchStamped))}
-    contacts_pub = node.create_publisher(ContactState, "/behavior/contacts", qos("latched"))
-    matched = probe.spin_until(lambda: proc.poll() is None and all(
-        p.get_subscription_count() > 0 for p in (*pubs.values(), contacts_pub)), timeout=60.0)
-    assert matched, "node did not subscribe:\n" + log.read_text(errors="replace")[-3000:]
-
-    contacts = ContactState()
-    contacts.names = ["l_toe_outer", "l_toe_inner", "l_heel_outer", "l_heel_inner",
-                      "r_toe_outer", "r_toe_inner", "r_heel_outer", "r_heel_inner"]
-    contacts.active = [True] * 8
-    contacts.positions = [Point() for _ in contacts.names]
-    contacts.friction_coefficient = 0.7
-    contacts_pub.publish(contacts)
-    probe.spin_for(0.5)
+    pubs = _sensor_publishers(proc, probe, log)
 
     q_stand = RobotDynamics.from_mjcf().q_nominal[7:]
     order = list(range(len(JOINT_NAMES)))[::-1]           # message joint order differs from the stack's
@@ -134,38 +167,16 @@ def test_skip_stale_answers_the_newest_sample_of_a_backlog(node_and_probe) -> No
     """Real time (skip_stale): a burst of complete samples is not worked through one by one;
     the newest is always answered, answers stay in stamp order, and every sample sent is
     answered, skipped as stale or dropped as incomplete exactly once."""
-    from builtin_interfaces.msg import Time
-    from geometry_msgs.msg import Point, WrenchStamped
-    from sensor_msgs.msg import Imu, JointState
-    from thor_msgs.msg import ContactState, RobotState
-    from thor_wbc.ros.qos import qos
+    from thor_msgs.msg import RobotState
 
     proc, probe, log = node_and_probe
-    node = probe.node
     states = probe.collect("/state/robot", RobotState)
-    types = (("/joint_states", JointState), ("/imu", Imu), ("/ft/left", WrenchStamped), ("/ft/right", WrenchStamped))
-    pubs = {name: node.create_publisher(t, name, qos("stream")) for name, t in types}
-    contacts_pub = node.create_publisher(ContactState, "/behavior/contacts", qos("latched"))
-    assert probe.spin_until(lambda: proc.poll() is None and all(
-        p.get_subscription_count() > 0 for p in (*pubs.values(), contacts_pub)), timeout=60.0), log.read_text()
-    contacts = ContactState(names=["l_toe_outer", "l_toe_inner", "l_heel_outer", "l_heel_inner",
-                                   "r_toe_outer", "r_toe_inner", "r_heel_outer", "r_heel_inner"],
-                            active=[True] * 8, friction_coefficient=0.7)
-    contacts.positions = [Point() for _ in contacts.names]
-    contacts_pub.publish(contacts)
-    probe.spin_for(0.5)
+    pubs = _sensor_publishers(proc, probe, log)
 
-    q_stand = RobotDynamics.from_mjcf().q_nominal[7:]
-    js, imu, ft = JointState(name=list(JOINT_NAMES)), Imu(), WrenchStamped()
-    js.position, js.velocity = q_stand.tolist(), [0.0] * len(JOINT_NAMES)
-    imu.orientation.w = 1.0
-    ft.wrench.force.z = 296.0
+    msgs = _standing_messages(RobotDynamics.from_mjcf().q_nominal[7:])
     sent = 200
     for k in range(1, sent + 1):                     # back to back: far faster than the node answers
-        stamp = Time(sec=0, nanosec=k * PERIOD_NS)
-        for (name, _), msg in zip(types, (js, imu, ft, ft)):
-            msg.header.stamp = stamp
-            pubs[name].publish(msg)
+        _publish_sample(pubs, k, msgs)
     last = sent * PERIOD_NS
     assert probe.spin_until(lambda: states and states[-1].sensor_stamp.nanosec == last, timeout=20.0), \
         log.read_text(errors="replace")[-3000:]
@@ -186,39 +197,18 @@ def test_skip_stale_answers_the_newest_sample_of_a_backlog(node_and_probe) -> No
 def test_reset_service_reinitialises_the_estimate(node_and_probe) -> None:
     """``/state_estimator/reset`` (after ``/sim/reset``): the latched contacts are forgotten and the
     next sample starts again from the configured start pose."""
-    from builtin_interfaces.msg import Time
-    from geometry_msgs.msg import Point, WrenchStamped
-    from sensor_msgs.msg import Imu, JointState
     from std_srvs.srv import Trigger
-    from thor_msgs.msg import ContactState, RobotState
-    from thor_wbc.ros.qos import qos
+    from thor_msgs.msg import RobotState
 
     proc, probe, log = node_and_probe
-    node = probe.node
     states = probe.collect("/state/robot", RobotState)
-    types = (("/joint_states", JointState), ("/imu", Imu), ("/ft/left", WrenchStamped), ("/ft/right", WrenchStamped))
-    pubs = {name: node.create_publisher(t, name, qos("stream")) for name, t in types}
-    contacts_pub = node.create_publisher(ContactState, "/behavior/contacts", qos("latched"))
-    reset = node.create_client(Trigger, "/state_estimator/reset")
-    assert probe.spin_until(lambda: proc.poll() is None and reset.service_is_ready() and all(
-        p.get_subscription_count() > 0 for p in (*pubs.values(), contacts_pub)), timeout=60.0), log.read_text()
-    contacts = ContactState(names=["l_toe_outer", "l_toe_inner", "l_heel_outer", "l_heel_inner",
-                                   "r_toe_outer", "r_toe_inner", "r_heel_outer", "r_heel_inner"],
-                            active=[True] * 8, friction_coefficient=0.7)
-    contacts.positions = [Point() for _ in contacts.names]
-    contacts_pub.publish(contacts)
-    probe.spin_for(0.5)
+    reset = probe.node.create_client(Trigger, "/state_estimator/reset")
+    pubs = _sensor_publishers(proc, probe, log, ready=reset.service_is_ready)
 
     q = RobotDynamics.from_mjcf().q_nominal[7:].copy()
-    js, imu, ft = JointState(name=list(JOINT_NAMES)), Imu(), WrenchStamped()
-    imu.orientation.w = 1.0
-    ft.wrench.force.z = 296.0
 
     def sample(k: int) -> RobotState:
-        js.position, js.velocity = q.tolist(), [0.0] * len(JOINT_NAMES)
-        for (name, _), msg in zip(types, (js, imu, ft, ft)):
-            msg.header.stamp = Time(sec=0, nanosec=k * PERIOD_NS)
-            pubs[name].publish(msg)
+        _publish_sample(pubs, k, _standing_messages(q))
         assert probe.spin_until(lambda: states and states[-1].sensor_stamp.nanosec == k * PERIOD_NS,
                                 timeout=10.0), log.read_text(errors="replace")[-3000:]
         return states[-1]
