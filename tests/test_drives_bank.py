@@ -96,6 +96,16 @@ def test_inverse_statics_round_trip_and_power(bank):
         inverse_statics(np.zeros((1, 2, 2)), np.ones((1, 2)))
 
 
+def test_bank_step_refuses_a_singular_mechanism(bank):
+    """A joint state where a parallel mechanism's J_ℓ is singular raises, naming it, and
+    does not step the drives."""
+    bank.parallel.coefficients[1, 2:] = 0.0        # left ankle: J_ℓ = 0 at every q
+    x0 = bank.plant.x.copy()
+    with pytest.raises(MechanismError, match="mechanism 1"):
+        bank.step(np.zeros(N), np.zeros(N), np.zeros(N), np.zeros(N), np.zeros(N), DT)
+    np.testing.assert_array_equal(bank.plant.x, x0)
+
+
 def _run(bank, tau_cmd, steps, q=None, qd=None, qd_cmd=None):
     q = np.zeros(N) if q is None else q
     qd = np.zeros(N) if qd is None else qd

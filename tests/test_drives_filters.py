@@ -37,6 +37,11 @@ def test_notch_rejects_bad_design():
         NotchFilter(1500.0, 10.0, DT, 1)               # above Nyquist
 
 
+def test_filter_rejects_mis_shaped_sample():
+    with pytest.raises(FilterInputError, match=r"expected a \(3,\) sample"):
+        NotchFilter(20.0, 10.0, DT, 3).step(np.zeros(2))
+
+
 def test_lowpass_minus_3db_at_break_frequency():
     g = _sine_gain(LowPass2(30.0, 0.7071, DT, 1), 30.0)
     assert 20 * np.log10(g) == pytest.approx(-3.0, abs=0.2)

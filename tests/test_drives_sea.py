@@ -113,3 +113,23 @@ def test_dob_beats_pid_alone_under_stiction():
     err = {dob: np.sqrt(np.mean((_track(ref, dob) - ref)[half:] ** 2)) for dob in (False, True)}
     assert err[True] < 0.6 * err[False]
     assert err[True] < 15.0
+
+
+def test_sensor_noise_is_the_seeded_sequence_one_reading_at_a_time():
+    """Noise drawn 256 readings ahead is the same stream as one draw per reading (runs
+    stay reproducible from the drive seed), and readings are true force + that noise."""
+    plant = SeaPlant(SPEC, 3, seed=5)
+    plant.reset(0.0, np.array([10.0, -20.0, 30.0]))
+    expected = np.random.default_rng(5).normal(0.0, SPEC.force_noise, (300, 3))
+    readings = np.array([plant.measured_force() for _ in range(300)])
+    np.testing.assert_allclose(readings - plant.force, expected, rtol=1e-12, atol=1e-9)
+
+
+def test_plant_and_force_loop_reject_mis_shaped_input():
+    plant = SeaPlant(SPEC, 2)
+    fc = ForceController(ForceGains.from_params(P["force_control"]),
+                         NominalPlant.from_params(P["nominal_plant"]), SPEC.peak_current, DT, 2)
+    with pytest.raises(ValueError, match=r"expected \(2,\)"):
+        plant.step(np.zeros(3), np.zeros(2), np.zeros(2), DT)
+    with pytest.raises(ValueError, match=r"expected \(2,\)"):
+        fc.step(np.zeros(2), np.zeros(1))

@@ -1,10 +1,11 @@
-"""Small vectorised discrete filters of the low-level controller (Sec. 5.1).
+"""Small multi-channel discrete filters of the low-level controller (Sec. 5.1).
 
 Every filter holds ``n`` independent channels (one per joint or actuator) and is stepped
 once per sample with an ``(n,)`` array. Continuous prototypes are discretised with the
 bilinear (Tustin) transform of :func:`scipy.signal.bilinear`, pre-warped at the
 characteristic frequency so that notch and break frequencies are exact; the per-sample
-difference equations are the direct form II transposed below.
+difference equations are the direct form II transposed of :func:`biquad_channel`, compiled
+with numba (the drives step them 2000 times per simulated second).
 
 - :class:`NotchFilter`: Eq. (23), ``Q_n(s) = (s² + ω_n²) / (s² + ω_n/Q s + ω_n²)``
   (torque setpoints: 20 Hz, Q = 10; SEA motor current: ~300 Hz).
@@ -17,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
@@ -59,6 +61,25 @@ def tustin(num: ArrayLike, den: ArrayLike, dt: float, prewarp_hz: float | None =
     return b / a[0], a / a[0]
 
 
+@njit(cache=True, inline="always")
+def biquad_channel(coef: NDArray, z: NDArray, k: int, x: float) -> float:
+    """One sample of channel ``k`` in direct form II transposed; returns ``y``.
+
+    ``y = b0 x + z1;  z1 ← b1 x − a1 y + z2;  z2 ← b2 x − a2 y`` with ``coef`` rows
+    ``(b0, b1, b2, a1, a2)`` and ``z`` rows ``(z1, z2)``, both ``(·, n)``.
+    """
+    y = coef[0, k] * x + z[0, k]
+    z[0, k] = coef[1, k] * x - coef[3, k] * y + z[1, k]
+    z[1, k] = coef[2, k] * x - coef[4, k] * y
+    return y
+
+
+@njit(cache=True)
+def _biquad_step(coef: NDArray, z: NDArray, x: NDArray, y: NDArray) -> None:
+    for k in range(x.shape[0]):
+        y[k] = biquad_channel(coef, z, k, x[k])
+
+
 class Biquad:
     """``n`` parallel second-order sections, direct form II transposed.
 
@@ -66,6 +87,10 @@ class Biquad:
         b, a: coefficients ``(3,)`` shared by all channels, or ``(n, 3)`` per channel
             (``a[..., 0]`` must be 1).
         n: number of channels.
+
+    Attributes:
+        coef: ``(5, n)`` rows ``b0, b1, b2, a1, a2`` (also as the views ``b0`` … ``a2``).
+        z: ``(2, n)`` state rows ``z1, z2``.
     """
 
     def __init__(self, b: ArrayLike, a: ArrayLike, n: int) -> None:
@@ -74,12 +99,10 @@ class Biquad:
         if not np.allclose(a[:, 0], 1.0):
             raise FilterInputError("denominator must be normalised (a[0] == 1)")
         self.n = int(n)
-        self.b0, self.b1, self.b2 = (b[:, i].copy() for i in range(3))
-        self.a1, self.a2 = a[:, 1].copy(), a[:, 2].copy()
-        self._z1 = np.zeros(n)
-        self._z2 = np.zeros(n)
+        self.coef = np.vstack([b.T, a[:, 1:].T])
+        self.b0, self.b1, self.b2, self.a1, self.a2 = self.coef
+        self.z = np.zeros((2, n))
         self._y = np.zeros(n)
-        self._tmp = np.zeros(n)
 
     @property
     def dc_gain(self) -> NDArray:
@@ -98,22 +121,15 @@ class Biquad:
         z2 = self.b2 * x - self.a2 * y
         z1 = self.b1 * x - self.a1 * y + z2
         sel = slice(None) if mask is None else mask
-        self._z2[sel], self._z1[sel], self._y[sel] = z2[sel], z1[sel], y[sel]
+        self.z[1, sel], self.z[0, sel], self._y[sel] = z2[sel], z1[sel], y[sel]
 
     def step(self, x: NDArray) -> NDArray:
         """Filter one sample ``x`` (n,) and return the output (a view reused next call)."""
-        y, z1, z2, tmp = self._y, self._z1, self._z2, self._tmp
-        np.multiply(self.b0, x, out=y)
-        y += z1
-        # z1 <- b1 x - a1 y + z2 ; z2 <- b2 x - a2 y   (in place: no temporaries)
-        np.multiply(self.b1, x, out=z1)
-        np.multiply(self.a1, y, out=tmp)
-        z1 -= tmp
-        z1 += z2
-        np.multiply(self.b2, x, out=z2)
-        np.multiply(self.a2, y, out=tmp)
-        z2 -= tmp
-        return y
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n,):
+            raise FilterInputError(f"expected a ({self.n},) sample, got shape {x.shape}")
+        _biquad_step(self.coef, self.z, x, self._y)
+        return self._y
 
 
 class NotchFilter(Biquad):

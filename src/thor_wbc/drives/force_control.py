@@ -13,7 +13,8 @@ Per actuator, with force reference ``f_a`` and spring-force measurement ``f``::
 with the current the nominal model says produced the measured force, and feeds the
 difference (friction, load motion, model error) back. Because it only uses ``P_n`` it is
 decoupled from the PID gains, which can change online. All filters are Tustin
-discretisations (:mod:`thor_wbc.drives.filters`) stepped in vectorised form.
+discretisations (:mod:`thor_wbc.drives.filters`); one sample of all loops is the compiled
+:func:`force_loop_step`.
 """
 from __future__ import annotations
 
@@ -22,9 +23,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
-from thor_wbc.drives.filters import Biquad, LowPass2, NotchFilter, tustin
+from thor_wbc.drives.filters import Biquad, LowPass2, NotchFilter, biquad_channel, tustin
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,37 @@ class ForceGains:
                    float(p["current_notch"]["Q"]))
 
 
+@njit(cache=True)
+def force_loop_step(f_ref: NDArray, f_meas: NDArray, applied: NDArray, gains: NDArray,
+                    filt_coef: NDArray, filt_z: NDArray, notch_coef: NDArray, notch_z: NDArray,
+                    integral: NDArray, dob: NDArray, disturbance: NDArray, current: NDArray) -> None:
+    """One sample of ``m`` force loops (the block diagram in the module docstring).
+
+    Args:
+        f_ref, f_meas, applied: f_a (N), measured force (N), current applied last sample (A), (m,).
+        gains: ``(K_p, K_i Δt, γ_n, current limit)``.
+        filt_coef, filt_z: the ``3m`` stacked filters (derivative, ``Q_d P_n⁻¹``, ``Q_d``),
+            :class:`~thor_wbc.drives.filters.Biquad` layout; notch_coef, notch_z: the current notch.
+        integral, disturbance, current: per-loop state and outputs, updated in place.
+        dob: (m,) bool, DOB path active.
+    """
+    m = f_ref.shape[0]
+    kp, ki_dt, dc_gain, lim = gains[0], gains[1], gains[2], gains[3]
+    for c in range(m):
+        e = f_ref[c] - f_meas[c]
+        integ = min(max(integral[c] + e * ki_dt, -lim), lim)
+        integral[c] = integ
+        derivative = biquad_channel(filt_coef, filt_z, c, e)
+        from_force = biquad_channel(filt_coef, filt_z, m + c, f_meas[c])
+        from_current = biquad_channel(filt_coef, filt_z, 2 * m + c, applied[c])
+        u = f_ref[c] / dc_gain + kp * e + integ + derivative     # unity feed-forward + PID
+        d_hat = from_force - from_current
+        disturbance[c] = d_hat
+        if dob[c]:
+            u -= d_hat
+        current[c] = min(max(biquad_channel(notch_coef, notch_z, c, u), -lim), lim)
+
+
 class ForceController:
     """``m`` force loops of Fig. 5, stepped together at the drive rate.
 
@@ -84,8 +117,8 @@ class ForceController:
 
     The three filters fed by measured signals — the PID derivative ``K_d s/(τ_d s+1)`` of
     ``e``, ``Q_d P_n⁻¹`` of ``f`` and ``Q_d`` of ``i`` — are stacked into one
-    :class:`~thor_wbc.drives.filters.Biquad` of ``3m`` channels (rows in that order), so a
-    sample costs a fixed, small number of in-place array operations.
+    :class:`~thor_wbc.drives.filters.Biquad` of ``3m`` channels (rows in that order), stepped
+    by :func:`force_loop_step`.
     """
 
     def __init__(self, gains: ForceGains, plant: NominalPlant, current_limit: float,
@@ -105,11 +138,9 @@ class ForceController:
         a_q = [1.0, q_d.a1[0], q_d.a2[0]]
         self._filters = Biquad(np.repeat([b_d, b_p, b_q], m, axis=0),
                                np.repeat([a_d, a_p, a_q], m, axis=0), 3 * m)
-        self._filter_in = np.zeros(3 * m)     # [e, f, i_applied]
         self._notch = NotchFilter(gains.notch_hz, gains.notch_q, dt, m)
         self._integral = np.zeros(m)
-        self._u = np.zeros(m)
-        self._tmp = np.zeros(m)
+        self.kernel_gains = np.array([gains.kp, gains.ki * self.dt, plant.dc_gain, self.current_limit])
         self.current = np.zeros(m)       # last commanded (saturated) current (A)
         self.disturbance = np.zeros(m)   # last DOB estimate d̂ (A)
 
@@ -128,6 +159,11 @@ class ForceController:
         self.current[sel] = 0.0
         self.disturbance[sel] = 0.0
 
+    def kernel_args(self) -> tuple[NDArray, ...]:
+        """The arrays :func:`force_loop_step` takes after its three inputs (state updated in place)."""
+        return (self.kernel_gains, self._filters.coef, self._filters.z, self._notch.coef, self._notch.z,
+                self._integral, self.dob_enabled, self.disturbance, self.current)
+
     def step(self, f_ref: NDArray, f_meas: NDArray, applied_current: NDArray | None = None) -> NDArray:
         """One sample of the force loop.
 
@@ -141,24 +177,10 @@ class ForceController:
             Commanded motor currents (m,) (A), saturated to the current limit (an internal
             array, overwritten by the next call).
         """
-        g, m, lim = self.gains, self.m, self.current_limit
-        x, u, tmp = self._filter_in, self._u, self._tmp
-        e = np.subtract(f_ref, f_meas, out=x[:m])
-        x[m:2 * m] = f_meas
-        x[2 * m:] = self.current if applied_current is None else applied_current
-        np.multiply(e, g.ki * self.dt, out=tmp)
-        self._integral += tmp
-        np.minimum(self._integral, lim, out=self._integral)
-        np.maximum(self._integral, -lim, out=self._integral)
-        y = self._filters.step(x)                      # [derivative, Q_d P_n^-1 f, Q_d i]
-        np.divide(f_ref, self.plant.dc_gain, out=u)    # unity feed-forward f_a / γ_n
-        np.multiply(e, g.kp, out=tmp)
-        u += tmp
-        u += self._integral
-        u += y[:m]
-        d_hat = np.subtract(y[m:2 * m], y[2 * m:], out=self.disturbance)
-        np.subtract(u, d_hat, out=u, where=self.dob_enabled)
-        i = self._notch.step(u)
-        np.minimum(i, lim, out=self.current)
-        np.maximum(self.current, -lim, out=self.current)
+        f_ref, f_meas = np.asarray(f_ref, dtype=float), np.asarray(f_meas, dtype=float)
+        applied = self.current if applied_current is None else np.asarray(applied_current, dtype=float)
+        if not f_ref.shape == f_meas.shape == applied.shape == (self.m,):
+            raise ValueError(f"force loop: expected ({self.m},) inputs, got {f_ref.shape}, {f_meas.shape}, "
+                             f"{applied.shape}")
+        force_loop_step(f_ref, f_meas, applied, *self.kernel_args())
         return self.current

@@ -20,7 +20,10 @@ Many mechanisms of one kind are evaluated together (leading axis = mechanism).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 
@@ -42,6 +45,32 @@ def _rodrigues_terms(axis: NDArray, v: NDArray) -> NDArray:
     return np.stack([v_par, v - v_par, np.cross(axis, v)], axis=-2)
 
 
+@njit(cache=True, inline="always")
+def parallel_kinematics(coef: NDArray, length0: NDArray, q: NDArray, ell: NDArray, jac: NDArray) -> None:
+    """ℓ(q) − ℓ(0) into ``ell`` (M,2) and J_ℓ into ``jac`` (M,2,2) from the folded coefficients
+    ``coef`` (M,10,9) of :class:`ParallelMechanism` (rows ℓ², J₀·ℓ, (J₁·ℓ)_l) and ``q`` (M,2)."""
+    basis = np.empty(9)
+    for m in range(q.shape[0]):
+        c0, s0, c1, s1 = math.cos(q[m, 0]), math.sin(q[m, 0]), math.cos(q[m, 1]), math.sin(q[m, 1])
+        u0 = (1.0, c0, s0)
+        u1 = (1.0, c1, s1)
+        for j in range(3):
+            for k in range(3):
+                basis[3 * j + k] = u0[j] * u1[k]
+        for i in range(2):
+            sq, j0, j10, j11, j12 = 0.0, 0.0, 0.0, 0.0, 0.0
+            for b in range(9):
+                sq += coef[m, i, b] * basis[b]
+                j0 += coef[m, 2 + i, b] * basis[b]
+                j10 += coef[m, 4 + 3 * i, b] * basis[b]
+                j11 += coef[m, 5 + 3 * i, b] * basis[b]
+                j12 += coef[m, 6 + 3 * i, b] * basis[b]
+            length = math.sqrt(sq)
+            ell[m, i] = length - length0[m, i]
+            jac[m, i, 0] = j0 / length
+            jac[m, i, 1] = (j10 + j11 * c0 + j12 * s0) / length
+
+
 class ParallelMechanism:
     """``M`` two-DOF universal joints with two SEAs each.
 
@@ -52,7 +81,8 @@ class ParallelMechanism:
 
     Every quantity the drives need is a bilinear form in ``u₀ = (1, cos q₀, sin q₀)`` and
     ``u₁ = (1, cos q₁, sin q₁)`` (Rodrigues' formula applied twice), so the geometry is
-    folded once into coefficient tensors and each evaluation is one batched product:
+    folded once into the coefficients :attr:`coefficients` (M,10,9) and each evaluation is one
+    compiled pass of :func:`parallel_kinematics`:
     ``R p_i = Σ_{jk} u₀_j u₁_k C_{ijk}``;
     ``ℓ_i² = ‖R p_i − a_i‖² = ‖p_i‖² + ‖a_i‖² − 2 a_i·R p_i``;
     ``J_ℓ[i, j] = u_i · (ω_j × R p_i) = ω_j · (a_i × R p_i)/ℓ_i`` (because ``R p_i × (R p_i − a_i)
@@ -77,32 +107,17 @@ class ParallelMechanism:
         c_rp = np.swapaxes(c_rp, 2, 3).reshape(self.M, 2, 9, 3)         # basis index 3j + k
         c_arp = np.cross(self.a[:, :, None], c_rp)                        # a × R p   (M,2,9,3)
         w1 = _rodrigues_terms(self.axes[:, 0], self.axes[:, 1])           # ω1 = Σ_l u0_l W_l (M,3,3)
-        self._coef = np.empty((self.M, 10, 9))                            # rows: ℓ², J0·ℓ, (J1·ℓ)_l
-        self._coef[:, 0:2] = -2.0 * np.einsum("mki,mkbi->mkb", self.a, c_rp)
-        self._coef[:, 0:2, 0] += np.sum(self.p ** 2, axis=2) + np.sum(self.a ** 2, axis=2)
-        self._coef[:, 2:4] = np.einsum("mi,mkbi->mkb", self.axes[:, 0], c_arp)
-        self._coef[:, 4:10] = np.einsum("mli,mkbi->mklb", w1, c_arp).reshape(self.M, 6, 9)
-        self._u = np.ones((self.M, 2, 3))       # (1, cos q, sin q) per joint axis
-        self._basis = np.empty((self.M, 3, 3))
-        self._res = np.empty((self.M, 10, 1))
-        self._w1 = np.empty((self.M, 2, 3))
+        self.coefficients = np.empty((self.M, 10, 9))                            # rows: ℓ², J0·ℓ, (J1·ℓ)_l
+        self.coefficients[:, 0:2] = -2.0 * np.einsum("mki,mkbi->mkb", self.a, c_rp)
+        self.coefficients[:, 0:2, 0] += np.sum(self.p ** 2, axis=2) + np.sum(self.a ** 2, axis=2)
+        self.coefficients[:, 2:4] = np.einsum("mi,mkbi->mkb", self.axes[:, 0], c_arp)
+        self.coefficients[:, 4:10] = np.einsum("mli,mkbi->mklb", w1, c_arp).reshape(self.M, 6, 9)
         self.length0 = np.zeros((self.M, 2))
         self.length0 = self.kinematics(np.zeros((self.M, 2)))[0]   # rod lengths at q = 0 (m)
 
     def kinematics_into(self, q: NDArray, ell: NDArray, jac: NDArray) -> None:
         """:meth:`kinematics` written into preallocated ``ell`` (M,2) and ``jac`` (M,2,2)."""
-        u = self._u
-        np.cos(q, out=u[:, :, 1])
-        np.sin(q, out=u[:, :, 2])
-        np.multiply(u[:, 0, :, None], u[:, 1, None, :], out=self._basis)
-        res = self._res
-        np.matmul(self._coef, self._basis.reshape(self.M, 9, 1), out=res)
-        length = np.sqrt(res[:, 0:2, 0], out=ell)
-        np.divide(res[:, 2:4, 0], length, out=jac[:, :, 0])
-        np.multiply(res[:, 4:10, 0].reshape(self.M, 2, 3), u[:, None, 0, :], out=self._w1)
-        np.add.reduce(self._w1, axis=2, out=jac[:, :, 1])
-        jac[:, :, 1] /= length
-        ell -= self.length0
+        parallel_kinematics(self.coefficients, self.length0, q, ell, jac)
 
     def kinematics(self, q: NDArray) -> tuple[NDArray, NDArray]:
         """Actuator length changes ``ℓ(q) − ℓ(0)`` (M,2) (m) and Jacobians J_ℓ (M,2,2) (m/rad).
@@ -110,8 +125,11 @@ class ParallelMechanism:
         Args:
             q: joint angles (M,2) (rad), columns ordered as ``axes``.
         """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.M, 2):
+            raise MechanismError(f"expected ({self.M}, 2) joint angles, got {q.shape}")
         ell, jac = np.empty((self.M, 2)), np.empty((self.M, 2, 2))
-        self.kinematics_into(np.asarray(q, dtype=float), ell, jac)
+        self.kinematics_into(q, ell, jac)
         return ell, jac
 
 

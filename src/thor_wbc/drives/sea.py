@@ -24,7 +24,7 @@ Limits: current ``|i| ≤ F_peak/γ`` (derated to ``F_cont/γ`` while an I²t th
 exceeds the continuous rating), and a linear force-speed envelope when motoring,
 ``|γ i| ≤ F_stall (1 − |ẋ|/v_max)`` (zero force at the maximum velocity ``v_max``).
 The motor side is integrated with semi-implicit Euler; the load length is extrapolated
-with ``ℓ̇`` inside a step.
+with ``ℓ̇`` inside a step. One step of all actuators is the compiled :func:`sea_plant_step`.
 """
 from __future__ import annotations
 
@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 
@@ -105,6 +106,52 @@ class SeaSpec:
         )
 
 
+# layout of SeaPlant.constants, the scalars sea_plant_step reads
+_K_S, _M_L, _B_L, _GAMMA, _F_S, _F_C, _V_S, _V_MAX, _I_STALL, _I_PEAK, _I_CONT, _TAU_TH, _V_KNEE = range(13)
+
+
+@njit(cache=True, inline="always")
+def saturate_current(current: float, xd: float, thermal: float, c: NDArray) -> float:
+    """Current limit (derated to the continuous rating while the I²t state exceeds it), then
+    the force-speed envelope ``|i| ≤ (F_stall/γ)(1 − |ẋ|/v_max)`` when motoring (A)."""
+    i_lim = c[_I_CONT] if thermal > c[_I_CONT] * c[_I_CONT] else c[_I_PEAK]
+    i = min(max(current, -i_lim), i_lim)
+    speed = abs(xd)
+    if speed > c[_V_KNEE] and i * xd > 0.0:       # below the knee the envelope cannot bind
+        env = c[_I_STALL] * min(max(1.0 - speed / c[_V_MAX], 0.0), 1.0)
+        i = min(max(i, -env), env)
+    return i
+
+
+@njit(cache=True, inline="always")
+def sea_plant_step(current_cmd: NDArray, ell: NDArray, ell_dot: NDArray, dt: float, c: NDArray,
+                   x: NDArray, xd: NDArray, ell_end: NDArray, current: NDArray, friction: NDArray,
+                   thermal: NDArray, force: NDArray) -> None:
+    """One step of ``m`` plants (module docstring) with the currents ``current_cmd`` (A) held.
+
+    ``ell``, ``ell_dot`` are the load lengths (m) and rates (m/s) at the start of the step;
+    ``c`` the constants of :attr:`SeaPlant.constants`; the state arrays are updated in place
+    and ``force`` receives the spring force at the end of the step (N).
+    """
+    for k in range(current_cmd.shape[0]):
+        i = saturate_current(current_cmd[k], xd[k], thermal[k], c)
+        current[k] = i
+        thermal[k] += dt / c[_TAU_TH] * (i * i - thermal[k])
+        v = xd[k]
+        v_free = v + dt / c[_M_L] * (c[_GAMMA] * i - c[_K_S] * (x[k] - ell[k]) - c[_B_L] * v)
+        # friction bound F_c + (F_s − F_c) exp(−(v/v_s)²), applied as an impulse
+        r = v / c[_V_S]
+        bound = (c[_F_C] + (c[_F_S] - c[_F_C]) * math.exp(-r * r)) * dt / c[_M_L]
+        v_new = max(abs(v_free) - bound, 0.0)
+        if v_free < 0.0:
+            v_new = -v_new
+        friction[k] = (v_free - v_new) * c[_M_L] / dt
+        xd[k] = v_new
+        x[k] += v_new * dt
+        ell_end[k] = ell[k] + ell_dot[k] * dt
+        force[k] = c[_K_S] * (x[k] - ell_end[k])
+
+
 class SeaPlant:
     """``m`` SEA plants (Eq. (25) with friction and limits), stepped together.
 
@@ -124,9 +171,15 @@ class SeaPlant:
         self.friction = np.zeros(m)   # friction force applied last step (N)
         self.thermal = np.zeros(m)    # low-passed i² (A²)
         self._rng = np.random.default_rng(seed)
+        self._force = np.zeros(m)     # spring force at the end of the last step (N)
+        self._noise = np.zeros((0, m))   # sensor noise drawn ahead, one row per reading
+        self._noise_row = 0
         # |ẋ| up to which the force-speed line allows the full peak current (no clipping)
-        self._v_knee = spec.max_velocity * (1.0 - spec.peak_force / spec.stall_force)
-        self._w = np.zeros((4, m))    # work arrays of step()
+        v_knee = spec.max_velocity * (1.0 - spec.peak_force / spec.stall_force)
+        self.constants = np.array([
+            spec.spring_stiffness, spec.sprung_mass, spec.transmission_damping, self.gamma, spec.stiction,
+            spec.coulomb, spec.stribeck_velocity, spec.max_velocity, spec.stall_force / self.gamma,
+            spec.peak_current, spec.continuous_current, spec.thermal_time_constant, v_knee])
 
     def reset(self, ell: NDArray | float = 0.0, force: NDArray | float = 0.0) -> None:
         """Start at rest with load length ``ell`` (m) and spring force ``force`` (N)."""
@@ -142,6 +195,15 @@ class SeaPlant:
         """True spring force on the load ``k_S (x − ℓ)`` (N)."""
         return self.spec.spring_stiffness * (self.x - self.ell)
 
+    def sensor_noise(self) -> NDArray:
+        """The force-sensor noise of the next reading (m,) (N), drawn 256 readings at a time
+        (the same sequence as one draw per reading)."""
+        if self._noise_row == len(self._noise):
+            self._noise = self._rng.normal(0.0, self.spec.force_noise, (256, self.m))
+            self._noise_row = 0
+        self._noise_row += 1
+        return self._noise[self._noise_row - 1]
+
     def measured_force(self, out: NDArray | None = None) -> NDArray:
         """Spring-deflection force sensor reading (true force + Gaussian noise) (N).
 
@@ -152,7 +214,7 @@ class SeaPlant:
         np.subtract(self.x, self.ell, out=out)
         out *= self.spec.spring_stiffness
         if self.spec.force_noise > 0.0:
-            out += self._rng.normal(0.0, self.spec.force_noise, self.m)
+            out += self.sensor_noise()
         return out
 
     def saturate(self, current: NDArray, out: NDArray | None = None) -> NDArray:
@@ -162,22 +224,14 @@ class SeaPlant:
             current: requested currents (m,) (A).
             out: (m,) array for the result (a new array if ``None``); may be ``current``.
         """
-        s = self.spec
         out = np.empty(self.m) if out is None else out
-        ci = s.continuous_current
-        if (self.thermal > ci * ci).any():
-            i_lim = np.where(self.thermal > ci * ci, ci, s.peak_current)
-            np.minimum(current, i_lim, out=out)
-            np.maximum(out, -i_lim, out=out)
-        else:
-            np.minimum(current, s.peak_current, out=out)
-            np.maximum(out, -s.peak_current, out=out)
-        speed = np.abs(self.xd)
-        if speed.max() > self._v_knee:          # the envelope can bind below the current limit
-            env = s.stall_force / self.gamma * np.clip(1.0 - speed / s.max_velocity, 0.0, 1.0)
-            motoring = out * self.xd > 0.0
-            np.copyto(out, np.clip(out, -env, env), where=motoring)
+        for k in range(self.m):
+            out[k] = saturate_current(float(current[k]), float(self.xd[k]), float(self.thermal[k]), self.constants)
         return out
+
+    def state_args(self) -> tuple[NDArray, ...]:
+        """The arrays :func:`sea_plant_step` takes after ``dt``."""
+        return (self.constants, self.x, self.xd, self.ell, self.current, self.friction, self.thermal, self._force)
 
     def step(self, current: NDArray, ell: NDArray, ell_dot: NDArray, dt: float) -> NDArray:
         """Advance by ``dt`` with motor current ``current`` (A) held.
@@ -189,46 +243,11 @@ class SeaPlant:
             dt: step (s).
 
         Returns:
-            Spring force on the load at the end of the step (m,) (N).
+            Spring force on the load at the end of the step (m,) (N), an internal array
+            overwritten by the next step.
         """
-        s = self.spec
-        i = self.saturate(current, out=self.current)
-        v, w, t = self.xd, self._w[0], self._w[1]
-        # thermal += dt/τ (i² − thermal)
-        np.multiply(i, i, out=t)
-        t -= self.thermal
-        t *= dt / s.thermal_time_constant
-        self.thermal += t
-        # v_free = v + dt/m (γ i − k_S (x − ℓ) − b_L v)
-        v_free = self._w[2]
-        np.subtract(self.x, ell, out=t)
-        t *= s.spring_stiffness
-        np.multiply(i, self.gamma, out=w)
-        w -= t
-        np.multiply(v, s.transmission_damping, out=t)
-        w -= t
-        w *= dt / s.sprung_mass
-        np.add(v, w, out=v_free)
-        # friction bound F_c + (F_s − F_c) exp(−(v/v_s)²), applied as an impulse
-        np.divide(v, s.stribeck_velocity, out=t)
-        np.square(t, out=t)
-        np.negative(t, out=t)
-        np.exp(t, out=t)
-        t *= s.stiction - s.coulomb
-        t += s.coulomb
-        t *= dt / s.sprung_mass
-        v_new = self._w[3]
-        np.abs(v_free, out=v_new)
-        v_new -= t
-        np.maximum(v_new, 0.0, out=v_new)
-        np.sign(v_free, out=t)
-        v_new *= t
-        np.subtract(v_free, v_new, out=self.friction)
-        self.friction *= s.sprung_mass / dt
-        v[:] = v_new
-        np.multiply(v_new, dt, out=t)
-        self.x += t
-        # ℓ at the end of the step
-        np.multiply(ell_dot, dt, out=t)
-        np.add(ell, t, out=self.ell)
-        return self.force
+        args = [np.asarray(a, dtype=float) for a in (current, ell, ell_dot)]
+        if any(a.shape != (self.m,) for a in args):
+            raise ValueError(f"SEA plant: expected ({self.m},) inputs, got {[a.shape for a in args]}")
+        sea_plant_step(*args, float(dt), *self.state_args())
+        return self._force
