@@ -13,7 +13,10 @@ A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``
   node still answers only the newest sample, with 1/time_scale times the wall time per period.
 
 Every sample goes out on each of its topics that has a subscriber; a topic nobody subscribes to
-(ground truth outside evaluation) is neither filled nor published.
+(ground truth outside evaluation) is neither filled nor published. ``/clock`` goes out at most
+every ``clock_period`` of sim time (0, the default: every sample). The stack's nodes work from
+the samples' stamps, not from their clocks, so real time sends it at 100 Hz
+(``runner.REALTIME_OVERRIDES``): every node with sim time takes each ``/clock`` message.
 
 Parameters: ``params/sim_bridge.yaml`` and, for the drive and CAN models (``drives.*``,
 ``can.*``), ``params/drives.yaml``: their values are the declared defaults, overridable with
@@ -32,7 +35,7 @@ from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
 from sim_bridge.sensor_cdr import SensorCdr
 from sim_bridge.sensors import SensorSample
-from thor_wbc.nodes.queues import take_queued
+from thor_wbc.nodes.queues import PeriodGate, take_queued
 from thor_wbc.params import PARAMS_DIR
 from thor_wbc.ros.interfaces import SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
@@ -76,6 +79,10 @@ class SimBridgeNode(Node):
         self.create_service(_msg_class(srv["/sim/reset"].type), "/sim/reset", self._on_reset)
         self._make_messages()
         self._diag_every = max(1, round(float(params["diagnostics_period"]) / self.core.period))
+        clock_period = float(params["clock_period"])
+        if not (np.isfinite(clock_period) and clock_period >= 0.0):
+            raise ValueError(f"clock_period must be a finite period >= 0 s, got {clock_period}")
+        self._clock_gate = PeriodGate(clock_period)
         self._commands = 0
         self._bad_commands = 0
         self._last_publish_wall = time.monotonic()
@@ -138,9 +145,10 @@ class SimBridgeNode(Node):
         sec, nsec = divmod(s.stamp_ns, 1_000_000_000)
         c = self._m_clock
         c.clock.sec, c.clock.nanosec = sec, nsec
+        clock_due = self._clock_gate.due(s.stamp_ns)
         for topic, fill in self._fillers:
             pub = self._pubs[topic]
-            if pub.get_subscription_count():
+            if pub.get_subscription_count() and (clock_due or topic != "/clock"):
                 pub.publish(fill(s))
         if self.core.tick % self._diag_every == 0:
             self._publish_diagnostics(c.clock)

@@ -1,10 +1,10 @@
 """Decimated outputs (issue 6, real time): the behaviour's ``step_period``, the controller's
-``diagnostics_period`` and the estimator's ``odometry_period``.
+``diagnostics_period``, the estimator's ``odometry_period`` and sim_bridge's ``clock_period``.
 
 The gate itself needs no ROS; the topic-level test runs the standing stack in lockstep (every
 sample ticked, so the spacing of a decimated topic is exact) with all three set, and checks
 that the decimated topics arrive at 1 / period while the loop itself still answers every
-sample and the robot stands.
+sample and the robot stands (the nodes compute from the samples' stamps, not their clocks).
 """
 from __future__ import annotations
 
@@ -45,15 +45,18 @@ def _spacing(msgs, stamp=lambda m: m.header.stamp) -> np.ndarray:
 def test_decimated_topics_at_their_period_while_every_sample_is_answered(stack, probe):
     from geometry_msgs.msg import PointStamped
     from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
     from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, JointCommand, RobotState
 
     period = repr(DECIMATION)
     run = stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller",
                 f"--set=wbc_controller:diagnostics_period={period}", f"--set=state_estimator:odometry_period={period}",
-                f"--set=behavior:step_period={period}", "--set=wbc_controller:wait_for_behavior=false")
+                f"--set=behavior:step_period={period}", "--set=wbc_controller:wait_for_behavior=false",
+                f"--set=sim_bridge:clock_period={period}")
     depth = 2000
     topics = {"/joint_command": JointCommand, "/state/robot": RobotState, "/wbc/diagnostics": ControllerDiagnostics,
-              "/behavior/status": BehaviorStatus, "/state/odom": Odometry, "/ground_truth/com": PointStamped}
+              "/behavior/status": BehaviorStatus, "/state/odom": Odometry, "/ground_truth/com": PointStamped,
+              "/clock": Clock}
     got = {t: probe.collect(t, ty, depth=depth) for t, ty in topics.items()}
     commands, com = got["/joint_command"], got["/ground_truth/com"]
     assert probe.spin_until(lambda: len(commands) > 10, 60), "no joint commands"
@@ -67,7 +70,7 @@ def test_decimated_topics_at_their_period_while_every_sample_is_answered(stack, 
     assert np.all(_spacing(got["/state/robot"], lambda m: m.sensor_stamp) == PERIOD_NS), "/state/robot: every sample"
     expected = round(DECIMATION * 1e9)
     for topic, stamp in (("/wbc/diagnostics", lambda m: m.sensor_stamp), ("/behavior/status", lambda m: m.sensor_stamp),
-                         ("/state/odom", lambda m: m.header.stamp)):
+                         ("/state/odom", lambda m: m.header.stamp), ("/clock", lambda m: m.clock)):
         gaps = _spacing(got[topic], stamp)
         assert len(gaps) >= 50 and np.all(gaps == expected), \
             f"{topic}: {len(gaps) + 1} messages, gaps {sorted(set(gaps.tolist()))} ns, expected {expected}"

@@ -69,7 +69,8 @@ def decimated(node: str, parameter: str, realtime_hz: int) -> str:
     return f"{CONTROL_RATE}; real time {realtime_hz} Hz ({node} {parameter})"
 
 
-CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "stream", CONTROL_RATE, "simulation time")
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "stream", decimated("sim_bridge", "clock_period", 100),
+              "simulation time")
 JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState", "stream", CONTROL_RATE,
                      "encoder positions [rad] (quantised, noisy), velocities [rad/s], load-cell joint torques [Nm]")
 IMU = Topic("/imu", "sensor_msgs/msg/Imu", "stream", CONTROL_RATE,

@@ -79,7 +79,7 @@ def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool,
 
 
 REALTIME_OVERRIDES: dict[str, dict[str, str]] = {
-    "sim_bridge": {"mode": "realtime"},
+    "sim_bridge": {"mode": "realtime", "clock_period": "0.01"},
     "state_estimator": {"skip_stale": "true", "odometry_period": "0.01", "input_timeout": "0.03"},
     "behavior": {"skip_stale": "true", "step_period": "0.01"},
     "wbc_controller": {"skip_stale": "true", "wait_for_behavior": "false", "diagnostics_period": "0.01"},
@@ -100,6 +100,11 @@ what a node computes from a sample, except that the estimator's Kalman input may
   answered) was 10 ms median, 20 ms p99, 30 ms at most (without the decimation 4 / 14 / 24 ms);
   with 0.01 s the filter would have dropped it for 31 % of the samples.
 * ``odometry_period`` 0.01 s: ``/state/odom`` at 100 Hz (``/state/robot`` every sample).
+* ``clock_period`` 0.01 s: ``/clock`` at 100 Hz. Every node on sim time subscribes to it, and a
+  received message costs a Python node ~0.2 ms of CPU here (a bare rclpy subscriber of a 500 Hz
+  stream: 170-230 µs per message): at 500 Hz that was ~10 % of a CPU per node. The stack's nodes
+  compute from the samples' stamps; a node's own clock (log stamps, the planner's plan stamps)
+  then lags sim time by up to 10 ms.
 
 Measured with all of it and the nodes' CDR fast paths (bench.py loop, three 10 s runs each on
 the idle machine): 51-57 % of the samples answered at 500 Hz (32-39 % before), 86-88 % at 250 Hz
