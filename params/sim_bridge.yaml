@@ -15,6 +15,7 @@ sim_bridge:
     command_timeout: 0.05     # [s] realtime: older newest command -> safe damping
     diagnostics_period: 0.1   # [s] sim time between /drives/diagnostics messages
     clock_period: 0.0         # [s] sim time between /clock messages; 0: every sample (real time: 0.01, runner)
+    ground_truth_period: 0.0  # [s] same for /ground_truth/* (evaluation only; real time: 0.01, runner)
     lockstep:
       wait_warn_after: 2.0            # [s wall] warn (throttled) when waiting that long for a command
       initial_republish_period: 0.2   # [s wall] republish the first sample until a command arrives (also realtime)

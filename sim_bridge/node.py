@@ -14,9 +14,10 @@ A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``
 
 Every sample goes out on each of its topics that has a subscriber; a topic nobody subscribes to
 (ground truth outside evaluation) is neither filled nor published. ``/clock`` goes out at most
-every ``clock_period`` of sim time (0, the default: every sample). The stack's nodes work from
-the samples' stamps, not from their clocks, so real time sends it at 100 Hz
-(``runner.REALTIME_OVERRIDES``): every node with sim time takes each ``/clock`` message.
+every ``clock_period`` of sim time, ``/ground_truth/*`` every ``ground_truth_period`` (0, the
+defaults: every sample). The stack's nodes work from the samples' stamps, not from their clocks,
+so real time sends both at 100 Hz (``runner.REALTIME_OVERRIDES``): every node with sim time
+takes each ``/clock`` message.
 
 Parameters: ``params/sim_bridge.yaml`` and, for the drive and CAN models (``drives.*``,
 ``can.*``), ``params/drives.yaml``: their values are the declared defaults, overridable with
@@ -79,10 +80,13 @@ class SimBridgeNode(Node):
         self.create_service(_msg_class(srv["/sim/reset"].type), "/sim/reset", self._on_reset)
         self._make_messages()
         self._diag_every = max(1, round(float(params["diagnostics_period"]) / self.core.period))
-        clock_period = float(params["clock_period"])
-        if not (np.isfinite(clock_period) and clock_period >= 0.0):
-            raise ValueError(f"clock_period must be a finite period >= 0 s, got {clock_period}")
-        self._clock_gate = PeriodGate(clock_period)
+        self._decimated: list[tuple[PeriodGate, tuple[str, ...]]] = []   # a gate and the topics it lets through
+        for name, topics in (("clock_period", ("/clock",)),
+                             ("ground_truth_period", ("/ground_truth/odom", "/ground_truth/com"))):
+            period = float(params[name])
+            if not (np.isfinite(period) and period >= 0.0):
+                raise ValueError(f"{name} must be a finite period >= 0 s, got {period}")
+            self._decimated.append((PeriodGate(period), topics))
         self._commands = 0
         self._bad_commands = 0
         self._last_publish_wall = time.monotonic()
@@ -145,10 +149,10 @@ class SimBridgeNode(Node):
         sec, nsec = divmod(s.stamp_ns, 1_000_000_000)
         c = self._m_clock
         c.clock.sec, c.clock.nanosec = sec, nsec
-        clock_due = self._clock_gate.due(s.stamp_ns)
+        held = {t for gate, topics in self._decimated if not gate.due(s.stamp_ns) for t in topics}
         for topic, fill in self._fillers:
             pub = self._pubs[topic]
-            if pub.get_subscription_count() and (clock_due or topic != "/clock"):
+            if topic not in held and pub.get_subscription_count():
                 pub.publish(fill(s))
         if self.core.tick % self._diag_every == 0:
             self._publish_diagnostics(c.clock)

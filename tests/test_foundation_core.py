@@ -185,14 +185,18 @@ def test_timing_overrides_keep_the_control_period_consistent():
         "every node runs on sim time, in real time too"
     assert rt["wbc_controller"]["wait_for_behavior"] == "false", "a decimated behaviour must not be waited for"
     periods = {n: float(rt[n][p]) for n, p in (("behavior", "step_period"), ("wbc_controller", "diagnostics_period"),
-                                               ("state_estimator", "odometry_period"), ("sim_bridge", "clock_period"))}
+                                               ("state_estimator", "odometry_period"))}
+    periods |= {p: float(rt["sim_bridge"][p]) for p in ("clock_period", "ground_truth_period")}
     assert all(0.0 < v <= 0.02 for v in periods.values()), periods
     from thor_wbc.ros import interfaces as itf
     for topic, node, param in ((itf.BEHAVIOR_STATUS, "behavior", "step_period"),
                                (itf.WBC_DIAG, "wbc_controller", "diagnostics_period"),
                                (itf.STATE_ODOM, "state_estimator", "odometry_period"),
-                               (itf.CLOCK, "sim_bridge", "clock_period")):
-        assert topic.rate == itf.decimated(node, param, round(1.0 / periods[node])), "the contract states the rate"
+                               (itf.CLOCK, "sim_bridge", "clock_period"),
+                               (itf.TRUTH_ODOM, "sim_bridge", "ground_truth_period"),
+                               (itf.TRUTH_COM, "sim_bridge", "ground_truth_period")):
+        key = param if node == "sim_bridge" else node
+        assert topic.rate == itf.decimated(node, param, round(1.0 / periods[key])), "the contract states the rate"
     assert float(rt["state_estimator"]["input_timeout"]) > periods["wbc_controller"] + \
         load_params("state_estimator")["input_timeout"], "the held Kalman input is not timed out by the period"
     r = timing_overrides(nodes, rate_hz=250)
@@ -200,7 +204,7 @@ def test_timing_overrides_keep_the_control_period_consistent():
     assert float(r["state_estimator"]["dt"]) == float(r["wbc_controller"]["dt"]) == 0.004
     assert set(timing_overrides(("sim_bridge", "gravity_comp"), realtime=True)) == {"sim_bridge"}
     params = {**load_params("sim_bridge"), **load_params("state_estimator"), **load_params("wbc_controller")}
-    assert {"control_rate_hz", "dt", "mode", "clock_period"} <= set(params), "overrides name parameters that exist"
+    assert {"control_rate_hz", "dt", "mode", "clock_period", "ground_truth_period"} <= set(params), "overrides name parameters that exist"
     assert "control_rate_hz" in load_params("sim_bridge", PARAMS_DIR / "drives.yaml")["can"]
     for bad in (0.0, -5.0, float("nan"), float("inf")):
         with pytest.raises(RunnerError, match="control rate"):

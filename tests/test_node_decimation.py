@@ -1,5 +1,6 @@
 """Decimated outputs (issue 6, real time): the behaviour's ``step_period``, the controller's
-``diagnostics_period``, the estimator's ``odometry_period`` and sim_bridge's ``clock_period``.
+``diagnostics_period``, the estimator's ``odometry_period`` and sim_bridge's ``clock_period``
+and ``ground_truth_period``.
 
 The gate itself needs no ROS; the topic-level test runs the standing stack in lockstep (every
 sample ticked, so the spacing of a decimated topic is exact) with all three set, and checks
@@ -52,7 +53,7 @@ def test_decimated_topics_at_their_period_while_every_sample_is_answered(stack, 
     run = stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller",
                 f"--set=wbc_controller:diagnostics_period={period}", f"--set=state_estimator:odometry_period={period}",
                 f"--set=behavior:step_period={period}", "--set=wbc_controller:wait_for_behavior=false",
-                f"--set=sim_bridge:clock_period={period}")
+                f"--set=sim_bridge:clock_period={period}", f"--set=sim_bridge:ground_truth_period={period}")
     depth = 2000
     topics = {"/joint_command": JointCommand, "/state/robot": RobotState, "/wbc/diagnostics": ControllerDiagnostics,
               "/behavior/status": BehaviorStatus, "/state/odom": Odometry, "/ground_truth/com": PointStamped,
@@ -70,7 +71,8 @@ def test_decimated_topics_at_their_period_while_every_sample_is_answered(stack, 
     assert np.all(_spacing(got["/state/robot"], lambda m: m.sensor_stamp) == PERIOD_NS), "/state/robot: every sample"
     expected = round(DECIMATION * 1e9)
     for topic, stamp in (("/wbc/diagnostics", lambda m: m.sensor_stamp), ("/behavior/status", lambda m: m.sensor_stamp),
-                         ("/state/odom", lambda m: m.header.stamp), ("/clock", lambda m: m.clock)):
+                         ("/state/odom", lambda m: m.header.stamp), ("/clock", lambda m: m.clock),
+                         ("/ground_truth/com", lambda m: m.header.stamp)):
         gaps = _spacing(got[topic], stamp)
         assert len(gaps) >= 50 and np.all(gaps == expected), \
             f"{topic}: {len(gaps) + 1} messages, gaps {sorted(set(gaps.tolist()))} ns, expected {expected}"

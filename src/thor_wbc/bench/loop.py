@@ -97,7 +97,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
              time_scale: float = 1.0, pin: bool = True,
              pins: dict[str, frozenset[int]] | None = None) -> dict:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from thor_wbc.nodes.executor import LeanExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
@@ -126,7 +126,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
             context = rclpy.Context()
             rclpy.init(context=context, args=[])
             node = rclpy.create_node("bench_loop_probe", context=context)
-            executor = SingleThreadedExecutor(context=context)
+            executor = LeanExecutor(context=context)   # the probe shares a CPU with the simulator
             executor.add_node(node)
             types = {"/joint_states": JointState, "/state/robot": RobotState, "/behavior/status": BehaviorStatus,
                      "/joint_command": JointCommand}

@@ -79,9 +79,11 @@ FT_LEFT = Topic("/ft/left", "geometry_msgs/msg/WrenchStamped", "stream", CONTROL
                 "left sole F/T sensor wrench on the sole, frame l_ft [N, Nm]")
 FT_RIGHT = Topic("/ft/right", "geometry_msgs/msg/WrenchStamped", "stream", CONTROL_RATE,
                  "right sole F/T sensor wrench, frame r_ft [N, Nm]")
-TRUTH_ODOM = Topic("/ground_truth/odom", "nav_msgs/msg/Odometry", "stream", CONTROL_RATE,
+TRUTH_ODOM = Topic("/ground_truth/odom", "nav_msgs/msg/Odometry", "stream",
+                   decimated("sim_bridge", "ground_truth_period", 100),
                    "true pelvis pose and twist (evaluation only: no controller reads it)")
-TRUTH_COM = Topic("/ground_truth/com", "geometry_msgs/msg/PointStamped", "stream", CONTROL_RATE,
+TRUTH_COM = Topic("/ground_truth/com", "geometry_msgs/msg/PointStamped", "stream",
+                  decimated("sim_bridge", "ground_truth_period", 100),
                   "true centre of mass, world frame (evaluation only)")
 DRIVE_DIAG = Topic("/drives/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", "10 Hz",
                    "drive states, faults, CAN bus load and latency")

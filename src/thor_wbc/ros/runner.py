@@ -79,7 +79,7 @@ def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool,
 
 
 REALTIME_OVERRIDES: dict[str, dict[str, str]] = {
-    "sim_bridge": {"mode": "realtime", "clock_period": "0.01"},
+    "sim_bridge": {"mode": "realtime", "clock_period": "0.01", "ground_truth_period": "0.01"},
     "state_estimator": {"skip_stale": "true", "odometry_period": "0.01", "input_timeout": "0.03"},
     "behavior": {"skip_stale": "true", "step_period": "0.01"},
     "wbc_controller": {"skip_stale": "true", "wait_for_behavior": "false", "diagnostics_period": "0.01"},
@@ -105,6 +105,8 @@ what a node computes from a sample, except that the estimator's Kalman input may
   stream: 170-230 µs per message): at 500 Hz that was ~10 % of a CPU per node. The stack's nodes
   compute from the samples' stamps; a node's own clock (log stamps, the planner's plan stamps)
   then lags sim time by up to 10 ms.
+* ``ground_truth_period`` 0.01 s: ``/ground_truth/*`` (evaluation only: a bench's or a bag's
+  reader) at 100 Hz; each costs the simulator a publish per sample.
 
 Measured with all of it and the nodes' CDR fast paths (bench.py loop, three 10 s runs each on
 the idle machine): 51-57 % of the samples answered at 500 Hz (32-39 % before), 86-88 % at 250 Hz
