@@ -199,6 +199,44 @@ def test_lean_executor_dispatches_subscriptions_timers_services_and_queued_takes
         rclpy.try_shutdown(context=context)
 
 
+def test_lean_executor_follows_entities_created_and_destroyed_in_callbacks():
+    """A timer that destroys itself and creates a subscription from its callback (as sim_bridge's
+    start-up republish timer does): the executor neither fails on the destroyed handle nor misses
+    the new subscription."""
+    import rclpy
+    from std_msgs.msg import Int32
+
+    from thor_wbc.nodes.executor import LeanExecutor
+    from thor_wbc.ros.qos import qos
+
+    context = rclpy.Context()
+    rclpy.init(context=context, args=["--ros-args", "-r", f"__ns:=/lean_change{os.getpid()}"])
+    try:
+        node = rclpy.create_node("lean_change", context=context, start_parameter_services=False)
+        got, fired = [], []
+        pub = node.create_publisher(Int32, "numbers", qos("stream"))
+
+        def once() -> None:
+            fired.append(1)
+            node.destroy_timer(timer)
+            node.create_subscription(Int32, "numbers", lambda m: got.append(m.data), qos("stream"))
+
+        timer = node.create_timer(0.01, once)
+        executor = LeanExecutor(context=context)
+        executor.add_node(node)
+        for k in range(200):
+            executor.spin_once(timeout_sec=0.02)
+            if fired:
+                pub.publish(Int32(data=k))
+            if len(got) >= 3:
+                break
+        assert fired == [1], "the destroyed timer is not called again"
+        assert len(got) >= 3, "the subscription created in the callback is dispatched"
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def test_gravity_comp_answers_a_republished_sample_again(probe, tmp_path):
     """Lockstep start-up: a command sent before sim_bridge's subscription matched is lost, so a
     republished sample (same stamp) must be answered again, or the stack waits forever."""

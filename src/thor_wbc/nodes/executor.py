@@ -26,23 +26,28 @@ class ExecutorError(RuntimeError):
 
 
 class LeanExecutor(Executor):
-    """Waits on all entities of its nodes, then runs every ready callback in place."""
+    """Waits on all entities of its nodes, then runs every ready callback in place.
+
+    The entity lists (and a map from each handle's pointer to its entity) are rebuilt only when
+    they can have changed: at the first spin, when the executor's guard condition fired (rclpy
+    triggers it when a node is added or creates or destroys an entity) and when a handle turned
+    out to be destroyed (a callback destroyed an entity: that spin waits for nothing and the next
+    one rebuilds). A callback then costs one dictionary lookup per ready entity.
+    """
 
     def __init__(self, *, context=None) -> None:
         super().__init__(context=context)
-        self._key: tuple | None = None
+        self._stale = True
         self._subs: list = []
         self._timers: list = []
         self._services: list = []
         self._guards: list = []
+        self._by_pointer: dict[int, object] = {}
 
     def _refresh(self) -> None:
         nodes = self.get_nodes()
         entities = [{kind: list(getattr(n, kind)) for kind in ("subscriptions", "timers", "services", "guards",
                                                                "clients")} for n in nodes]
-        key = tuple(id(e) for per_node in entities for group in per_node.values() for e in group)
-        if key == self._key:
-            return
         for n, e in zip(nodes, entities):
             if e["clients"]:
                 raise ExecutorError(f"node '{n.get_name()}' has service clients: LeanExecutor does not "
@@ -54,11 +59,14 @@ class LeanExecutor(Executor):
         self._timers = [t for e in entities for t in e["timers"]]
         self._services = [s for e in entities for s in e["services"]]
         self._guards = [g for e in entities for g in e["guards"]]
-        self._key = key
+        self._by_pointer = {x.handle.pointer: x for x in (*self._subs, *self._timers, *self._services, *self._guards)}
+        self._stale = False
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
         """Wait up to ``timeout_sec`` (None: forever) and run every callback that is ready."""
-        self._refresh()
+        refreshed = self._stale
+        if refreshed:
+            self._refresh()
         subs, timers, services, guards = self._subs, self._timers, self._services, self._guards
         own_guards = (self._guard, self._sigint_gc)
         if self._is_shutdown or not self._context.ok():
@@ -69,22 +77,30 @@ class LeanExecutor(Executor):
         try:
             wait_set = _rclpy.WaitSet(len(subs), len(guards) + len(own_guards), len(timers) + (timeout_timer is not None),
                                       0, len(services), 0, self._context.handle)
-            for s in subs:
-                wait_set.add_subscription(s.handle)
-            for t in timers:
-                wait_set.add_timer(t.handle)
+            try:
+                for x in subs:
+                    wait_set.add_subscription(x.handle)
+                for x in timers:
+                    wait_set.add_timer(x.handle)
+                for x in services:
+                    wait_set.add_service(x.handle)
+                for x in guards:
+                    wait_set.add_guard_condition(x.handle)
+            except (InvalidHandle, _rclpy.RCLError):
+                if refreshed:
+                    raise
+                self._stale = True       # a callback destroyed an entity since the last refresh: rebuild
+                return
             if timeout_timer is not None:
                 wait_set.add_timer(timeout_timer.handle)
-            for s in services:
-                wait_set.add_service(s.handle)
-            for g in (*guards, *own_guards):
+            for g in own_guards:
                 wait_set.add_guard_condition(g.handle)
             wait_set.wait(-1 if timeout_timer is None else int(timeout_sec * 1e9))
             if self._is_shutdown or not self._context.ok():
                 raise ExternalShutdownException()
-            ready_subs = wait_set.get_ready_entities("subscription")
-            ready_timers = wait_set.get_ready_entities("timer")
-            ready_services = wait_set.get_ready_entities("service")
+            ready_subs = wait_set.get_ready_entities("subscription") if subs else ()
+            ready_timers = wait_set.get_ready_entities("timer") if timers else ()
+            ready_services = wait_set.get_ready_entities("service") if services else ()
             ready_guards = wait_set.get_ready_entities("guard_condition")
         except _rclpy.RCLError:
             if self._context.ok():
@@ -93,29 +109,36 @@ class LeanExecutor(Executor):
         finally:
             if timeout_timer is not None:
                 timeout_timer.destroy()
+        if self._guard.handle.pointer in ready_guards:
+            self._refresh()              # entities created or destroyed, a node added
         try:
             self._dispatch(ready_timers, ready_subs, ready_services, ready_guards)
         except InvalidHandle:
-            self._key = None      # a callback destroyed an entity that was ready too: rebuild, skip it
+            self._stale = True           # a callback destroyed an entity that was ready too: rebuild, skip it
 
     def _dispatch(self, ready_timers, ready_subs, ready_services, ready_guards) -> None:
-        for t in self._timers:
-            if t.handle.pointer in ready_timers and t.handle.is_timer_ready():
+        entity = self._by_pointer.get
+        for p in ready_timers:
+            t = entity(p)
+            if t is not None and t.handle.is_timer_ready():
                 t.handle.call_timer()
                 t.callback()
-        for s in self._subs:
-            if s.handle.pointer in ready_subs:
+        for p in ready_subs:
+            s = entity(p)
+            if s is not None:
                 got = s.handle.take_message(s.msg_type, s.raw)
                 if got is not None:
                     if s._callback_type is s.CallbackType.MessageOnly:
                         s.callback(got[0])
                     else:
                         s.callback(*got)
-        for srv in self._services:
-            if srv.handle.pointer in ready_services:
+        for p in ready_services:
+            srv = entity(p)
+            if srv is not None:
                 request, header = srv.handle.service_take_request(srv.srv_type.Request)
                 if header is not None:
                     srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
-        for g in self._guards:
-            if g.handle.pointer in ready_guards and g.callback is not None:
+        for p in ready_guards:
+            g = entity(p)
+            if g is not None and g.callback is not None:
                 g.callback()
