@@ -25,6 +25,7 @@ from thor_wbc.ros.typestore import stack_typestore
 
 EXCLUDED_BY_DEFAULT = ("/parameter_events", "/rosout")
 RECORD_DEPTH = 400  # reader history; Fast DDS caps samples per instance at 400 by default
+ACK_TIMEOUT = 2.0   # [s] longest a replay waits for its reliable readers to acknowledge (BagReplayer)
 
 
 def _qos(transient_local: bool) -> QoSProfile:
@@ -194,6 +195,11 @@ def read_bag(path: Path, topics: Sequence[str] | None = None) -> BagContents:
 class BagReplayer:
     """Publishes a bag's messages with their original relative timing.
 
+    Reliable subscribers get every message: after each half history (``RECORD_DEPTH / 2``
+    messages) of a topic the replayer waits until they acknowledged it (at most
+    ``ack_timeout``), so a reader slower than the replay delays it instead of losing the
+    samples its writer's KEEP_LAST history would overwrite.
+
     Args:
         node: publishing node (spin it from the caller, or not at all: publishing needs no spin).
         contents: what :func:`read_bag` returned.
@@ -234,8 +240,11 @@ class BagReplayer:
             delay = due - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            self.publishers[m.topic].publish(m.data)
+            pub = self.publishers[m.topic]
+            pub.publish(m.data)
             self.published[m.topic] += 1
+            if self.published[m.topic] % (RECORD_DEPTH // 2) == 0:
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
             if progress is not None and i % 1000 == 0:
                 progress(i, len(msgs))
         for pub in self.publishers.values():
