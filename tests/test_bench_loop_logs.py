@@ -52,3 +52,34 @@ def test_cpus_option_is_checked_when_parsed(capsys):
         with pytest.raises(SystemExit):
             parser.parse_args(["--cpus", bad])
         assert why in capsys.readouterr().err
+
+
+def test_drive_mode_option_reaches_the_simulator(monkeypatch):
+    """``--drive-mode sea`` runs the simulator with SEA drives (its override), the default keeps the params'."""
+    import argparse
+
+    import pytest
+
+    from thor_wbc.bench import loop
+    from thor_wbc.ros import runner
+
+    parser = argparse.ArgumentParser(prog="bench.py loop")
+    loop.add_arguments(parser)
+    assert parser.parse_args([]).drive_mode is None
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--drive-mode", "magic"])
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def fake_runner(specs, *args, **kwargs):
+        seen.append({s.name: dict(s.overrides) for s in specs})
+        raise Stop
+
+    monkeypatch.setattr(runner, "StackRunner", fake_runner)
+    for drive_mode in ("sea", None):
+        with pytest.raises(Stop):
+            loop._measure("lockstep", 1.0, 1, drive_mode=drive_mode)
+    assert seen[0]["sim_bridge"]["drive_mode"] == "sea"
+    assert "drive_mode" not in seen[1].get("sim_bridge", {})

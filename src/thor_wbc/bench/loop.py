@@ -88,6 +88,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-pin", action="store_true",
                         help="real time without the default CPU layout (runner.cpu_layout: estimator and "
                              "controller on the last CPU, the rest elsewhere): the OS schedules every node anywhere")
+    parser.add_argument("--drive-mode", choices=["ideal", "sea"], default=None,
+                        help="sim_bridge drive_mode (default: params, ideal); sea: SEA drives over the CAN bus")
     parser.add_argument("--cpus", action="append", type=_pin, default=[], metavar="NODE=CPUS",
                         help="real time: put NODE on CPUS instead of the default layout (repeatable, as "
                              "run_stack.py --cpus), e.g. state_estimator=0")
@@ -95,7 +97,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None,
              time_scale: float = 1.0, pin: bool = True,
-             pins: dict[str, frozenset[int]] | None = None) -> dict:
+             pins: dict[str, frozenset[int]] | None = None, drive_mode: str | None = None) -> dict:
     import rclpy
     from thor_wbc.nodes.executor import LeanExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -110,6 +112,8 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
     realtime = mode == "realtime"
     overrides = timing_overrides(NODES, realtime=realtime, rate_hz=rate_hz,
                                  time_scale=time_scale if realtime else None)
+    if drive_mode is not None:
+        overrides.setdefault("sim_bridge", {})["drive_mode"] = drive_mode
     cpus = cpu_layout(NODES, realtime and pin, pins if realtime else None)
     specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {}), cpus=cpus.get(n)) for n in NODES]
     own_cpus = os.sched_getaffinity(0)
@@ -250,7 +254,7 @@ def run(args: argparse.Namespace) -> BenchResult:
         print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
               flush=True)
         r = figures[key] = _measure(mode, args.seconds, domain, rate, args.time_scale, pin=not args.no_pin,
-                                       pins=pins)
+                                       pins=pins, drive_mode=args.drive_mode)
         r["time_scale"] = args.time_scale if mode == "realtime" else 1.0
         rate = r["control_rate_hz"] = rate or base
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
@@ -264,7 +268,7 @@ def run(args: argparse.Namespace) -> BenchResult:
                          f"{r['com_z_min']:.3f}/{r['com_z_end']:.3f}" if last else ""])
     goals = {}
     for key, r in figures.items():
-        if key in ("reference_qp_tick_us", "in_process_us"):
+        if key in ("reference_qp_tick_us", "in_process_us", "drive_mode"):
             continue
         if key == "lockstep":
             goals["lockstep loop >= 500 Hz"] = (r["rate_hz"] >= 500, f"{r['rate_hz']:.0f} ticks/s "
@@ -279,8 +283,10 @@ def run(args: argparse.Namespace) -> BenchResult:
     layouts = [r["cpus"] for k, r in figures.items() if k.startswith("realtime")]   # the same in every run
     pinning = ("" if not layouts else "; real time unpinned" if not layouts[0] else
                "; real time pinned: " + ", ".join(f"{n} on CPU {','.join(map(str, c))}" for n, c in layouts[0].items()))
+    drives = args.drive_mode or load_params("sim_bridge")["drive_mode"]
+    figures["drive_mode"] = drives
     return BenchResult(title=("Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller); "
-                              f"machine reference: QP tick {reference:.0f} µs{pinning}"),
+                              f"{drives} drives; machine reference: QP tick {reference:.0f} µs{pinning}"),
                        columns=["mode", "rate", "hop", "core ms", "median ms", "p99 ms", "cmd/s", "answered", "skipped",
                                 "CoM z min/end"],
                        rows=rows, figures=figures, goals=goals)
