@@ -59,3 +59,26 @@ def test_sigint_during_a_solve_reaches_the_handler():
     finally:
         timer.cancel()
         signal.signal(signal.SIGINT, previous)
+
+
+def test_sigint_after_the_last_check_of_a_solve_is_handed_on_too(monkeypatch):
+    """A signal OSQP caught too late to stop the iterations (the solve still ends solved) is
+    read from OSQP's own flag and reaches the handler all the same."""
+    from thor_wbc.wbc.backends import osqp_backend
+
+    assert osqp_backend._OSQP_INTERRUPTED is not None, "the pinned OSQP exports osqp_is_interrupted"
+    prob = _slow_problem(20)
+    backend = OsqpBackend({"max_iter": 4000})
+    backend.setup(prob)
+    assert backend.solve(prob).status.name == "SOLVED"
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        monkeypatch.setattr(osqp_backend, "_OSQP_INTERRUPTED", lambda: 2)   # as after a late SIGINT
+        assert backend.solve(prob).status.name == "SOLVED"
+        assert caught == [signal.SIGINT]
+        monkeypatch.undo()
+        backend.solve(prob)
+        assert caught == [signal.SIGINT], "a clean solve raises nothing"
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -6,15 +6,20 @@
 pushes them to the solver (``update(Px=..., Ax=..., q=..., l=..., u=...)``, which refactors
 the KKT matrix) and solves warm-started from the previous solution.
 
-OSQP listens for SIGINT while it iterates: a Ctrl-C (or the runner's stop) that lands inside a
-solve stops that solve and is otherwise swallowed, so a node solving most of the time could
+OSQP listens for SIGINT during a solve: a Ctrl-C (or the runner's stop) that lands inside a
+solve stops its iterations and is otherwise swallowed, so a node solving most of the time could
 not be stopped. :meth:`OsqpBackend.solve` hands such a signal on (``signal.raise_signal``) to
 whoever owns SIGINT once OSQP has restored that handler: rclpy's shutdown, Python's
-``KeyboardInterrupt``.
+``KeyboardInterrupt``. A signal that lands after the iterations' last check (polishing, the
+final residuals) leaves the status as it was and sets only OSQP's own flag, so the flag is read
+after every solve too (``osqp_is_interrupted`` of the loaded extension, through ctypes; reset by
+OSQP at the start of each solve).
 """
 from __future__ import annotations
 
+import ctypes
 import signal
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -31,6 +36,21 @@ _STATUS = {
     osqp.SolverStatus.OSQP_MAX_ITER_REACHED: BackendStatus.MAX_ITER,
 }
 _POLISH_SUCCESS = 1
+
+
+def _interrupt_flag() -> Callable[[], int] | None:
+    """OSQP's record of a SIGINT caught during the last solve, or None where the extension
+    does not export ``osqp_is_interrupted`` (then only the solve status tells)."""
+    try:
+        from osqp import ext_builtin
+        flag = ctypes.CDLL(ext_builtin.__file__).osqp_is_interrupted
+    except (ImportError, OSError, AttributeError):
+        return None
+    flag.restype, flag.argtypes = ctypes.c_int, []
+    return flag
+
+
+_OSQP_INTERRUPTED = _interrupt_flag()
 
 
 def _csc_from_pattern(pattern: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
@@ -104,7 +124,8 @@ class OsqpBackend:
         else:
             res = self._solver.solve(raise_error=False)
             info, solution = res.info, res
-        if info.status_val == osqp.SolverStatus.OSQP_SIGINT:
+        if info.status_val == osqp.SolverStatus.OSQP_SIGINT or (_OSQP_INTERRUPTED is not None
+                                                                and _OSQP_INTERRUPTED()):
             signal.raise_signal(signal.SIGINT)   # see the module docstring
         status = _STATUS.get(info.status_val, BackendStatus.FAILED)
         if status in (BackendStatus.SOLVED, BackendStatus.INACCURATE, BackendStatus.MAX_ITER):
