@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from thor_wbc.drives.force_control import ForceController, ForceGains, NominalPlant, force_loop_step
 from thor_wbc.drives.mechanisms import (LinearMechanism, MechanismError, ParallelMechanism, inverse_statics,
-                                        parallel_kinematics)
+                                        inverse_statics_into, parallel_kinematics)
 from thor_wbc.drives.sea import SeaPlant, SeaSpec, sea_plant_step
 from thor_wbc.finite import is_finite, why_not_finite
 
@@ -129,17 +129,13 @@ def _sea_tick(q_sea: NDArray, qd_pair: NDArray, rates: NDArray, tau_sea: NDArray
     parallel_kinematics(mech_coef, length0, q_sea[:npar].reshape(M, 2), ell[:npar].reshape(M, 2), jac)
     for k in range(npar, q_sea.shape[0]):
         ell[k] = r[k - npar] * q_sea[k]
+    singular = inverse_statics_into(jac, tau_sea[:npar].reshape(M, 2), f_ref[:npar].reshape(M, 2))
+    if singular >= 0:
+        return singular
     for m in range(M):
-        det = jac[m, 0, 0] * jac[m, 1, 1] - jac[m, 0, 1] * jac[m, 1, 0]
-        if abs(det) < 1e-8:
-            return m
         for i in range(2):
             for c in range(2):
                 rates[c, 2 * m + i] = jac[m, i, 0] * qd_pair[m, 0, c] + jac[m, i, 1] * qd_pair[m, 1, c]
-        # f_a = J_ℓ^{-T} τ (explicit 2×2 inverse)
-        t0, t1 = tau_sea[2 * m], tau_sea[2 * m + 1]
-        f_ref[2 * m] = (jac[m, 1, 1] * t0 - jac[m, 1, 0] * t1) / det
-        f_ref[2 * m + 1] = (jac[m, 0, 0] * t1 - jac[m, 0, 1] * t0) / det
     for k in range(npar, q_sea.shape[0]):
         f_ref[k] = tau_sea[k] / r[k - npar]
     b_l, eta, actuator_damping, peak = impedance[0], impedance[1], impedance[2] != 0.0, impedance[3]

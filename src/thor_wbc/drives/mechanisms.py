@@ -151,16 +151,33 @@ class LinearMechanism:
         return self.r * q, self.r
 
 
+@njit(cache=True, inline="always")
+def inverse_statics_into(jac: NDArray, tau: NDArray, f: NDArray) -> int:
+    """``f = J_ℓ^{-T} τ`` (explicit 2×2 inverse) into ``f`` (M,2) for Jacobians ``jac`` (M,2,2)
+    and torques ``tau`` (M,2); returns −1, or the index of the first (near) singular Jacobian
+    (``|det| < 1e-8``; ``f`` is then written only up to it)."""
+    for m in range(jac.shape[0]):
+        det = jac[m, 0, 0] * jac[m, 1, 1] - jac[m, 0, 1] * jac[m, 1, 0]
+        if abs(det) < 1e-8:
+            return m
+        t0, t1 = tau[m, 0], tau[m, 1]
+        f[m, 0] = (jac[m, 1, 1] * t0 - jac[m, 1, 0] * t1) / det
+        f[m, 1] = (jac[m, 0, 0] * t1 - jac[m, 0, 1] * t0) / det
+    return -1
+
+
 def inverse_statics(jac: NDArray, tau: NDArray) -> NDArray:
     """Actuator forces ``f = J_ℓ^{-T} τ`` for batched 2×2 Jacobians (M,2,2) and torques (M,2).
 
     Raises:
         MechanismError: a Jacobian is (near) singular.
     """
-    det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
-    if np.any(np.abs(det) < 1e-8):
-        raise MechanismError(f"singular mechanism Jacobian (det = {det})")
-    # Solve J^T f = tau with the explicit 2x2 inverse.
-    f0 = (jac[:, 1, 1] * tau[:, 0] - jac[:, 1, 0] * tau[:, 1]) / det
-    f1 = (-jac[:, 0, 1] * tau[:, 0] + jac[:, 0, 0] * tau[:, 1]) / det
-    return np.stack([f0, f1], axis=1)
+    jac, tau = np.asarray(jac, dtype=float), np.asarray(tau, dtype=float)
+    if jac.ndim != 3 or jac.shape[1:] != (2, 2) or tau.shape != (jac.shape[0], 2):
+        raise MechanismError(f"expected (M,2,2) Jacobians and (M,2) torques, got {jac.shape} and {tau.shape}")
+    f = np.empty(tau.shape)
+    singular = inverse_statics_into(jac, tau, f)
+    if singular >= 0:
+        raise MechanismError(f"singular mechanism Jacobian (mechanism {singular}, "
+                             f"det = {np.linalg.det(jac[singular])})")
+    return f
