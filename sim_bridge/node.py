@@ -36,7 +36,7 @@ from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
 from sim_bridge.sensor_cdr import SensorCdr
 from sim_bridge.sensors import SensorSample
-from thor_wbc.nodes.queues import PeriodGate, take_queued
+from thor_wbc.nodes.queues import PeriodGate, period_gate, take_queued
 from thor_wbc.params import PARAMS_DIR
 from thor_wbc.ros.interfaces import SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
@@ -83,10 +83,7 @@ class SimBridgeNode(Node):
         self._decimated: list[tuple[PeriodGate, tuple[str, ...]]] = []   # a gate and the topics it lets through
         for name, topics in (("clock_period", ("/clock",)),
                              ("ground_truth_period", ("/ground_truth/odom", "/ground_truth/com"))):
-            period = float(params[name])
-            if not (np.isfinite(period) and period >= 0.0):
-                raise ValueError(f"{name} must be a finite period >= 0 s, got {period}")
-            self._decimated.append((PeriodGate(period), topics))
+            self._decimated.append((period_gate(name, params[name]), topics))
         self._commands = 0
         self._bad_commands = 0
         self._last_publish_wall = time.monotonic()

@@ -34,6 +34,15 @@ def test_period_gate_lets_through_one_sample_per_period():
                                                                                                   24 * ms]
 
 
+def test_period_gate_refuses_a_negative_or_non_finite_period():
+    from thor_wbc.nodes.queues import period_gate
+
+    assert period_gate("clock_period", 0.01).period_ns == 10_000_000
+    for bad in (-0.01, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="clock_period must be a finite period"):
+            period_gate("clock_period", bad)
+
+
 def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 

@@ -7,7 +7,7 @@
   the newest complete sample and skip the older queued ones, so a node slower than the sensor
   rate does not work through a stale backlog and its latency stays bounded. False (default,
   lockstep): answer every sample exactly once, in stamp order.
-* :func:`declare_period` / :class:`PeriodGate`: a node parameter ``<name>`` [s] of sim time
+* :func:`declare_period` / :func:`period_gate` / :class:`PeriodGate`: a node parameter ``<name>`` [s] of sim time
   that decimates an output or a step (real time: a supervisory step or a diagnostics topic
   need not run at the control rate). 0 (default, lockstep): every sample.
 * :class:`LoopStats`: samples answered, skipped and decimated, and wall time spent per callback
@@ -60,8 +60,17 @@ def declare_period(node: Node, name: str, description: str) -> PeriodGate:
     Raises:
         ValueError: the period is negative or not finite.
     """
-    period = float(node.declare_parameter(name, 0.0, ParameterDescriptor(
+    return period_gate(name, node.declare_parameter(name, 0.0, ParameterDescriptor(
         description=f"{description} [s of sim time]; 0: every sample")).value)
+
+
+def period_gate(name: str, period: float) -> PeriodGate:
+    """The gate of the period parameter ``name`` [s] (0: every sample).
+
+    Raises:
+        ValueError: the period is negative or not finite.
+    """
+    period = float(period)
     if not (math.isfinite(period) and period >= 0.0):
         raise ValueError(f"parameter {name} must be a finite period >= 0 s, got {period}")
     return PeriodGate(period)
