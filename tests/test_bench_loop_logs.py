@@ -83,3 +83,72 @@ def test_drive_mode_option_reaches_the_simulator(monkeypatch):
             loop._measure("lockstep", 1.0, 1, drive_mode=drive_mode)
     assert seen[0]["sim_bridge"]["drive_mode"] == "sea"
     assert "drive_mode" not in seen[1].get("sim_bridge", {})
+
+
+def test_physics_rates_are_whole_numbers_of_physics_steps():
+    from thor_wbc.bench.loop import physics_rates, physics_step
+
+    dt = physics_step()
+    assert dt == 0.0005, "the model's 2 kHz physics (params/sim_bridge.yaml: 4 steps per 500 Hz period)"
+    rates = physics_rates(dt, 500.0, 100.0)
+    assert rates[:5] == [500.0, 400.0, 1 / 0.003, 1 / 0.0035, 250.0] and rates[-1] == 100.0
+    assert all(a > b for a, b in zip(rates, rates[1:]))
+    assert physics_rates(dt, 450.0, 300.0) == [400.0, 1 / 0.003], "only rates inside the bounds"
+    assert physics_rates(dt, 3000.0, 1500.0) == [2000.0], "not above the physics rate"
+
+
+def test_highest_sustained_bisects_below_a_failing_goal_rate():
+    from thor_wbc.bench.loop import highest_sustained
+
+    rates = [500.0, 400.0, 333.0, 286.0, 250.0, 222.0, 200.0, 182.0, 167.0]
+    for limit in (*rates, 0.0):                      # the machine keeps up at rates <= limit
+        tried = []
+
+        def sustained(hz, _limit=limit):
+            tried.append(hz)
+            return hz <= _limit
+
+        best = highest_sustained(rates, sustained)
+        assert best == (limit or None), (limit, tried)
+        assert tried[0] == 500.0, "the goal rate first"
+        assert len(tried) <= 5 and len(set(tried)) == len(tried), tried
+        if limit == 500.0:
+            assert tried == [500.0], "one run when the goal rate keeps up"
+    assert highest_sustained([], lambda hz: True) is None
+
+
+def test_keeps_up_needs_rate_answers_and_standing():
+    from thor_wbc.bench.loop import keeps_up
+
+    run = {"rate_hz": 495.0, "control_rate_hz": 500.0, "time_scale": 1.0, "answered_fraction": 0.97,
+           "standing": True}
+    assert keeps_up(run)
+    for change in ({"rate_hz": 480.0}, {"answered_fraction": 0.95}, {"standing": False}):
+        assert not keeps_up({**run, **change}), change
+    assert keeps_up({**run, "rate_hz": 245.0, "time_scale": 0.5}), "the rate is scaled with the time scale"
+
+
+def test_sustained_search_excludes_fixed_rates():
+    import argparse
+
+    import pytest
+
+    from thor_wbc.bench.loop import add_arguments
+
+    parser = argparse.ArgumentParser(prog="bench.py loop")
+    add_arguments(parser)
+    assert parser.parse_args(["--sustained"]).sustained
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--sustained", "--rates", "250"])
+
+
+def test_window_counts_samples_by_stamp_even_when_the_probe_lost_some():
+    from thor_wbc.bench.loop import window_counts
+
+    period = 2_000_000
+    sensors = [k * period for k in range(100) if k % 7 != 3]     # the probe lost every 7th
+    commands = [k * period for k in range(100) if k % 4 != 0]    # a quarter not answered
+    samples, answered = window_counts(sensors, commands, 10 * period, 90 * period)
+    assert samples == 80
+    assert answered == sum(1 for k in range(11, 91) if k % 4 != 0) == 60
+    assert window_counts(sensors, commands, 5, 5) == (0, 0) and window_counts([1], commands, 0, 9) == (0, 0)

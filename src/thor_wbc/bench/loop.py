@@ -9,7 +9,8 @@ processes on this machine), so each node's latency is
 
 sensor stamp → estimate (state_estimator), → behaviour status (behavior), → joint command
 (wbc_controller), and the whole loop sensor → command. The control rate is commands per
-wall second. The probe subscribes raw and reads only the stamps from the CDR bytes, so it
+wall second, and the fraction answered is commands per sensor sample, both counted in the same
+window (from the 20th command on: start-up is left out). The probe subscribes raw and reads only the stamps from the CDR bytes, so it
 costs the 2-core machine little. Each node's count of skipped stale samples (real time: a
 newer one was already queued) and the mean wall time of its ROS-free core per answered sample
 (``core ms``: the compute; the rest of a hop is messaging and waiting for a CPU) are read from
@@ -17,7 +18,9 @@ its shutdown log line. Real time runs with
 ``runner.timing_overrides`` (what ``run_stack.py --realtime --rate-hz R`` sets), at each
 rate of ``--rates``; the true CoM height (``/ground_truth/com``, evaluation only) tells
 whether the robot was still standing at the end. Goal: a 500 Hz loop that keeps up with
-real time.
+real time. ``--sustained`` answers the question the other way round: the highest control rate
+that keeps up on this machine, searched by bisection over the rates the physics step allows
+(:func:`physics_rates`, :func:`highest_sustained`).
 
 Before the stack runs, each stage's own cost is timed with no ROS in between
 (:func:`in_process_stages_us`: simulator, estimator, behaviour and controller as function calls,
@@ -31,11 +34,13 @@ the README's figures came from a machine where that tick took ~465 µs. On a slo
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import shutil
 import tempfile
 import time
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +58,12 @@ REFERENCE_TICKS = 200
 """Whole-body QP ticks timed in this process as the machine's speed reference."""
 README_REFERENCE_US = 465.0
 """That reference on the machine where the README's real-time figures were measured."""
+SUSTAINED_MIN_HZ = 100.0
+"""``--sustained`` searches the control rates from the params' rate down to this one."""
+KEEP_UP_RATE = 0.98
+"""A real-time run keeps up: commands per wall second at least this fraction of the (scaled) rate ..."""
+KEEP_UP_ANSWERED = 0.95
+"""... and more than this fraction of the sensor samples answered, the robot still standing."""
 _STATS = re.compile(r"answered (\d+) samples, skipped (\d+) stale")
 _CORE = re.compile(r"[:,] core (\d+) us x\d+")
 
@@ -79,9 +90,14 @@ def _pin(text: str) -> dict[str, frozenset[int]]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds measured per mode")
     parser.add_argument("--modes", nargs="+", default=["lockstep", "realtime"], choices=["lockstep", "realtime"])
-    parser.add_argument("--rates", nargs="+", type=float, default=None,
-                        help="control rates [Hz] measured in real-time mode (default: the params' rate and half "
-                             "of it; lockstep: the params' rate)")
+    rates = parser.add_mutually_exclusive_group()
+    rates.add_argument("--rates", nargs="+", type=float, default=None,
+                       help="control rates [Hz] measured in real-time mode (default: the params' rate and half "
+                            "of it; lockstep: the params' rate)")
+    rates.add_argument("--sustained", action="store_true",
+                       help="real time: find the highest control rate that keeps up, by bisection over the rates "
+                            f"the physics step allows, from the params' rate down to {SUSTAINED_MIN_HZ:g} Hz "
+                            "(one run of --seconds per rate tried)")
     parser.add_argument("--time-scale", type=_time_scale, default=1.0,
                         help="real time slowed to this many sim seconds per wall second, (0, 1] "
                              "(sim_bridge realtime.time_scale; for a machine too slow for real time)")
@@ -151,13 +167,18 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
             t_end = time.monotonic() + seconds
             t_start = None
             n_start = 0
+            window_ns: list[int] = []       # newest sensor stamp at the window's start and end
             while time.monotonic() < t_end:
                 executor.spin_once(timeout_sec=0.05)
                 runner.check()
-                if t_start is None and len(sent["/joint_command"]) > 20:
+                if t_start is None and len(sent["/joint_command"]) > 20 and sent["/joint_states"]:
+                    # the window starts here (start-up left out)
                     t_start, n_start = time.monotonic(), len(sent["/joint_command"])
+                    window_ns = [max(sent["/joint_states"])]
             wall = time.monotonic() - (t_start or time.monotonic())
             n_cmd = len(sent["/joint_command"]) - n_start
+            if window_ns:
+                window_ns.append(max(sent["/joint_states"]))
             executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown(context=context)
@@ -177,13 +198,16 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
             shutil.copytree(tmp, kept)
             print(f"[bench loop] the robot fell; node logs kept in {kept}", flush=True)
     stamps = sorted(set(sent["/joint_states"]) & set(sent["/joint_command"]))[20:]
+    n_samples, n_answered = (window_counts(sent["/joint_states"], sent["/joint_command"], *window_ns)
+                             if len(window_ns) == 2 else (0, 0))
     def lat(a: str, b: str) -> np.ndarray:
         return np.array([sent[b][s] - sent[a][s] for s in stamps if s in sent[a] and s in sent[b]]) * 1e-6
     sim_span = (stamps[-1] - stamps[0]) * 1e-9 if len(stamps) > 1 else 0.0
     out = {"mode": mode, "control_rate_hz": rate_hz, "commands": n_cmd, "rate_hz": n_cmd / wall if wall > 0 else 0.0,
            "com_z_start": float(z[0]), "com_z_min": float(np.min(z)), "com_z_end": float(z[-1]),
            "standing": standing,
-           "sim_seconds": sim_span, "answered_fraction": len(stamps) / max(1, len(sent["/joint_states"]) - 20),
+           "sim_seconds": sim_span, "answered_fraction": n_answered / max(1, n_samples),
+           "samples_per_s": n_samples / wall if wall > 0 else 0.0,
            "skipped": skipped, "core_ms": core_ms,
            "cpus": {n: sorted(c) for n, c in cpus.items()}}
     for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
@@ -194,6 +218,69 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
         out[name] = {"median_ms": float(np.median(v)) if len(v) else float("nan"),
                      "p99_ms": float(np.percentile(v, 99)) if len(v) else float("nan")}
     return out
+
+
+def window_counts(sensor_ns: Iterable[int], command_ns: Iterable[int], first: int, last: int) -> tuple[int, int]:
+    """Sensor samples with a stamp in (``first``, ``last``] [ns], and how many of them a command answered.
+
+    The samples are counted from the stamps' span and period (sim time: exact even where the
+    probe lost sensor messages, which a best-effort reader may); the answered ones are the
+    commands whose sensor stamp lies in the window.
+    """
+    stamps = sorted(sensor_ns)
+    if len(stamps) < 2 or last <= first:
+        return 0, 0
+    period = float(np.median(np.diff(stamps)))
+    return round((last - first) / period), sum(1 for s in command_ns if first < s <= last)
+
+
+def keeps_up(run: dict) -> bool:
+    """Did the real-time ``run`` (:func:`_measure`'s figures) keep up, standing?
+
+    At least :data:`KEEP_UP_RATE` of its control rate (times the time scale) in commands per wall
+    second, more than :data:`KEEP_UP_ANSWERED` of the sensor samples answered, and the robot
+    still standing at the end.
+    """
+    return (run["rate_hz"] >= KEEP_UP_RATE * run["control_rate_hz"] * run["time_scale"]
+            and run["answered_fraction"] > KEEP_UP_ANSWERED and run["standing"])
+
+
+def physics_rates(timestep: float, high_hz: float, low_hz: float) -> list[float]:
+    """The control rates [Hz] a physics step of ``timestep`` [s] allows, from ``high_hz`` down to ``low_hz``.
+
+    sim_bridge needs a control period of a whole number k of physics steps: the rates are
+    1 / (k ``timestep``), highest first (2 kHz physics: 500, 400, 333.3, 285.7, 250, ... Hz).
+    """
+    k_first = max(1, math.ceil(1.0 / (high_hz * timestep) - 1e-9))
+    k_last = math.floor(1.0 / (low_hz * timestep) + 1e-9)
+    return [1.0 / (k * timestep) for k in range(k_first, k_last + 1)]
+
+
+def highest_sustained(rates: Sequence[float], sustained: Callable[[float], bool]) -> float | None:
+    """The highest of ``rates`` (highest first) at which ``sustained(rate)`` holds; None if at none.
+
+    The highest rate is tried first (the goal; one run when it keeps up), then the rest by
+    bisection, taking a rate that keeps up to mean that every lower one does too: ~log2 of the
+    number of rates runs, each one ``sustained`` call.
+    """
+    if not rates:
+        return None
+    if sustained(rates[0]):
+        return rates[0]
+    lo, hi = 1, len(rates)            # rates[:lo] fail; rates[hi:] keep up (assumed, or measured)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if sustained(rates[mid]):
+            hi = mid
+        else:
+            lo = mid + 1
+    return rates[lo] if lo < len(rates) else None
+
+
+def physics_step() -> float:
+    """sim_bridge's physics time step [s] (the MuJoCo model's ``opt.timestep``)."""
+    from sim_bridge.model import ModelOptions, build_model
+    return float(build_model(ModelOptions()).model.opt.timestep)
 
 
 def machine_reference_us() -> float:
@@ -247,9 +334,9 @@ def run(args: argparse.Namespace) -> BenchResult:
           + ", ".join(f"{n} {us:.0f} µs" for n, us in stages.items()), flush=True)
     rows, figures = [], {"reference_qp_tick_us": reference, "in_process_us": stages}
     base = float(load_params("sim_bridge")["control_rate_hz"])            # rate None: the params' rate
-    runs = [(mode, rate) for mode in args.modes
-            for rate in ((None,) if mode == "lockstep" else (args.rates or (base, base / 2)))]
-    for mode, rate in runs:
+
+    def measure(mode: str, rate: float | None) -> dict:
+        """One run of ``args.seconds``: its figures, and its rows of the table."""
         key = mode if rate is None else f"realtime_{rate:g}hz"
         print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
               flush=True)
@@ -266,20 +353,37 @@ def run(args: argparse.Namespace) -> BenchResult:
                          f"{r['answered_fraction']:.2f}" if last and mode == "realtime" else "",
                          "" if skipped is None else str(skipped),
                          f"{r['com_z_min']:.3f}/{r['com_z_end']:.3f}" if last else ""])
+        if mode == "realtime":
+            print(f"[bench loop]   {rate:g} Hz {'keeps up' if keeps_up(r) else 'does not keep up'}: "
+                  f"{r['rate_hz']:.0f} commands/s for {r['samples_per_s']:.0f} sensor samples/s "
+                  f"({r['answered_fraction']:.0%} answered)", flush=True)
+        return r
+
     goals = {}
-    for key, r in figures.items():
-        if key in ("reference_qp_tick_us", "in_process_us", "drive_mode"):
-            continue
-        if key == "lockstep":
+    sustained = None
+    for mode in args.modes:
+        if mode == "lockstep":
+            r = measure(mode, None)
             goals["lockstep loop >= 500 Hz"] = (r["rate_hz"] >= 500, f"{r['rate_hz']:.0f} ticks/s "
                                                 f"(real-time factor {r['rate_hz'] / 500:.2f})")
-            continue
-        rate, scale = r["control_rate_hz"], r["time_scale"]
-        keeps_up = r["rate_hz"] >= 0.98 * rate * scale and r["answered_fraction"] > 0.95
-        pace = "in real time" if scale == 1.0 else f"at {scale:g}x real time"
-        goals[f"{rate:g} Hz {pace}, standing"] = (
-            keeps_up and r["standing"], f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
-            f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
+        elif args.sustained:
+            candidates = physics_rates(physics_step(), base, SUSTAINED_MIN_HZ)
+            sustained = highest_sustained(candidates, lambda hz: keeps_up(measure(mode, hz)))
+            figures["sustained_rate_hz"] = sustained or 0.0
+        else:
+            for rate in args.rates or (base, base / 2):
+                r = measure(mode, rate)
+                pace = "in real time" if r["time_scale"] == 1.0 else f"at {r['time_scale']:g}x real time"
+                goals[f"{rate:g} Hz {pace}, standing"] = (
+                    keeps_up(r), f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
+                    f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
+    if args.sustained and "realtime" in args.modes:
+        tried = sorted((r["control_rate_hz"] for k, r in figures.items() if k.startswith("realtime_")), reverse=True)
+        pace = "real time" if args.time_scale == 1.0 else f"{args.time_scale:g}x real time"
+        goals[f"{base:g} Hz sustained in {pace}"] = (
+            sustained is not None and sustained >= base,
+            (f"highest rate that keeps up: {sustained:g} Hz" if sustained else
+             f"not even {min(tried):g} Hz keeps up") + " (tried " + ", ".join(f"{hz:g}" for hz in tried) + " Hz)")
     layouts = [r["cpus"] for k, r in figures.items() if k.startswith("realtime")]   # the same in every run
     pinning = ("" if not layouts else "; real time unpinned" if not layouts[0] else
                "; real time pinned: " + ", ".join(f"{n} on CPU {','.join(map(str, c))}" for n, c in layouts[0].items()))
