@@ -17,6 +17,7 @@ behavior:
     touchdown_timeout: 1.5          # no touchdown this long after the lowering ended: safe mode [s]
     max_dcm_error: 0.03             # |xi - xi_r| above this: support switches are rejected [m]
     invalid_estimate_ticks: 25      # consecutive invalid estimates before the behaviour goes safe
+    recover_max_tilt: 0.2           # stand_double leaves safe mode only with the pelvis tilted at most this [rad]
     capture:                        # capture steps after a push (thor_wbc.behavior.capture, docs/controller.md)
       in_single_support: true       # step with the lifted foot when a push drives the DCM off the stance sole
       in_double_support: true       # forward/back from double support (never sideways: see docs/controller.md)

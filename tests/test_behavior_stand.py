@@ -180,6 +180,46 @@ def test_safe_request_and_invalid_estimates(corners, config):
     assert robot.beh.state == "safe" and "invalid" in robot.beh.status.message
 
 
+def test_stand_double_leaves_safe_mode_only_once_the_robot_stands_again(corners, config):
+    robot = started(corners, config)
+    beh = robot.beh
+    assert beh.request("safe").accepted
+    rev = beh.refs.revision
+    robot.track = False                  # in safe damping the DCM does not follow its reference
+    robot.run(0.1)
+    for name in ("stand_left", "stand_right", "walk"):
+        assert not beh.request(name).accepted and beh.state == "safe"
+    # fallen: no weight on the soles, then tilted, then the DCM off the soles; each says why
+    robot.force[:] = [3.0, 250.0]
+    robot.run(DT)
+    r = beh.request("stand_double")
+    assert not r.accepted and "3 N" in r.reason and "/sim/reset" in r.reason and beh.state == "safe"
+    robot.force[:] = 290.0
+    tilted = np.array([np.sin(0.15), 0.0, 0.0, np.cos(0.15)])      # 0.3 rad of roll
+    robot.input = lambda base=robot.input: BehaviorInput(**{**vars(base()), "pelvis_quat": tilted})
+    robot.run(DT)
+    r = beh.request("stand_double")
+    assert not r.accepted and "tilted 0.30 rad" in r.reason
+    del robot.input
+    robot.dcm = robot.dcm + [0.3, 0.0, 0.0]
+    robot.run(DT)
+    r = beh.request("stand_double")
+    assert not r.accepted and "outside the support polygon" in r.reason
+    assert beh.refs.revision == rev and beh.refs.safe, "a rejected request changes nothing"
+    # standing again (after /sim/reset and /state_estimator/reset): back in double support
+    robot.dcm = np.r_[corners[:, :2].mean(axis=0) + [0.01, -0.005], 0.88]
+    robot.run(DT)
+    r = beh.request("stand_double")
+    assert r.accepted, r.reason
+    robot.track = True
+    refs = beh.refs
+    assert beh.state == "double_support" and beh.status.ok and not refs.safe
+    assert refs.revision == rev + 1 and refs.contacts == CONTACT_NAMES and not refs.swing_side
+    np.testing.assert_allclose(refs.dcm.sample(robot.t)[0][:2], robot.dcm[:2], atol=1e-12)   # from where it is
+    robot.run(config.weight_shift_duration)
+    assert beh.request("stand_left").accepted, "the state machine runs again"
+
+
 def test_config_is_validated():
     p = load_params("behavior")
     p["touchdown_force"] = -1.0

@@ -141,6 +141,29 @@ def test_safe_references_send_damping(ctrl, dyn):
     assert cmd.mode == MODE_DAMPING and diag.action == "safe"
 
 
+def test_leaving_safe_references_starts_afresh(ctrl, dyn):
+    """Safe → standing references (the behaviour stands again after a reset): the DCM integral,
+    the output filters and the fallback's last good command do not carry over."""
+    est = standing_estimate(dyn, dcm_offset=(0.03, 0.0, 0.0))
+    refs = references(dyn, est)
+    ctrl.set_references(refs)
+    for _ in range(50):
+        _, diag = ctrl.tick(est)
+    assert diag.qp_ok and np.abs(ctrl.tracker.integral).max() > 0.0
+    ctrl.set_references(replace(refs, revision=2, safe=True))
+    cmd, diag = ctrl.tick(est)
+    assert cmd.mode == MODE_DAMPING and np.abs(ctrl.tracker.integral).max() > 0.0, "safe alone resets nothing"
+    ctrl.set_references(replace(refs, revision=3))
+    assert not ctrl.tracker.integral.any() and not ctrl._have_good
+    bad = copy.deepcopy(est)
+    bad.valid, bad.reason = False, "test"
+    cmd, diag = ctrl.tick(bad)
+    assert diag.action == "damping", "no command from before the safe phase is held"
+    cmd, diag = ctrl.tick(est)
+    assert diag.qp_ok and cmd.mode == MODE_IMPEDANCE
+    np.testing.assert_allclose(cmd.effort, diag.tau_admissible, atol=1e-9)   # filters restarted
+
+
 def test_tick_before_references_is_an_error(ctrl, dyn):
     with pytest.raises(ControllerError):
         ctrl.tick(standing_estimate(dyn))

@@ -93,3 +93,45 @@ def test_a_sideways_push_on_one_foot_is_caught_by_a_capture_step(stack, probe, c
     assert ev.behavior_state in ("shifting_to_center", "double_support") and ev.status[-1].ok, ev.status[-1]
     with capsys.disabled():
         print(f"\n[sea drives, lockstep] {w.line('30 N s sideways push on one foot, 3 s after')}")
+
+
+
+def _refused(probe, behavior: str) -> str:
+    from thor_msgs.srv import SetBehavior
+    client = probe.node.create_client(SetBehavior, "/behavior/set")
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(SetBehavior.Request(behavior=behavior))
+    assert probe.spin_until(future.done, 10)
+    assert not future.result().accepted, f"{behavior} accepted: {future.result().reason}"
+    return future.result().reason
+
+
+def test_after_safe_mode_reset_robot_gets_the_robot_standing_again(stack, probe, capsys):
+    """Safe damping drops the robot (the lockstep loop then waits: the estimator answers no sample
+    with the CoM on the ground); stand_double is refused with the reason; scripts/reset_robot.py
+    (/sim/reset, /state_estimator/reset, stand_double) gets the same processes standing again."""
+    import subprocess
+    import sys
+
+    from thor_wbc.params import REPO_ROOT
+
+    stack(NODES)
+    ev = StackEvaluator(probe)
+    assert probe.spin_until(lambda: ev.behavior_state == "double_support", 60)
+    _request(probe, "safe")
+    assert probe.spin_until(lambda: ev.odom and ev.odom[-1].pose.pose.position.z < FALLEN, 60), "still up"
+    probe.spin_for(1.0)
+    reason = _refused(probe, "stand_double")
+    assert ev.behavior_state == "safe" and "/sim/reset" in reason, reason
+    out = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "reset_robot.py")], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "/behavior/set: ok: standing again" in out.stdout, out.stdout
+    _run(probe, ev, 0.5, 60)                     # the estimator's filters settle on the new start
+    ev.window()
+    w = _run(probe, ev, 5.0, 120)
+    assert w.min_pelvis_height > FALLEN and ev.behavior_state == "double_support", w.line("after the reset")
+    assert w.com_drift_xy < 0.02, w.line("after the reset")
+    assert w.pelvis_vel_rms < 0.01 and w.dcm_rms < 0.01, w.line("the estimate did not start afresh")
+    with capsys.disabled():
+        print(f"\n[ideal drives, lockstep] safe, fallen, scripts/reset_robot.py: {w.line('5 s after')}")

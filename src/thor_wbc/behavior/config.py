@@ -28,6 +28,7 @@ class BehaviorConfig:
         touchdown_timeout: time after the lowering without touchdown before going safe [s].
         max_dcm_error: largest |ξ − ξ_r| for a support switch [m].
         invalid_estimate_ticks: consecutive invalid estimates before going safe.
+        recover_max_tilt: largest pelvis tilt [rad] at which ``stand_double`` leaves safe mode.
         capture: capture-step settings (``capture`` block).
     """
 
@@ -46,6 +47,7 @@ class BehaviorConfig:
     touchdown_timeout: float
     max_dcm_error: float
     invalid_estimate_ticks: int
+    recover_max_tilt: float
     capture: CaptureConfig
 
     @classmethod
@@ -80,7 +82,7 @@ class BehaviorConfig:
             if f.name != "capture" and not math.isfinite(v):
                 raise BehaviorConfigError(f"behavior.{f.name} must be finite, got {v}")
         positive = ("weight_shift_duration", "lift_duration", "lower_duration", "touchdown_force",
-                    "max_dcm_error", "hover_height", "settle_timeout", "touchdown_timeout")
+                    "max_dcm_error", "hover_height", "settle_timeout", "touchdown_timeout", "recover_max_tilt")
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise BehaviorConfigError(f"behavior.{name} must be > 0, got {getattr(self, name)}")

@@ -8,7 +8,9 @@ States (``BehaviorStatus.state``)::
     shifting_to_center ◀──(touchdown: F/T force)── lowering_right ◀──stand_double── single_support_left
 
 (and mirrored for ``stand_right``); ``safe`` from anywhere (request, invalid estimates, no
-touchdown). Capture steps (:mod:`thor_wbc.behavior.capture`), from any state but ``safe``::
+touchdown), and back to ``double_support`` only on a ``stand_double`` request once the robot
+stands again (both soles loaded, upright, DCM inside the support: after ``/sim/reset`` and
+``/state_estimator/reset``). Capture steps (:mod:`thor_wbc.behavior.capture`), from any state but ``safe``::
 
     (DCM > capture.trigger_margin outside the support polygon) ──▶ capture_step_<swing>
         ──(touchdown: F/T force, after touchdown_fraction of the swing)──▶ shifting_to_center
@@ -244,7 +246,9 @@ class StandBehavior:
             self._go_safe("safe requested")
             return RequestResult(True, "safe damping")
         if self.state == "safe":
-            return self._reject(name, "in safe mode: reset the robot first")
+            if name == "stand_double":
+                return self._recover(name)
+            return self._reject(name, "in safe mode: only stand_double (once the robot stands again) leaves it")
         stance = name.removeprefix("stand_")
         if self.state == "double_support":
             if stance == "double":
@@ -270,6 +274,37 @@ class StandBehavior:
             self._start_lowering()
             return RequestResult(True, f"lowering the {OTHER[self._stance]} foot, then shifting back")
         return self._reject(name, f"transition '{self.state}' in progress")
+
+    def _recover(self, name: str) -> RequestResult:
+        """``stand_double`` in safe mode: start again in double support if the robot stands.
+
+        Standing: a valid estimate, both soles loaded (``touchdown_force`` each), the pelvis tilted
+        at most ``recover_max_tilt`` and the DCM inside the support polygon of both soles, as
+        after ``/sim/reset`` and ``/state_estimator/reset``. The references start afresh from the
+        estimate (as :meth:`start`, with the next revision); otherwise nothing changes.
+        """
+        inp, cfg = self._last, self.config
+        again = "put the robot back on its feet (/sim/reset, then /state_estimator/reset) and request stand_double"
+        if inp is None or not inp.valid:
+            return self._reject(name, f"in safe mode with no valid state estimate: {again}")
+        left, right = (float(f) for f in inp.foot_normal_force)
+        if min(left, right) < cfg.touchdown_force:
+            return self._reject(name, f"in safe mode: the soles carry {left:.0f} N and {right:.0f} N, not "
+                                      f"{cfg.touchdown_force:g} N each: {again}")
+        tilt = math.acos(min(1.0, max(-1.0, float(quat_to_matrix(inp.pelvis_quat)[2, 2]))))
+        if tilt > cfg.recover_max_tilt:
+            return self._reject(name, f"in safe mode: the pelvis is tilted {tilt:.2f} rad > recover_max_tilt "
+                                      f"{cfg.recover_max_tilt:g} rad: {again}")
+        outside = support_distance(inp.contact_positions, inp.dcm)
+        if outside > 0.0:
+            return self._reject(name, f"in safe mode: the DCM is {outside:.3f} m outside the support polygon of "
+                                      f"both soles: {again}")
+        revision = self.refs.revision
+        self.start(inp)
+        self.refs = replace(self.refs, revision=revision + 1)
+        self._invalid = 0
+        self._enter("double_support", "left safe mode: standing in double support again")
+        return RequestResult(True, "standing again: double support, references started afresh")
 
     def _reject(self, name: str, why: str) -> RequestResult:
         self._message = f"rejected {name!r}: {why}"

@@ -155,7 +155,12 @@ class WholeBodyController:
         return self._refs
 
     def set_references(self, refs: TaskReferences) -> None:
-        """New task references (only on change): contacts, swing task and integrators follow."""
+        """New task references (only on change): contacts, swing task and integrators follow.
+
+        The first references and the first ones after safe references (``safe`` true → false)
+        start the controller afresh: the DCM and orientation integrators, the output filters and
+        the fallback's last good command are reset.
+        """
         old = self._refs
         if old is None or old.contacts != refs.contacts:
             self.qp.set_contacts([self._virtual[c] for c in refs.contacts])
@@ -164,9 +169,16 @@ class WholeBodyController:
                 task.weights = self._swing_weights if side == refs.swing_side else 0.0
             self.swing_lin.reset()
             self.swing_ang.reset()
-        if old is None:
+        if old is None or (old.safe and not refs.safe):
+            # a start, or leaving safe damping (the behaviour stands again after a reset): nothing
+            # integrated or held before carries over
             self.tracker.reset()
             self.pelvis_pid.reset()
+            self.swing_lin.reset()
+            self.swing_ang.reset()
+            self._have_good = False
+            self._filters_fresh = True
+            self.failures = 0
         self._refs = refs
 
     def set_dcm_plan(self, trajectory) -> None:

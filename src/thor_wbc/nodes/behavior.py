@@ -133,8 +133,11 @@ class BehaviorNode(Node):
     def _on_request(self, req: SetBehavior.Request, res: SetBehavior.Response) -> SetBehavior.Response:
         result = self.core.request(req.behavior)
         res.accepted, res.reason = bool(result.accepted), result.reason
-        log = self.get_logger().info if result.accepted else self.get_logger().warning
-        log(f"request '{req.behavior}': {'accepted' if result.accepted else 'rejected'}: {result.reason}")
+        # one logging call per severity: rclpy refuses a second severity from the same call site
+        if result.accepted:
+            self.get_logger().info(f"request '{req.behavior}': accepted: {result.reason}")
+        else:
+            self.get_logger().warning(f"request '{req.behavior}': rejected: {result.reason}")
         return res
 
     def destroy_node(self) -> None:
