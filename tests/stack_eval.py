@@ -76,7 +76,7 @@ class StackEvaluator:
         for m in self.com:
             t = _ns(m.header.stamp)
             c = np.array([m.point.x, m.point.y, m.point.z])
-            if self._prev_com is not None and t > self._prev_com[0]:
+            if self._prev_com is not None and t > self._prev_com[0] and c[2] > 0.0:   # no DCM when down
                 cd = (c - self._prev_com[1]) / ((t - self._prev_com[0]) * 1e-9)
                 omega = math.sqrt(self.g / c[2])
                 self._truth.setdefault(t, {})["dcm"] = c + cd / omega

@@ -78,6 +78,10 @@ def test_estimate_from_msg_reorders_joints_and_flags_bad_values():
     assert e.valid
     np.testing.assert_allclose(e.joint_position, 0.01 * np.arange(n))
     np.testing.assert_allclose(e.contact_positions[:, 0], np.arange(len(CONTACT_NAMES)))
+    m.omega, m.dcm.x = float("nan"), float("nan")          # the estimator's robot down
+    assert not read(m).valid and "robot down" in read(m).reason
+    m.omega, m.dcm.x = 3.3, 0.0
+    assert read(m).valid
     m.position = q.set([np.nan] * n)
     assert not read(m).valid and "non-finite" in read(m).reason
     m.contacts.names = list(CONTACT_NAMES)[::-1]

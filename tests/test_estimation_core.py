@@ -206,6 +206,23 @@ def test_nan_sample_is_flagged_and_leaves_the_filters_untouched(config, dynamics
     assert est.step(s).valid
 
 
+def test_robot_down_has_no_dcm_but_the_rest_of_the_estimate(config, dynamics) -> None:
+    """CoM less than min_com_height above the support: invalid, ω and ξ NaN, the rest estimated."""
+    standing = StateEstimator(config, dynamics).step(standing_sample(dynamics))
+    assert standing.valid and not standing.down
+    height = standing.com[2] - standing.support_height
+    est = StateEstimator(dataclasses.replace(config, min_com_height=height + 0.01), dynamics)
+    e = est.step(standing_sample(dynamics))
+    assert e.down and not e.valid and "robot down" in e.reason
+    assert np.isnan(e.omega) and np.isnan(e.dcm).all()
+    for name in ("q", "v", "com", "contact_positions", "linear_momentum"):
+        np.testing.assert_allclose(getattr(e, name), getattr(standing, name), atol=1e-12, err_msg=name)
+    s = standing_sample(dynamics)
+    s.imu_gyro[1] = np.nan
+    e = est.step(s)
+    assert not e.down and not e.valid and "imu_gyro" in e.reason, "bad input is not 'down'"
+
+
 def test_joint_name_and_length_errors_name_the_joints(config, dynamics) -> None:
     names = list(JOINT_NAMES)
     np.testing.assert_array_equal(joint_index(names[::-1]), np.arange(30)[::-1])

@@ -91,14 +91,27 @@ def test_sole_is_025_by_0125_with_corner_sites_in_order(model):
         np.testing.assert_allclose(centre, pos.mean(axis=0), atol=1e-12)
 
 
-def test_only_sole_corners_touch_the_floor_and_inertias_are_physical(model):
+def test_sole_corners_and_the_shell_above_the_knees_touch_the_floor_only_and_inertias_are_physical(model):
     floor = obj_id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     corners = {obj_id(model, mujoco.mjtObj.mjOBJ_GEOM, s) for side in CONTACT_SITES for s in CONTACT_SITES[side]}
     collides = lambda a, b: bool(model.geom_contype[a] & model.geom_conaffinity[b]  # noqa: E731
                                  or model.geom_contype[b] & model.geom_conaffinity[a])
+    lower_leg = ("shin", "ankle", "foot")
+    shell = set()
     for g in range(model.ngeom):
-        if g not in corners and g != floor:
-            assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0, model.geom(g).name
+        if g in corners or g == floor:
+            continue
+        body = g_body = int(model.geom_bodyid[g])
+        names = []
+        while body:
+            names.append(model.body(body).name)
+            body = int(model.body_parentid[body])
+        if any(k in n for n in names for k in lower_leg):
+            assert not collides(g, floor), f"{model.body(g_body).name}: below the knee only the corners touch"
+        else:
+            assert collides(g, floor), f"{model.body(g_body).name}: a fallen robot must lie on the floor"
+            shell.add(g)
+    assert len(shell) > 10 and not any(collides(a, b) for a in shell | corners for b in shell | corners)
     for a in corners:
         assert collides(a, floor)
         assert not any(collides(a, b) for b in corners)

@@ -107,20 +107,22 @@ def _refused(probe, behavior: str) -> str:
 
 
 def test_after_safe_mode_reset_robot_gets_the_robot_standing_again(stack, probe, capsys):
-    """Safe damping drops the robot (the lockstep loop then waits: the estimator answers no sample
-    with the CoM on the ground); stand_double is refused with the reason; scripts/reset_robot.py
+    """Safe damping drops the robot; the lockstep loop runs on while it lies there (the estimator
+    answers with no DCM); stand_double is refused with the reason; scripts/reset_robot.py
     (/sim/reset, /state_estimator/reset, stand_double) gets the same processes standing again."""
     import subprocess
     import sys
 
     from thor_wbc.params import REPO_ROOT
 
-    stack(NODES)
+    run = stack(NODES)
     ev = StackEvaluator(probe)
     assert probe.spin_until(lambda: ev.behavior_state == "double_support", 60)
     _request(probe, "safe")
-    assert probe.spin_until(lambda: ev.odom and ev.odom[-1].pose.pose.position.z < FALLEN, 60), "still up"
-    probe.spin_for(1.0)
+    ev.window()
+    w = _run(probe, ev, 3.0, 60)
+    assert w.min_pelvis_height < 0.5 and ev.behavior_state == "safe", w.line("not down in safe damping")
+    assert "answered with no DCM (NaN)" in run.node_logs(), "the estimator has the robot down"
     reason = _refused(probe, "stand_double")
     assert ev.behavior_state == "safe" and "/sim/reset" in reason, reason
     out = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "reset_robot.py")], capture_output=True,

@@ -113,6 +113,9 @@ class StateEstimate:
         phase: ContactState.PHASE_* of the active set.
         kinematic: True when the pelvis position came from leg kinematics (False: propagated).
         acceleration_input: True when u = q̈_a of the QP was used (False: u = 0).
+        down: the CoM is less than ``min_com_height`` above the support (the robot is down):
+            ``valid`` is False, ``omega`` and ``dcm`` are NaN (no DCM exists), every other field
+            is estimated.
     """
 
     stamp_ns: int = 0
@@ -140,6 +143,7 @@ class StateEstimate:
     phase: int = 3
     kinematic: bool = False
     acceleration_input: bool = False
+    down: bool = False
 
 
 class StateEstimator:
@@ -273,6 +277,7 @@ class StateEstimator:
                 raise JointNameError(f"{name} must have {self.n} entries in the order {list(JOINT_NAMES)}, "
                                      f"got shape {value.shape}")
         e.stamp_ns = s.stamp_ns
+        e.down = False
         quat_norm = math.sqrt(s.imu_quat.dot(s.imu_quat))
         reason = self._reject(s, quat_norm)
         if reason is not None:
@@ -379,20 +384,21 @@ class StateEstimator:
             e.support_height = float(np.add.reduce(self.contacts.latched[:, 2], where=active)) / n_active
         self._initialised = True
         height = e.com[2] - e.support_height
+        e.down = cfg.omega <= 0.0 and height < cfg.min_com_height
         if cfg.omega > 0.0:
             e.omega = cfg.omega
-        elif height >= cfg.min_com_height:
-            e.omega = math.sqrt(cfg.gravity / height)
         else:
-            e.valid, e.reason = False, (f"CoM {height:.3f} m above the support, below min_com_height "
-                                        f"{cfg.min_com_height} m: omega undefined (robot down?)")
-            return e
-        e.dcm[:] = dcm_from_com(e.com, e.com_velocity, e.omega)
+            e.omega = math.nan if e.down else math.sqrt(cfg.gravity / height)
+        e.dcm[:] = math.nan if e.down else dcm_from_com(e.com, e.com_velocity, e.omega)
 
         np.copyto(e.contact_active, active)
         np.add(e.pelvis_position, self._offsets, out=e.contact_positions)
         np.copyto(e.contact_positions, self.contacts.latched, where=active[:, None])
         e.phase = support_phase(active)
+        if e.down:
+            e.valid, e.reason = False, (f"CoM {height:.3f} m above the support, below min_com_height "
+                                        f"{cfg.min_com_height} m: no DCM (robot down)")
+            return e
         e.valid, e.reason = True, ""
         return e
 

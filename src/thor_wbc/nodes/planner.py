@@ -101,6 +101,8 @@ class PlannerNode(Node):
         missing = [n for n in JOINT_NAMES if n not in index]
         if missing:
             raise PlannerSessionError("bad_state", f"state estimate lacks joints {missing}")
+        if not all(math.isfinite(v) for v in (s.dcm.x, s.dcm.y, s.dcm.z)):
+            raise PlannerSessionError("robot_down", "the state estimate has no DCM (NaN: the robot is down)")
         pose = s.pelvis_pose
         q = np.concatenate([[pose.position.x, pose.position.y, pose.position.z, pose.orientation.x,
                              pose.orientation.y, pose.orientation.z, pose.orientation.w],

@@ -6,7 +6,10 @@ per stamp; once all four are in, the core runs and ``/state/robot`` (``RobotStat
 stamp = ``sensor_stamp`` = the sample's stamp) and ``/state/odom`` are published: every complete
 sample is answered exactly once, in stamp order. An older sample still incomplete when a newer
 one completes is dropped with a warning (it can never be completed in order). A sample with bad
-input (NaN, wrong joint names) is logged and not answered. Each sensor callback also takes what
+input (NaN, wrong joint names) is logged and not answered. A sample where the robot is down (the
+CoM too low above the support for a DCM) is answered with the DCM and ω NaN, which every reader
+takes as an invalid estimate (controller fallback, behaviour to safe), so the loop runs on: in
+lockstep an unanswered sample would stop it. Each sensor callback also takes what
 is already queued on the four sensor topics (:mod:`thor_wbc.nodes.queues`). When that completes
 several samples at once they are all answered in stamp order, or, with ``skip_stale`` (real
 time: the loop slower than the sensors), only the newest, the older complete ones skipped and
@@ -124,6 +127,7 @@ class StateEstimatorNode(Node):
         self._input = SensorInput.zeros()
         self.dropped = 0
         self.rejected = 0
+        self.down = 0                                 # samples answered with the robot down (no DCM)
         self.stats = LoopStats()
         self._write_state = RobotStateWriter(params["world_frame"], self.estimator.estimate.contact_names)
         self._state = b""                             # the last /state/robot sent, serialised
@@ -270,7 +274,11 @@ class StateEstimatorNode(Node):
             return
         with self.stats.timed("core"):
             e = self.estimator.step(self._input)
-        if not e.valid:
+        if e.down:
+            self.down += 1
+            self._log.error("down", f"sample t={stamp * 1e-9:.4f} s answered with no DCM (NaN): {e.reason} "
+                                    f"({self.down} such samples so far)")
+        elif not e.valid:
             self.rejected += 1
             self._log.error("invalid", f"sample t={stamp * 1e-9:.4f} s not answered, estimate invalid: {e.reason} "
                                        f"({self.rejected} rejected so far)")
@@ -297,7 +305,7 @@ class StateEstimatorNode(Node):
 
     def destroy_node(self) -> None:
         self.get_logger().info(f"{NAME}: {self.stats.summary()}; {self.dropped} incomplete dropped, "
-                               f"{self.rejected} rejected")
+                               f"{self.rejected} rejected, {self.down} with the robot down")
         super().destroy_node()
 
 

@@ -6,8 +6,10 @@
     * every body has an explicit <inertial> (pinocchio ignores the mass of contype=conaffinity=0 geoms);
       the comment next to each inertial names the solid whose formula gave the inertia;
     * angles in radians; joint order in the tree = thor_wbc.robot.JOINT_NAMES.
-  Contact: 4 spheres (r = 5 mm) per sole whose lowest points are the corner sites; every other geom is
-  visual only (contype = conaffinity = 0).
+  Contact: 4 spheres (r = 5 mm) per sole whose lowest points are the corner sites. The geoms above the
+  knees (class shell) touch the ground only, never each other, so a fallen robot lies on the floor
+  instead of sinking through it; shins, ankles and feet are visual only (contype = conaffinity = 0),
+  so that standing and stepping the soles' corners are the only contacts.
 -->
 <mujoco model="thor">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
@@ -27,6 +29,10 @@
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1" rgba="0.45 0.5 0.6 1"/>
     </default>
+    <default class="shell">
+      <!-- touches the ground (floor conaffinity 2), not the robot: contype 2 & conaffinity 0 -->
+      <geom contype="2" conaffinity="0" condim="3" group="1" rgba="0.45 0.5 0.6 1"/>
+    </default>
     <default class="corner">
       <geom type="sphere" size="0.005" contype="2" conaffinity="0" condim="3" friction="1 0.005 0.0001"
             group="2" rgba="0.9 0.2 0.2 1"/>
@@ -39,20 +45,20 @@
     <body name="pelvis" pos="0 0 1.0">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="9.5" diaginertia="0.0823333 0.0459167 0.0877167"/>  <!-- box 0.18x0.28x0.16 -->
-      <geom class="visual" type="box" size="0.09 0.14 0.08"/>
+      <geom class="shell" type="box" size="0.09 0.14 0.08"/>
       <site name="imu" size="0.01"/>
       <body name="l_hip_yaw_link" pos="0 0.1 -0.05">
         <joint name="l_hip_yaw" class="sea" axis="0 0 1" range="-0.6 0.6" actuatorfrcrange="-89 89"/>
         <inertial pos="0 0 -0.025" mass="0.6" diaginertia="0.0005 0.0005 0.00064"/>  <!-- box 0.08x0.08x0.06 -->
-        <geom class="visual" type="box" size="0.04 0.04 0.03" pos="0 0 -0.025"/>
+        <geom class="shell" type="box" size="0.04 0.04 0.03" pos="0 0 -0.025"/>
         <body name="l_hip_roll_link" pos="0 0 -0.05">
           <joint name="l_hip_roll" class="sea" axis="1 0 0" range="-0.35 0.6" actuatorfrcrange="-311 311"/>
           <inertial pos="0 0 0" mass="0.6" diaginertia="0.00064 0.00064 0.00064"/>  <!-- box 0.08x0.08x0.08 -->
-          <geom class="visual" type="box" size="0.04 0.04 0.04"/>
+          <geom class="shell" type="box" size="0.04 0.04 0.04"/>
           <body name="l_thigh">
             <joint name="l_hip_pitch" class="sea" axis="0 1 0" range="-1.75 0.55" actuatorfrcrange="-120 120"/>
             <inertial pos="0 0 -0.18" mass="6.5" diaginertia="0.1014 0.1014 0.0117"/>  <!-- cylinder r=0.06 l=0.42 -->
-            <geom class="visual" type="capsule" size="0.055" fromto="0 0 0 0 0 -0.42"/>
+            <geom class="shell" type="capsule" size="0.055" fromto="0 0 0 0 0 -0.42"/>
             <body name="l_shin" pos="0 0 -0.42">
               <joint name="l_knee_pitch" class="sea" axis="0 1 0" range="0 2.2" actuatorfrcrange="-120 120"/>
               <inertial pos="0 0 -0.17" mass="4" diaginertia="0.0613 0.0613 0.005"/>  <!-- cylinder r=0.05 l=0.42 -->
@@ -88,15 +94,15 @@
       <body name="r_hip_yaw_link" pos="0 -0.1 -0.05">
         <joint name="r_hip_yaw" class="sea" axis="0 0 1" range="-0.6 0.6" actuatorfrcrange="-89 89"/>
         <inertial pos="0 0 -0.025" mass="0.6" diaginertia="0.0005 0.0005 0.00064"/>  <!-- box 0.08x0.08x0.06 -->
-        <geom class="visual" type="box" size="0.04 0.04 0.03" pos="0 0 -0.025"/>
+        <geom class="shell" type="box" size="0.04 0.04 0.03" pos="0 0 -0.025"/>
         <body name="r_hip_roll_link" pos="0 0 -0.05">
           <joint name="r_hip_roll" class="sea" axis="1 0 0" range="-0.6 0.35" actuatorfrcrange="-311 311"/>
           <inertial pos="0 0 0" mass="0.6" diaginertia="0.00064 0.00064 0.00064"/>  <!-- box 0.08x0.08x0.08 -->
-          <geom class="visual" type="box" size="0.04 0.04 0.04"/>
+          <geom class="shell" type="box" size="0.04 0.04 0.04"/>
           <body name="r_thigh">
             <joint name="r_hip_pitch" class="sea" axis="0 1 0" range="-1.75 0.55" actuatorfrcrange="-120 120"/>
             <inertial pos="0 0 -0.18" mass="6.5" diaginertia="0.1014 0.1014 0.0117"/>  <!-- cylinder r=0.06 l=0.42 -->
-            <geom class="visual" type="capsule" size="0.055" fromto="0 0 0 0 0 -0.42"/>
+            <geom class="shell" type="capsule" size="0.055" fromto="0 0 0 0 0 -0.42"/>
             <body name="r_shin" pos="0 0 -0.42">
               <joint name="r_knee_pitch" class="sea" axis="0 1 0" range="0 2.2" actuatorfrcrange="-120 120"/>
               <inertial pos="0 0 -0.17" mass="4" diaginertia="0.0613 0.0613 0.005"/>  <!-- cylinder r=0.05 l=0.42 -->
@@ -135,33 +141,33 @@
         <body name="torso" pos="0 0 0.05">
           <joint name="waist_pitch" class="rot" axis="0 1 0" range="-0.3 0.9" actuatorfrcrange="-150 150"/>
           <inertial pos="0 0 0.17" mass="11" diaginertia="0.212667 0.155467 0.130533"/>  <!-- box 0.2x0.32x0.36 -->
-          <geom class="visual" type="box" size="0.1 0.16 0.18" pos="0 0 0.19"/>
+          <geom class="shell" type="box" size="0.1 0.16 0.18" pos="0 0 0.19"/>
           <body name="l_shoulder_pitch_link" pos="0 0.2 0.33">
             <joint name="l_shoulder_pitch" class="rot" axis="0 1 0" range="-3 1" actuatorfrcrange="-80 80"/>
             <inertial pos="0 0 0" mass="0.5" diaginertia="0.000533333 0.000533333 0.000533333"/>  <!-- box 0.08x0.08x0.08 -->
-            <geom class="visual" type="sphere" size="0.045"/>
+            <geom class="shell" type="sphere" size="0.045"/>
             <body name="l_shoulder_roll_link">
               <joint name="l_shoulder_roll" class="rot" axis="1 0 0" range="-0.3 2.8" actuatorfrcrange="-80 80"/>
               <inertial pos="0 0 -0.03" mass="0.5" diaginertia="0.000416667 0.000416667 0.000533333"/>  <!-- box 0.08x0.08x0.06 -->
               <body name="l_upper_arm" pos="0 0 -0.06">
                 <joint name="l_shoulder_yaw" class="rot" axis="0 0 1" range="-2 2" actuatorfrcrange="-80 80"/>
                 <inertial pos="0 0 -0.11" mass="1.5" diaginertia="0.00680937 0.00680937 0.00151875"/>  <!-- cylinder r=0.045 l=0.22 -->
-                <geom class="visual" type="capsule" size="0.04" fromto="0 0 0 0 0 -0.22"/>
+                <geom class="shell" type="capsule" size="0.04" fromto="0 0 0 0 0 -0.22"/>
                 <body name="l_forearm" pos="0 0 -0.22">
                   <joint name="l_elbow_pitch" class="rot" axis="0 1 0" range="-2.4 0" actuatorfrcrange="-60 60"/>
                   <inertial pos="0 0 -0.12" mass="1" diaginertia="0.0052 0.0052 0.0008"/>  <!-- cylinder r=0.04 l=0.24 -->
-                  <geom class="visual" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.24"/>
+                  <geom class="shell" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.24"/>
                   <body name="l_wrist_yaw_link" pos="0 0 -0.24">
                     <joint name="l_wrist_yaw" class="rot" axis="0 0 1" range="-2.5 2.5" actuatorfrcrange="-20 20"/>
                     <inertial pos="0 0 -0.02" mass="0.3" diaginertia="0.0001025 0.0001025 0.000125"/>  <!-- box 0.05x0.05x0.04 -->
                     <body name="l_wrist_roll_link" pos="0 0 -0.04">
                       <joint name="l_wrist_roll" class="rot" axis="1 0 0" range="-1.2 1.2" actuatorfrcrange="-20 20"/>
                       <inertial pos="0 0 0" mass="0.3" diaginertia="0.000125 0.000125 0.000125"/>  <!-- box 0.05x0.05x0.05 -->
-                      <geom class="visual" type="sphere" size="0.03"/>
+                      <geom class="shell" type="sphere" size="0.03"/>
                       <body name="l_hand">
                         <joint name="l_wrist_pitch" class="rot" axis="0 1 0" range="-1.2 1.2" actuatorfrcrange="-20 20"/>
                         <inertial pos="0 0 -0.07" mass="0.5" diaginertia="0.000866667 0.000666667 0.000333333"/>  <!-- box 0.04x0.08x0.12 -->
-                        <geom class="visual" type="box" size="0.02 0.04 0.06" pos="0 0 -0.07"/>
+                        <geom class="shell" type="box" size="0.02 0.04 0.06" pos="0 0 -0.07"/>
                         <site name="l_hand" pos="0 0 -0.08" size="0.01"/>
                       </body>
                     </body>
@@ -173,29 +179,29 @@
           <body name="r_shoulder_pitch_link" pos="0 -0.2 0.33">
             <joint name="r_shoulder_pitch" class="rot" axis="0 1 0" range="-3 1" actuatorfrcrange="-80 80"/>
             <inertial pos="0 0 0" mass="0.5" diaginertia="0.000533333 0.000533333 0.000533333"/>  <!-- box 0.08x0.08x0.08 -->
-            <geom class="visual" type="sphere" size="0.045"/>
+            <geom class="shell" type="sphere" size="0.045"/>
             <body name="r_shoulder_roll_link">
               <joint name="r_shoulder_roll" class="rot" axis="1 0 0" range="-2.8 0.3" actuatorfrcrange="-80 80"/>
               <inertial pos="0 0 -0.03" mass="0.5" diaginertia="0.000416667 0.000416667 0.000533333"/>  <!-- box 0.08x0.08x0.06 -->
               <body name="r_upper_arm" pos="0 0 -0.06">
                 <joint name="r_shoulder_yaw" class="rot" axis="0 0 1" range="-2 2" actuatorfrcrange="-80 80"/>
                 <inertial pos="0 0 -0.11" mass="1.5" diaginertia="0.00680937 0.00680937 0.00151875"/>  <!-- cylinder r=0.045 l=0.22 -->
-                <geom class="visual" type="capsule" size="0.04" fromto="0 0 0 0 0 -0.22"/>
+                <geom class="shell" type="capsule" size="0.04" fromto="0 0 0 0 0 -0.22"/>
                 <body name="r_forearm" pos="0 0 -0.22">
                   <joint name="r_elbow_pitch" class="rot" axis="0 1 0" range="-2.4 0" actuatorfrcrange="-60 60"/>
                   <inertial pos="0 0 -0.12" mass="1" diaginertia="0.0052 0.0052 0.0008"/>  <!-- cylinder r=0.04 l=0.24 -->
-                  <geom class="visual" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.24"/>
+                  <geom class="shell" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.24"/>
                   <body name="r_wrist_yaw_link" pos="0 0 -0.24">
                     <joint name="r_wrist_yaw" class="rot" axis="0 0 1" range="-2.5 2.5" actuatorfrcrange="-20 20"/>
                     <inertial pos="0 0 -0.02" mass="0.3" diaginertia="0.0001025 0.0001025 0.000125"/>  <!-- box 0.05x0.05x0.04 -->
                     <body name="r_wrist_roll_link" pos="0 0 -0.04">
                       <joint name="r_wrist_roll" class="rot" axis="1 0 0" range="-1.2 1.2" actuatorfrcrange="-20 20"/>
                       <inertial pos="0 0 0" mass="0.3" diaginertia="0.000125 0.000125 0.000125"/>  <!-- box 0.05x0.05x0.05 -->
-                      <geom class="visual" type="sphere" size="0.03"/>
+                      <geom class="shell" type="sphere" size="0.03"/>
                       <body name="r_hand">
                         <joint name="r_wrist_pitch" class="rot" axis="0 1 0" range="-1.2 1.2" actuatorfrcrange="-20 20"/>
                         <inertial pos="0 0 -0.07" mass="0.5" diaginertia="0.000866667 0.000666667 0.000333333"/>  <!-- box 0.04x0.08x0.12 -->
-                        <geom class="visual" type="box" size="0.02 0.04 0.06" pos="0 0 -0.07"/>
+                        <geom class="shell" type="box" size="0.02 0.04 0.06" pos="0 0 -0.07"/>
                         <site name="r_hand" pos="0 0 -0.08" size="0.01"/>
                       </body>
                     </body>
@@ -210,7 +216,7 @@
             <body name="head" pos="0 0 0.05">
               <joint name="neck_pitch" class="rot" axis="0 1 0" range="-0.5 0.9" actuatorfrcrange="-10 10"/>
               <inertial pos="0 0 0.1" mass="2.2" diaginertia="0.0088 0.0088 0.0088"/>  <!-- sphere r=0.1 -->
-              <geom class="visual" type="sphere" size="0.1" pos="0 0 0.1"/>
+              <geom class="shell" type="sphere" size="0.1" pos="0 0 0.1"/>
             </body>
           </body>
         </body>

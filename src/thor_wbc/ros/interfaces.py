@@ -90,7 +90,8 @@ DRIVE_DIAG = Topic("/drives/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
 JOINT_COMMAND = Topic("/joint_command", "thor_msgs/msg/JointCommand", "stream", CONTROL_RATE,
                       "torque/velocity setpoints for the drives, keyed by the sensor stamp they answer")
 ROBOT_STATE = Topic("/state/robot", "thor_msgs/msg/RobotState", "stream", CONTROL_RATE,
-                    "estimated base/joint state, CoM, DCM, momentum (eqs. 28-30)")
+                    "estimated base/joint state, CoM, DCM, momentum (eqs. 28-30); DCM and omega NaN while the "
+                    "robot is down (CoM below min_com_height above the support): an invalid estimate")
 STATE_ODOM = Topic("/state/odom", "nav_msgs/msg/Odometry", "stream",
                    decimated("state_estimator", "odometry_period", 100), "estimated pelvis pose and twist")
 GOAL_POSE = Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", "status", "on demand",

@@ -13,6 +13,7 @@
 """
 from __future__ import annotations
 
+import math
 import struct
 from collections.abc import Sequence
 
@@ -148,12 +149,16 @@ class EstimateFromMsg:
         self._names_cdr = b""
 
     def _finish(self) -> StateEstimate:
-        """The generalized coordinates from the pose and joints; valid when all is finite."""
+        """The generalized coordinates from the pose and joints; valid when all is finite (a NaN
+        DCM and ω: the estimator has the robot down)."""
         e = self.estimate
         e.q[:3], e.q[3:7], e.q[7:] = e.pelvis_position, e.pelvis_quat, e.joint_position
         if not (is_finite(e.q) and is_finite(e.pelvis_linear_velocity) and is_finite(e.pelvis_angular_velocity)
-                and is_finite(e.joint_velocity) and is_finite(e.com) and is_finite(e.dcm)):
+                and is_finite(e.joint_velocity) and is_finite(e.com)):
             e.valid, e.reason = False, "non-finite values in RobotState"
+            return e
+        if not (is_finite(e.dcm) and math.isfinite(e.omega)):
+            e.valid, e.reason = False, "no DCM in RobotState (NaN: the estimator has the robot down)"
             return e
         try:
             R = quat_to_matrix(e.pelvis_quat)
