@@ -32,17 +32,33 @@ def main(argv: list[str] | None = None) -> int:
 
     import rclpy
     from std_srvs.srv import Trigger
-    from thor_msgs.msg import BehaviorStatus
+    from thor_msgs.msg import BehaviorStatus, RobotState
     from thor_msgs.srv import SetBehavior
 
     from thor_wbc.ros import interfaces as itf
+    from thor_wbc.ros.convert import cdr_stamp_ns
     from thor_wbc.ros.qos import qos
+
+    def stamp_ns(stamp) -> int:
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
 
     rclpy.init()
     node = rclpy.create_node("reset_robot")
     statuses: list[BehaviorStatus] = []
     node.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, statuses.append,
                              qos(itf.BEHAVIOR_STATUS.qos))
+    # Which estimates are made after the estimator's reset: those it published (DDS source time,
+    # one wall clock on this host) after its answer arrived here; it serves the service between
+    # samples, in one thread. Estimates of samples in flight before (the keyframe sample among
+    # them) still use the contacts latched before, and the behaviour must not stand up on those.
+    reset_wall_ns: list[int] = []
+    after_reset: list[int] = []                   # their sensor stamps [ns]
+
+    def on_state(data: bytes, info) -> None:
+        if reset_wall_ns and info["source_timestamp"] > reset_wall_ns[0]:
+            after_reset.append(cdr_stamp_ns(data, "sensor_stamp"))
+
+    node.create_subscription(RobotState, itf.ROBOT_STATE.name, on_state, qos(itf.ROBOT_STATE.qos), raw=True)
 
     def spin_until(done, what: str) -> None:
         deadline = time.monotonic() + args.timeout
@@ -70,8 +86,11 @@ def main(argv: list[str] | None = None) -> int:
         for name in ("/sim/reset", "/state_estimator/reset"):
             if not call(Trigger, name, Trigger.Request())[0]:
                 return 1
-        seen = len(statuses)
-        spin_until(lambda: len(statuses) >= seen + args.settle_steps, "behaviour status on the new estimate")
+        reset_wall_ns.append(time.time_ns())
+        spin_until(lambda: after_reset, "state estimate made after the estimator's reset")
+        first = after_reset[0]
+        spin_until(lambda: sum(stamp_ns(m.sensor_stamp) >= first for m in statuses) >= args.settle_steps,
+                   f"{args.settle_steps} behaviour steps on estimates made after the reset")
         ok, _ = call(SetBehavior, "/behavior/set", SetBehavior.Request(behavior="stand_double"))
         if not ok:
             return 1

@@ -110,6 +110,7 @@ def test_after_safe_mode_reset_robot_gets_the_robot_standing_again(stack, probe,
     """Safe damping drops the robot; the lockstep loop runs on while it lies there (the estimator
     answers with no DCM); stand_double is refused with the reason; scripts/reset_robot.py
     (/sim/reset, /state_estimator/reset, stand_double) gets the same processes standing again."""
+    import re
     import subprocess
     import sys
 
@@ -129,7 +130,10 @@ def test_after_safe_mode_reset_robot_gets_the_robot_standing_again(stack, probe,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "/behavior/set: ok: standing again" in out.stdout, out.stdout
-    _run(probe, ev, 0.5, 60)                     # the estimator's filters settle on the new start
+    t_reset = float(re.search(r"/sim/reset: ok: reset to the standing keyframe at t=([0-9.]+) s", out.stdout)[1])
+    # the probe took nothing while the script ran: first its backlog up to 0.5 s after the reset
+    # (the estimator's filters settle on the new start meanwhile)
+    assert probe.spin_until(lambda: ev.sim_time >= t_reset + 0.5, 60), ev.sim_time
     ev.window()
     w = _run(probe, ev, 5.0, 120)
     assert w.min_pelvis_height > FALLEN and ev.behavior_state == "double_support", w.line("after the reset")
