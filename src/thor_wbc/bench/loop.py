@@ -10,8 +10,10 @@ processes on this machine), so each node's latency is
 sensor stamp → estimate (state_estimator), → behaviour status (behavior), → joint command
 (wbc_controller), and the whole loop sensor → command. The control rate is commands per
 wall second, and the fraction answered is commands per sensor sample, both counted in the same
-window (from the 20th command on: start-up is left out). The probe subscribes raw and reads only the stamps from the CDR bytes, so it
-costs the 2-core machine little. Each node's count of skipped stale samples (real time: a
+window (from the 20th command on: start-up is left out). The probe subscribes raw and reads
+only the stamps from the CDR bytes; at 500 Hz it still takes ~20 % of the simulator's CPU
+(2026-12-18: a probe on two topics instead of four answered 70 % instead of 63-69 %, so it is
+not what bounds the loop). Each node's count of skipped stale samples (real time: a
 newer one was already queued) and the mean wall time of its ROS-free core per answered sample
 (``core ms``: the compute; the rest of a hop is messaging and waiting for a CPU) are read from
 its shutdown log line. Real time runs with

@@ -127,7 +127,7 @@ class StateEstimatorNode(Node):
         self._input = SensorInput.zeros()
         self.dropped = 0
         self.rejected = 0
-        self.down = 0                                 # samples answered with the robot down (no DCM)
+        self.down_samples = 0                         # samples answered with the robot down (no DCM)
         self.stats = LoopStats()
         self._write_state = RobotStateWriter(params["world_frame"], self.estimator.estimate.contact_names)
         self._state = b""                             # the last /state/robot sent, serialised
@@ -275,9 +275,9 @@ class StateEstimatorNode(Node):
         with self.stats.timed("core"):
             e = self.estimator.step(self._input)
         if e.down:
-            self.down += 1
+            self.down_samples += 1
             self._log.error("down", f"sample t={stamp * 1e-9:.4f} s answered with no DCM (NaN): {e.reason} "
-                                    f"({self.down} such samples so far)")
+                                    f"({self.down_samples} such samples so far)")
         elif not e.valid:
             self.rejected += 1
             self._log.error("invalid", f"sample t={stamp * 1e-9:.4f} s not answered, estimate invalid: {e.reason} "
@@ -305,7 +305,7 @@ class StateEstimatorNode(Node):
 
     def destroy_node(self) -> None:
         self.get_logger().info(f"{NAME}: {self.stats.summary()}; {self.dropped} incomplete dropped, "
-                               f"{self.rejected} rejected, {self.down} with the robot down")
+                               f"{self.rejected} rejected, {self.down_samples} with the robot down")
         super().destroy_node()
 
 
