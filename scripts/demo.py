@@ -2,6 +2,7 @@
 """The main job: run the stack in simulation, push the robot, record a bag, plot, render.
 
     scripts/demo.py                         # stand, one foot, 25 N s push, sideways push → capture step
+    scripts/demo.py --scenario fall_reset   # a push too hard: it falls, lies there, is reset, stands
     scripts/demo.py --scenario hang         # the hanging robot under gravity compensation
     scripts/demo.py --out out/demo --no-video
 
@@ -56,6 +57,19 @@ SCENARIOS = {
             Step("stand", 2.0),
         ),
     },
+    "fall_reset": {
+        "nodes": STACK, "overrides": {},
+        "steps": (
+            Step("stand in double support", 2.0),
+            Step("push: 60 N s from the left (600 N for 0.1 s, -y), more than a stance can catch", 0.0,
+                 ("push", "pelvis", (0.0, 0.1, 0.0), (0.0, -600.0, 0.0), 0.1)),
+            Step("falls: behaviour to safe damping", 0.0, until="safe"),
+            Step("lie on the floor", 1.5),
+            Step("reset: /sim/reset, /state_estimator/reset, stand_double", 0.0, ("reset",),
+                 until="double_support"),
+            Step("stand again", 3.0),
+        ),
+    },
     "hang": {
         "nodes": ("sim_bridge", "state_estimator", "planner", "gravity_comp"),
         "overrides": {"sim_bridge": {"fixed_base": "true"}},
@@ -103,7 +117,14 @@ class Operator:
 
     def call(self, action: tuple) -> str:
         from geometry_msgs.msg import Point, Vector3
+
+        from thor_wbc.ros.recovery import ResetError, reset_robot
         kind = action[0]
+        if kind == "reset":
+            try:
+                return reset_robot(self.node, self.spin, say=lambda line: print(f"[demo]     {line}", flush=True))
+            except ResetError as exc:
+                raise RuntimeError(str(exc)) from None
         if kind == "behavior":
             client, req = self.set_behavior, self.SetBehavior.Request(behavior=action[1])
         else:

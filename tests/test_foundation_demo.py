@@ -62,3 +62,24 @@ def test_sigterm_stops_the_demo_its_nodes_and_its_recorder(domain_id, tmp_path):
     while any(pid_alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not [p for p in pids if pid_alive(p)], "node processes left running after SIGTERM"
+
+
+def test_every_scenario_step_is_one_the_operator_can_play(monkeypatch):
+    """Actions are ones ``Operator.call`` handles, waits are for states the behaviour has, and a
+    scenario's nodes are ones the runner knows (a typo would only show when that scenario runs)."""
+    import importlib.util
+
+    from thor_wbc.behavior.stand import SETTLED_STATES
+    from thor_wbc.ros.interfaces import NODES
+
+    spec = importlib.util.spec_from_file_location("demo", DEMO)
+    demo = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "demo", demo)        # its dataclasses look their module up there
+    spec.loader.exec_module(demo)
+    states = {*SETTLED_STATES, "safe"}
+    for name, scenario in demo.SCENARIOS.items():
+        assert set(scenario["nodes"]) <= set(NODES), name
+        for step in scenario["steps"]:
+            assert not step.action or step.action[0] in ("behavior", "push", "reset"), (name, step)
+            assert step.until is None or step.until in states, (name, step)
+    assert any(s.action == ("reset",) for s in demo.SCENARIOS["fall_reset"]["steps"])
