@@ -38,6 +38,7 @@ from sim_bridge.sensor_cdr import SensorCdr
 from sim_bridge.sensors import SensorSample
 from thor_wbc.nodes.queues import PeriodGate, period_gate, take_queued
 from thor_wbc.params import PARAMS_DIR
+from thor_wbc.ros.convert import stamp_to_ns
 from thor_wbc.ros.interfaces import SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -206,10 +207,9 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ commands
     def _decode(self, msg):
-        st = msg.sensor_stamp
         try:
             return self.core.decode(msg.mode, msg.joint_names, msg.effort, msg.velocity, msg.position,
-                                    msg.stiffness, msg.damping, st.sec * 1_000_000_000 + st.nanosec)
+                                    msg.stiffness, msg.damping, stamp_to_ns(msg.sensor_stamp))
         except SimRequestError as exc:
             self._bad_commands += 1
             self._log.error("command", f"rejected joint command ({exc}): drives in safe damping")
@@ -229,7 +229,7 @@ class SimBridgeNode(Node):
                 self._latest_cmd = cmd
             return
         st = msg.sensor_stamp
-        verdict = self.core.gate.offer(st.sec * 1_000_000_000 + st.nanosec)
+        verdict = self.core.gate.offer(stamp_to_ns(st))
         if verdict is not Verdict.ACCEPT:
             if verdict is Verdict.FUTURE:
                 self._log.warning("future", f"command answers a sample not published yet "

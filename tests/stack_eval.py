@@ -9,9 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+from thor_wbc.ros.convert import stamp_to_ns
 
 
 @dataclass
@@ -59,7 +57,7 @@ class StackEvaluator:
 
     @property
     def sim_time(self) -> float:
-        return (_ns(self.odom[-1].header.stamp) if self.odom else self._t_last) * 1e-9
+        return (stamp_to_ns(self.odom[-1].header.stamp) if self.odom else self._t_last) * 1e-9
 
     @property
     def behavior_state(self) -> str:
@@ -68,13 +66,13 @@ class StackEvaluator:
     def window(self) -> Window:
         w = Window()
         for m in self.odom:
-            t = _ns(m.header.stamp)
+            t = stamp_to_ns(m.header.stamp)
             p, o, v = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist.linear
             R = _rot(o.x, o.y, o.z, o.w)
             self._truth.setdefault(t, {}).update(pos=np.array([p.x, p.y, p.z]), vel=R @ np.array([v.x, v.y, v.z]))
             w.min_pelvis_height = min(w.min_pelvis_height, p.z)
         for m in self.com:
-            t = _ns(m.header.stamp)
+            t = stamp_to_ns(m.header.stamp)
             c = np.array([m.point.x, m.point.y, m.point.z])
             if self._prev_com is not None and t > self._prev_com[0] and c[2] > 0.0:   # no DCM when down
                 cd = (c - self._prev_com[1]) / ((t - self._prev_com[0]) * 1e-9)
@@ -85,7 +83,7 @@ class StackEvaluator:
                 w.com_start = c
             w.com_drift_xy = max(w.com_drift_xy, float(np.linalg.norm(c[:2] - w.com_start[:2])))
         for m in self.state:
-            truth = self._truth.get(_ns(m.sensor_stamp))
+            truth = self._truth.get(stamp_to_ns(m.sensor_stamp))
             if not truth or "pos" not in truth:
                 continue
             p, v = m.pelvis_pose.position, m.pelvis_twist.linear
@@ -95,7 +93,7 @@ class StackEvaluator:
                 w.dcm_err_sq.append(float(np.sum((np.array([m.dcm.x, m.dcm.y, m.dcm.z]) - truth["dcm"]) ** 2)))
             w.samples += 1
         if self.odom:
-            self._t_last = _ns(self.odom[-1].header.stamp)
+            self._t_last = stamp_to_ns(self.odom[-1].header.stamp)
         # the messages are consumed; truth is kept a little longer for estimates still in flight
         del self.odom[:], self.com[:], self.state[:]
         self._truth = {t: d for t, d in self._truth.items() if t >= self._t_last - 200_000_000}

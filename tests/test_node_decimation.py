@@ -16,6 +16,7 @@ import pytest
 
 from thor_wbc.nodes.queues import PeriodGate
 from thor_wbc.params import load_params
+from thor_wbc.ros.convert import stamp_to_ns
 
 PERIOD_NS = round(1e9 / load_params("sim_bridge")["control_rate_hz"])   # 2 ms: sim_bridge's control period
 DECIMATION = 0.02              # [s] the three periods in the topic-level test: every 10th sample
@@ -43,12 +44,8 @@ def test_period_gate_refuses_a_negative_or_non_finite_period():
             period_gate("clock_period", bad)
 
 
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 def _spacing(msgs, stamp=lambda m: m.header.stamp) -> np.ndarray:
-    return np.diff(np.array(sorted({_ns(stamp(m)) for m in msgs})))
+    return np.diff(np.array(sorted({stamp_to_ns(stamp(m)) for m in msgs})))
 
 
 @pytest.mark.ros
@@ -70,8 +67,8 @@ def test_decimated_topics_at_their_period_while_every_sample_is_answered(stack, 
     got = {t: probe.collect(t, ty, depth=depth) for t, ty in topics.items()}
     commands, com = got["/joint_command"], got["/ground_truth/com"]
     assert probe.spin_until(lambda: len(commands) > 10, 60), "no joint commands"
-    start = _ns(commands[-1].sensor_stamp)
-    assert probe.spin_until(lambda: _ns(commands[-1].sensor_stamp) - start >= 1.5e9, 120), \
+    start = stamp_to_ns(commands[-1].sensor_stamp)
+    assert probe.spin_until(lambda: stamp_to_ns(commands[-1].sensor_stamp) - start >= 1.5e9, 120), \
         "the lockstep loop did not run 1.5 s of sim time"
     probe.spin_for(0.5)
 

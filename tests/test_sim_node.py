@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from harness import Probe
+from thor_wbc.ros.convert import stamp_to_ns
 from thor_wbc.ros.runner import stop_processes
 
 pytestmark = pytest.mark.ros
@@ -35,7 +36,7 @@ def stop(procs: list[subprocess.Popen]) -> list[int | None]:
 
 
 def stamp(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return stamp_to_ns(msg.header.stamp)
 
 
 def call(probe: Probe, srv_type, name: str, request, timeout: float = 10.0):

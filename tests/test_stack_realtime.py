@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from harness import pid_alive
+from thor_wbc.ros.convert import stamp_to_ns
 from thor_wbc.ros.runner import cpu_layout
 
 pytestmark = pytest.mark.ros
@@ -99,6 +100,6 @@ def test_full_stack_stands_in_real_time(stack, probe):
     assert sim_seconds < 1.1 * (wall + 1.0) * scale, f"the sim ran {sim_seconds:.1f} s: time scale {scale:.3f} ignored"
     assert min(z) > 0.85, f"CoM dropped to {min(z):.3f} m (start {z[0]:.3f} m): the robot fell in real time"
     assert len(commands) > 100 * sim_seconds, f"{len(commands)} commands in {sim_seconds:.1f} s"
-    stamps = sorted({d.sensor_stamp.sec * 1_000_000_000 + d.sensor_stamp.nanosec for d in diagnostics})
+    stamps = sorted({stamp_to_ns(d.sensor_stamp) for d in diagnostics})
     assert len(stamps) > 50 * sim_seconds and min(np.diff(stamps)) >= 10_000_000, \
         "real time: /wbc/diagnostics at most every diagnostics_period (0.01 s of sim time)"

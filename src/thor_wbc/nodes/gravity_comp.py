@@ -16,6 +16,7 @@ import numpy as np
 
 from thor_wbc.control.gravity_comp import GravityCompensator, GravityCompError
 from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.ros.convert import stamp_to_ns
 from thor_wbc.ros.interfaces import GRAVITY_COMP
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -23,10 +24,6 @@ from thor_wbc.ros.params import declare_node_params
 from rclpy.node import Node  # noqa: E402
 from thor_wbc.ros.qos import qos  # noqa: E402
 from thor_wbc.ros.throttled_log import ThrottledLog  # noqa: E402
-
-
-def _stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class GravityCompNode(Node):
@@ -60,7 +57,7 @@ class GravityCompNode(Node):
         self.get_logger().info("gravity_comp up")
 
     def _on_joints(self, msg) -> None:
-        if _stamp_ns(msg.header.stamp) == self._answered:
+        if stamp_to_ns(msg.header.stamp) == self._answered:
             # sim_bridge republishes a sample nobody has answered yet (lockstep start-up): our
             # command may have gone out before its subscription matched ours, so send it again
             self._publish(self._cmd)
@@ -71,14 +68,14 @@ class GravityCompNode(Node):
     def _on_imu(self, msg) -> None:
         o = msg.orientation
         self._quat[:] = (o.w, o.x, o.y, o.z)
-        self._imu_stamp = _stamp_ns(msg.header.stamp)
+        self._imu_stamp = stamp_to_ns(msg.header.stamp)
         self._maybe_answer()
 
     def _maybe_answer(self) -> None:
         js = self._js
         if js is None:
             return
-        stamp = _stamp_ns(js.header.stamp)
+        stamp = stamp_to_ns(js.header.stamp)
         if stamp != self._imu_stamp or stamp == self._answered:
             return
         if self._names != list(js.name):

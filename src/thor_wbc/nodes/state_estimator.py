@@ -37,7 +37,7 @@ from thor_wbc.estimation import (AccelerationInputError, ContactNameError, Estim
                                  SensorInput, StateEstimate, StateEstimator, joint_index)
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
-from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp
+from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp, stamp_to_ns
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 from thor_wbc.ros.messages import RobotStateWriter
 from thor_wbc.ros.node_main import run_node
@@ -67,10 +67,6 @@ for _group in ("base_linear", "base_angular", "leg_joints", "upper_body_joints")
     DESCRIPTIONS[f"kalman.{_group}.measurement_noise"] = f"eq. (30) measurement noise variance R of the {_group} channels"
 
 SENSOR_TOPICS = ("/joint_states", "/imu", "/ft/left", "/ft/right")
-
-
-def _stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _vec(target, values) -> None:
@@ -160,7 +156,7 @@ class StateEstimatorNode(Node):
         if len(msg.qdd_admissible) == 0:
             return                                   # the QP gave no accelerations this tick: u = 0 after timeout
         try:
-            self.estimator.set_acceleration_input(np.asarray(msg.qdd_admissible), _stamp_ns(msg.sensor_stamp))
+            self.estimator.set_acceleration_input(np.asarray(msg.qdd_admissible), stamp_to_ns(msg.sensor_stamp))
         except AccelerationInputError as exc:
             self._log.error("diagnostics", f"/wbc/diagnostics ignored: {exc}")
 

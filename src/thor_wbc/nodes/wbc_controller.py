@@ -33,7 +33,7 @@ from thor_wbc.controller.config import ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
-from thor_wbc.ros.convert import FloatArray, cdr_stamp_ns, ns_to_stamp, set_vectors
+from thor_wbc.ros.convert import FloatArray, cdr_stamp_ns, ns_to_stamp, set_vectors, stamp_to_ns
 from thor_wbc.ros.messages import (EstimateFromMsg, JointCommandWriter, MessageError, dcm_trajectory_from_msg,
                                    references_from_msg)
 from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
@@ -41,10 +41,6 @@ from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
 from thor_wbc.ros.throttled_log import ThrottledLog
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _point(target, v) -> None:
@@ -106,7 +102,7 @@ class WbcControllerNode(Node):
 
     def _on_status(self, msg: BehaviorStatus) -> None:
         for m in (msg, *take_queued(self.sub_status)):
-            self.answered[_ns(m.sensor_stamp)] = m.reference_revision
+            self.answered[stamp_to_ns(m.sensor_stamp)] = m.reference_revision
         self._try_ticks()
 
     def _on_state(self, data: bytes) -> None:

@@ -15,6 +15,11 @@ def stamp_to_sec(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def stamp_to_ns(stamp: Time) -> int:
+    """A ``builtin_interfaces/Time`` as integer nanoseconds (exact, as the nodes key samples)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def sec_to_stamp(t: float) -> Time:
     ns = int(round(t * 1e9))
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)

@@ -28,7 +28,7 @@ from thor_wbc.estimation.contacts import CONTACT_NAMES
 from thor_wbc.finite import is_finite
 from thor_wbc.planning import DCMTrajectory
 from thor_wbc.robot import JOINT_NAMES
-from thor_wbc.ros.convert import CdrReader, CdrWriter, stamp_to_sec
+from thor_wbc.ros.convert import CdrReader, CdrWriter, stamp_to_ns, stamp_to_sec
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, TrajectoryError, quat_to_matrix
 
 
@@ -62,7 +62,7 @@ class EstimateFromMsg:
         if msg.joint_names != self._names:
             self._set_joint_names(list(msg.joint_names))
         e = self.estimate
-        e.stamp_ns = msg.sensor_stamp.sec * 1_000_000_000 + msg.sensor_stamp.nanosec
+        e.stamp_ns = stamp_to_ns(msg.sensor_stamp)
         p, o = msg.pelvis_pose.position, msg.pelvis_pose.orientation
         e.pelvis_position[:] = (p.x, p.y, p.z)
         e.pelvis_quat[:] = (o.x, o.y, o.z, o.w)

@@ -22,10 +22,6 @@ class ResetError(RuntimeError):
     """A step of the reset was refused (the reason is the service's) or timed out."""
 
 
-def _stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 def reset_robot(node, spin: Callable[[], None], timeout: float = 20.0, settle_steps: int = 3,
                 say: Callable[[str], None] = print) -> str:
     """Reset the robot and stand it up again through ``node`` (an rclpy node on the stack's domain).
@@ -48,7 +44,7 @@ def reset_robot(node, spin: Callable[[], None], timeout: float = 20.0, settle_st
     from thor_msgs.srv import SetBehavior
 
     from thor_wbc.ros import interfaces as itf
-    from thor_wbc.ros.convert import cdr_stamp_ns
+    from thor_wbc.ros.convert import cdr_stamp_ns, stamp_to_ns
     from thor_wbc.ros.qos import qos
 
     statuses: list = []
@@ -92,7 +88,7 @@ def reset_robot(node, spin: Callable[[], None], timeout: float = 20.0, settle_st
         reset_wall_ns.append(time.time_ns())
         spin_until(lambda: after_reset, "state estimate made after the estimator's reset")
         first = after_reset[0]
-        spin_until(lambda: sum(_stamp_ns(m.sensor_stamp) >= first for m in statuses) >= settle_steps,
+        spin_until(lambda: sum(stamp_to_ns(m.sensor_stamp) >= first for m in statuses) >= settle_steps,
                    f"{settle_steps} behaviour steps on estimates made after the reset")
         call("/behavior/set", SetBehavior.Request(behavior="stand_double"))
         spin_until(lambda: statuses and statuses[-1].state == "double_support" and statuses[-1].ok,
