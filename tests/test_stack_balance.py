@@ -24,14 +24,20 @@ def _run(probe, ev: StackEvaluator, seconds: float, wall_timeout: float):
     return ev.window()
 
 
-def _request(probe, behavior: str) -> str:
+def _set_behavior(probe, behavior: str):
+    """The ``/behavior/set`` response to ``behavior``."""
     from thor_msgs.srv import SetBehavior
     client = probe.node.create_client(SetBehavior, "/behavior/set")
     assert client.wait_for_service(timeout_sec=10)
     future = client.call_async(SetBehavior.Request(behavior=behavior))
     assert probe.spin_until(future.done, 10)
-    assert future.result().accepted, future.result().reason
-    return future.result().reason
+    return future.result()
+
+
+def _request(probe, behavior: str) -> str:
+    res = _set_behavior(probe, behavior)
+    assert res.accepted, res.reason
+    return res.reason
 
 
 def _push(probe, force_x: float, duration: float, force_y: float = 0.0) -> None:
@@ -97,13 +103,9 @@ def test_a_sideways_push_on_one_foot_is_caught_by_a_capture_step(stack, probe, c
 
 
 def _refused(probe, behavior: str) -> str:
-    from thor_msgs.srv import SetBehavior
-    client = probe.node.create_client(SetBehavior, "/behavior/set")
-    assert client.wait_for_service(timeout_sec=10)
-    future = client.call_async(SetBehavior.Request(behavior=behavior))
-    assert probe.spin_until(future.done, 10)
-    assert not future.result().accepted, f"{behavior} accepted: {future.result().reason}"
-    return future.result().reason
+    res = _set_behavior(probe, behavior)
+    assert not res.accepted, f"{behavior} accepted: {res.reason}"
+    return res.reason
 
 
 def test_after_safe_mode_reset_robot_gets_the_robot_standing_again(stack, probe, capsys):

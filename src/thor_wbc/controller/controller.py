@@ -162,20 +162,19 @@ class WholeBodyController:
         the fallback's last good command are reset.
         """
         old = self._refs
+        # a start, or leaving safe damping (the behaviour stands again after a reset): nothing
+        # integrated or held before carries over
+        fresh = old is None or (old.safe and not refs.safe)
         if old is None or old.contacts != refs.contacts:
             self.qp.set_contacts([self._virtual[c] for c in refs.contacts])
-        if old is None or old.swing_side != refs.swing_side:
+        if fresh or old.swing_side != refs.swing_side:
             for side, task in self._swing_task.items():
                 task.weights = self._swing_weights if side == refs.swing_side else 0.0
             self.swing_lin.reset()
             self.swing_ang.reset()
-        if old is None or (old.safe and not refs.safe):
-            # a start, or leaving safe damping (the behaviour stands again after a reset): nothing
-            # integrated or held before carries over
+        if fresh:
             self.tracker.reset()
             self.pelvis_pid.reset()
-            self.swing_lin.reset()
-            self.swing_ang.reset()
             self._have_good = False
             self._filters_fresh = True
             self.failures = 0
