@@ -141,8 +141,11 @@ def test_node_answers_every_sensor_stamp_once(node_and_probe) -> None:
     probe.spin_until(lambda: len(states) >= len(stamps), timeout=10.0)
     probe.spin_for(0.5)
     assert "arrived after" not in log.read_text(errors="replace")
-    publish(3, only=("/imu",))                         # really late: ignored with a warning
-    probe.spin_for(1.0)
+    publish(3, only=("/imu",))                         # really late: ignored with a warning ...
+    publish(10)                                        # ... when it is taken (with the next sample's
+    stamps.append(10)                                  # messages, if /imu is not the waking topic)
+    probe.spin_until(lambda: len(states) >= len(stamps), timeout=10.0)
+    probe.spin_for(0.5)
     text = log.read_text(errors="replace")
     assert "/imu at t=0.0060 s arrived after that sample was answered" in text
     got = [s.sensor_stamp.nanosec // PERIOD_NS for s in states]

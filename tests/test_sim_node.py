@@ -141,14 +141,23 @@ def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, 
         stop(procs)
 
 
+def _spin_until(executor, cond, spins: int = 200) -> bool:
+    for _ in range(spins):
+        if cond():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return cond()
+
+
 def test_lean_executor_dispatches_subscriptions_timers_services_and_queued_takes():
-    """:class:`LeanExecutor` (a faster rclpy executor for the nodes) and :func:`take_queued`, in process."""
+    """:class:`LeanExecutor` (a faster rclpy executor for the nodes), :func:`take_queued` and polled
+    subscriptions (:func:`set_polled`), in process."""
     import rclpy
     from std_msgs.msg import Int32
     from std_srvs.srv import Trigger
 
     from thor_wbc.nodes.executor import ExecutorError, LeanExecutor
-    from thor_wbc.nodes.queues import take_queued
+    from thor_wbc.nodes.queues import set_polled, take_queued
     from thor_wbc.ros.qos import qos
 
     context = rclpy.Context()
@@ -190,6 +199,19 @@ def test_lean_executor_dispatches_subscriptions_timers_services_and_queued_takes
             if future.done():
                 break
         assert future.done() and future.result().message == "pong"
+
+        polled = []
+        quiet = node.create_subscription(Int32, "quiet", lambda m: polled.append(m.data), qos("stream"))
+        set_polled(quiet, True)                   # taken by the node itself: no wake, no callback
+        quiet_pub = node.create_publisher(Int32, "quiet", qos("stream"))
+        assert _spin_until(executor, lambda: quiet_pub.get_subscription_count() == 1)
+        quiet_pub.publish(Int32(data=7))
+        pub.publish(Int32(data=8))
+        assert _spin_until(executor, lambda: got[-1] == [8])
+        assert polled == [] and [m.data for m in take_queued(quiet)] == [7]
+        set_polled(quiet, False)
+        quiet_pub.publish(Int32(data=9))
+        assert _spin_until(executor, lambda: polled == [9])
 
         node.create_client(Trigger, "elsewhere")
         with pytest.raises(ExecutorError, match="clients"):

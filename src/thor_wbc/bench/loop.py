@@ -3,7 +3,8 @@
 All nodes run as separate processes (sim_bridge, state_estimator, behavior, wbc_controller)
 through the runner, in lockstep and in real-time mode. A probe subscribes to each hop of the
 loop and takes the publishers' own send times (DDS source timestamps, one clock for all
-processes on this machine), so each node's latency is
+processes on this machine: when the probe takes a message does not matter, so it takes them
+every ``PROBE_POLL_S`` instead of waking for each), so each node's latency is
 
     t_send(output for stamp k) − t_send(input for stamp k)
 
@@ -11,9 +12,8 @@ sensor stamp → estimate (state_estimator), → behaviour status (behavior), �
 (wbc_controller), and the whole loop sensor → command. The control rate is commands per
 wall second, and the fraction answered is commands per sensor sample, both counted in the same
 window (from the 20th command on: start-up is left out). The probe subscribes raw and reads
-only the stamps from the CDR bytes; at 500 Hz it still takes ~20 % of the simulator's CPU
-(2026-12-18: a probe on two topics instead of four answered 70 % instead of 63-69 %, so it is
-not what bounds the loop). Each node's count of skipped stale samples (real time: a
+only the stamps from the CDR bytes (woken for every message, it took ~20 % of the simulator's
+CPU at 500 Hz). Each node's count of skipped stale samples (real time: a
 newer one was already queued) and the mean wall time of its ROS-free core per answered sample
 (``core ms``: the compute; the rest of a hop is messaging and waiting for a CPU) are read from
 its shutdown log line. Real time runs with
@@ -60,6 +60,8 @@ REFERENCE_TICKS = 200
 """Whole-body QP ticks timed in this process as the machine's speed reference."""
 README_REFERENCE_US = 465.0
 """That reference on the machine where the README's real-time figures were measured."""
+PROBE_POLL_S = 0.02
+"""The probe takes what is queued this often (its readers keep 0.5 s at 500 Hz)."""
 SUSTAINED_MIN_HZ = 100.0
 """``--sustained`` searches the control rates from the params' rate down to this one."""
 KEEP_UP_RATE = 0.98
@@ -117,12 +119,12 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
              time_scale: float = 1.0, pin: bool = True,
              pins: dict[str, frozenset[int]] | None = None, drive_mode: str | None = None) -> dict:
     import rclpy
-    from thor_wbc.nodes.executor import LeanExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
     from thor_msgs.msg import BehaviorStatus, JointCommand, RobotState
 
+    from thor_wbc.nodes.queues import take_queued
     from thor_wbc.ros.convert import cdr_stamp_ns
     from thor_wbc.ros.qos import qos
     from thor_wbc.ros.runner import ProcessSpec, StackRunner, cpu_layout, default_command, timing_overrides
@@ -147,31 +149,29 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
             os.environ["ROS_DOMAIN_ID"] = str(domain)
             context = rclpy.Context()
             rclpy.init(context=context, args=[])
-            node = rclpy.create_node("bench_loop_probe", context=context)
-            executor = LeanExecutor(context=context)   # the probe shares a CPU with the simulator
-            executor.add_node(node)
+            node = rclpy.create_node("bench_loop_probe", context=context)   # never spun: polled
             types = {"/joint_states": JointState, "/state/robot": RobotState, "/behavior/status": BehaviorStatus,
                      "/joint_command": JointCommand}
-
-            def recorder(topic: str, field: str):
-                table = sent[topic]
-
-                def cb(data: bytes, info) -> None:
-                    table.setdefault(cdr_stamp_ns(data, field), info["source_timestamp"])
-                return cb
-
             # best effort: the writers need not wait for or resend to the probe (reliable writers
             # deliver to it all the same on this host); depth as the stream profile
             probe_qos = QoSProfile(depth=qos("stream").depth, reliability=ReliabilityPolicy.BEST_EFFORT)
-            for topic, field in HOPS:
-                node.create_subscription(types[topic], topic, recorder(topic, field), probe_qos, raw=True)
-            node.create_subscription(PointStamped, "/ground_truth/com", lambda m: com_z.append(m.point.z), probe_qos)
+            hops = [(node.create_subscription(types[topic], topic, lambda _: None, probe_qos, raw=True),
+                     sent[topic], field) for topic, field in HOPS]
+            com_sub = node.create_subscription(PointStamped, "/ground_truth/com", lambda _: None, probe_qos)
+
+            def take() -> None:
+                for sub, table, field in hops:
+                    for data, info in take_queued(sub, with_info=True):
+                        table.setdefault(cdr_stamp_ns(data, field), info["source_timestamp"])
+                com_z.extend(m.point.z for m in take_queued(com_sub))
+
             t_end = time.monotonic() + seconds
             t_start = None
             n_start = 0
             window_ns: list[int] = []       # newest sensor stamp at the window's start and end
             while time.monotonic() < t_end:
-                executor.spin_once(timeout_sec=0.05)
+                time.sleep(PROBE_POLL_S)
+                take()
                 runner.check()
                 if t_start is None and len(sent["/joint_command"]) > 20 and sent["/joint_states"]:
                     # the window starts here (start-up left out)
@@ -181,7 +181,6 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
             n_cmd = len(sent["/joint_command"]) - n_start
             if window_ns:
                 window_ns.append(max(sent["/joint_states"]))
-            executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown(context=context)
         finally:

@@ -8,7 +8,9 @@ does the same work for what the nodes use — subscriptions, timers, services, g
 conditions, SIGINT/SIGTERM shutdown — with one reused entity list and direct calls.
 
 Not handled (:class:`ExecutorError` when a node has them): service clients, and callbacks
-that are coroutines. QoS event callbacks (incompatible QoS etc.) are not dispatched.
+that are coroutines. QoS event callbacks (incompatible QoS etc.) are not dispatched. Subscriptions marked polled
+(:func:`thor_wbc.nodes.queues.set_polled`) stay out of the wait set: their node takes their
+messages itself.
 Use as ``rclpy.spin(node, LeanExecutor())``.
 """
 from __future__ import annotations
@@ -19,6 +21,8 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.timer import Timer
+
+from thor_wbc.nodes.queues import is_polled
 
 
 class ExecutorError(RuntimeError):
@@ -67,7 +71,8 @@ class LeanExecutor(Executor):
         refreshed = self._stale
         if refreshed:
             self._refresh()
-        subs, timers, services, guards = self._subs, self._timers, self._services, self._guards
+        subs = [s for s in self._subs if not is_polled(s)]
+        timers, services, guards = self._timers, self._services, self._guards
         own_guards = (self._guard, self._sigint_gc)
         if self._is_shutdown or not self._context.ok():
             raise ExternalShutdownException()

@@ -10,6 +10,11 @@
 * :func:`declare_period` / :func:`period_gate` / :class:`PeriodGate`: a node parameter ``<name>`` [s] of sim time
   that decimates an output or a step (real time: a supervisory step or a diagnostics topic
   need not run at the control rate). 0 (default, lockstep): every sample.
+* :func:`set_polled` / :class:`CompletingTopicWake`: of the topics that make up one sample
+  (the estimator's four sensor topics), wake the node only for the one whose message completes
+  a sample; the others are polled (taken with :func:`take_queued` in that callback). Each wake
+  costs the node's thread ~0.1 ms of CPU (wait-set build, wait, context switches), three of
+  them per sample saved.
 * :class:`LoopStats`: samples answered, skipped and decimated, and wall time spent per callback
   section (``time.perf_counter_ns``), logged once when the node shuts down.
 """
@@ -17,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -76,18 +81,67 @@ def period_gate(name: str, period: float) -> PeriodGate:
     return PeriodGate(period)
 
 
-def take_queued(subscription: Subscription) -> list:
+def take_queued(subscription: Subscription, with_info: bool = False) -> list:
     """Every message still queued on ``subscription``, oldest first; never waits.
 
     Uses the same take as rclpy's executor (``take_message`` on the subscription handle),
-    so a message taken here is not delivered to the callback again.
+    so a message taken here is not delivered to the callback again. ``with_info``: pairs
+    (message, message info), the info a dict with the DDS ``source_timestamp`` [ns] etc.
     """
     taken = []
     handle = subscription.handle
     with handle:
         while (got := handle.take_message(subscription.msg_type, subscription.raw)) is not None:
-            taken.append(got[0])
+            taken.append(got if with_info else got[0])
     return taken
+
+
+POLLED = "thor_polled"
+"""Attribute of a subscription that :class:`thor_wbc.nodes.executor.LeanExecutor` leaves out of its wait set."""
+
+
+def set_polled(subscription: Subscription, polled: bool) -> None:
+    """Mark ``subscription`` as polled: the node takes its messages itself (:func:`take_queued`
+    from another callback), so :class:`~thor_wbc.nodes.executor.LeanExecutor` does not wake for
+    them. rclpy's own executors ignore the mark and call the callback for every message as usual."""
+    setattr(subscription, POLLED, polled)
+
+
+def is_polled(subscription: Subscription) -> bool:
+    return bool(getattr(subscription, POLLED, False))
+
+
+class CompletingTopicWake:
+    """Wake a node only for the topic whose message completes its samples; poll the others.
+
+    A sample is one message on each of ``subscriptions`` with the same stamp (slot i: the i-th
+    subscription). The *trigger* is the slot whose message woke the node when a sample completed
+    (a publisher that sends its topics in a fixed order: its last one). While the trigger is
+    known and no incomplete sample already holds a trigger message, only the trigger
+    subscription wakes the node; its callback takes what is queued on the others. Otherwise (at
+    start, or when a message came after its sample's trigger message: another order) every
+    subscription wakes it, until a sample completes again. So an order that changes costs
+    wake-ups, never a sample.
+    """
+
+    def __init__(self, subscriptions: Sequence[Subscription]) -> None:
+        self._subs = tuple(subscriptions)
+        self.trigger: int | None = None
+        self._waking: int | None = None      # the one slot that wakes the node (None: all)
+
+    def update(self, completed_by: int | None, pending: Iterable[Sequence]) -> None:
+        """After a callback filed what it took: ``completed_by``, the slot whose message woke it if
+        a sample completed (None: none did); ``pending``, the incomplete samples left (one entry
+        per slot, None where the message is still missing)."""
+        if completed_by is not None:
+            self.trigger = completed_by
+        t = self.trigger
+        if t is not None and any(entry[t] is not None for entry in pending):
+            t = None                          # a sample waits for messages sent after its trigger's
+        if t != self._waking:
+            for slot, sub in enumerate(self._subs):
+                set_polled(sub, t is not None and slot != t)
+            self._waking = t
 
 
 class LoopStats:

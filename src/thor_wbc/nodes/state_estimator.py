@@ -13,7 +13,10 @@ lockstep an unanswered sample would stop it. Each sensor callback also takes wha
 is already queued on the four sensor topics (:mod:`thor_wbc.nodes.queues`). When that completes
 several samples at once they are all answered in stamp order, or, with ``skip_stale`` (real
 time: the loop slower than the sensors), only the newest, the older complete ones skipped and
-counted. Sensor messages are taken serialised and read straight from their CDR bytes
+counted. Only the topic whose message completes the samples (sim_bridge's last, ``/ft/right``)
+wakes the node; the other three are polled in its callback, and every topic wakes it again
+whenever a sample's messages come in another order (:class:`thor_wbc.nodes.queues.CompletingTopicWake`).
+Sensor messages are taken serialised and read straight from their CDR bytes
 (:class:`thor_wbc.ros.convert.CdrReader`) when their sample is answered: ~20 us per sample
 instead of ~0.1 ms for rclpy's decoding into Python objects, and none for a skipped one;
 ``/state/robot`` is likewise written as CDR bytes (:class:`thor_wbc.ros.messages.RobotStateWriter`).
@@ -36,7 +39,8 @@ from rclpy.node import Node
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
                                  SensorInput, StateEstimate, StateEstimator, joint_index)
 from thor_wbc.robot import JOINT_NAMES
-from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
+from thor_wbc.nodes.queues import (CompletingTopicWake, LoopStats, declare_period, declare_skip_stale,
+                                   take_queued)
 from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp, stamp_to_ns
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 from thor_wbc.ros.messages import RobotStateWriter
@@ -104,6 +108,7 @@ class StateEstimatorNode(Node):
             self.create_subscription(types[name], name, lambda data, slot=slot: self._on_sensor(slot, data),
                                      qos(topics[name].qos), raw=True)
             for slot, name in enumerate(SENSOR_TOPICS)]
+        self._wake = CompletingTopicWake(self._sensor_subs)
         self.create_subscription(ContactState, "/behavior/contacts", self._on_contacts,
                                  qos(topics["/behavior/contacts"].qos))
         self._diag_sub = self.create_subscription(ControllerDiagnostics, "/wbc/diagnostics", self._on_diagnostics,
@@ -168,10 +173,12 @@ class StateEstimatorNode(Node):
         if len(batch) > 1:                            # stable: per topic, arrival order is kept
             batch.sort(key=lambda item: item[0])
         newest = None                                 # skip_stale: the newest complete sample so far
+        completed = False
         for stamp_, slot_, d in batch:
             stamp = self._add(stamp_, slot_, d)
             if stamp is None:
                 continue
+            completed = True
             if not self._skip_stale:
                 self._complete(stamp, self._pending.pop(stamp))
                 continue
@@ -180,6 +187,7 @@ class StateEstimatorNode(Node):
             newest = stamp, self._pending.pop(stamp)
         if newest is not None:
             self._complete(*newest)
+        self._wake.update(slot if completed else None, self._pending.values())
 
     def _add(self, stamp: int, slot: int, data: bytes) -> int | None:
         """File ``data`` under its sample's ``stamp``; return that stamp once the sample is complete."""
