@@ -152,3 +152,32 @@ def test_window_counts_samples_by_stamp_even_when_the_probe_lost_some():
     assert samples == 80
     assert answered == sum(1 for k in range(11, 91) if k % 4 != 0) == 60
     assert window_counts(sensors, commands, 5, 5) == (0, 0) and window_counts([1], commands, 0, 9) == (0, 0)
+
+
+def test_each_hop_runs_from_a_topic_its_node_takes_to_one_it_sends_and_waits_for():
+    """The controller's latency starts at the behaviour's answer only where it waits for it
+    (lockstep); in real time it does not, and measured from there its latency read negative."""
+    from thor_wbc.bench.loop import node_hops
+    from thor_wbc.ros.interfaces import NODES as contracts
+
+    for realtime in (False, True):
+        for node, source, sink in node_hops(realtime):
+            c = contracts[node]
+            assert source in {t.name for t in c.subscribes} and sink in {t.name for t in c.publishes}
+    assert dict((n, a) for n, a, _ in node_hops(False))["wbc_controller"] == "/behavior/status"
+    assert dict((n, a) for n, a, _ in node_hops(True))["wbc_controller"] == "/state/robot"
+
+
+def test_rates_are_snapped_to_whole_physics_steps_or_refused_with_the_nearest():
+    import pytest
+
+    from thor_wbc.bench.loop import physics_rate
+
+    assert physics_rate(333.333, 0.0005) == 1.0 / (6 * 0.0005)
+    assert physics_rate(500, 0.0005) == 500.0
+    with pytest.raises(ValueError, match=r"450 Hz is not a whole number of 0.5 ms physics steps; "
+                                         r"rates near it: 666.667, 500, 400 Hz"):
+        physics_rate(450, 0.0005)
+    for bad in (0.0, -250.0, float("nan")):
+        with pytest.raises(ValueError, match="must be a positive number"):
+            physics_rate(bad, 0.0005)

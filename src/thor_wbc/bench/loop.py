@@ -9,7 +9,8 @@ every ``PROBE_POLL_S`` instead of waking for each), so each node's latency is
     t_send(output for stamp k) − t_send(input for stamp k)
 
 sensor stamp → estimate (state_estimator), → behaviour status (behavior), → joint command
-(wbc_controller), and the whole loop sensor → command. The control rate is commands per
+(wbc_controller: from the behaviour status in lockstep, where it waits for that answer, from the
+estimate in real time, where it does not), and the whole loop sensor → command. The control rate is commands per
 wall second, and the fraction answered is commands per sensor sample, both counted in the same
 window (from the 20th command on: start-up is left out). The probe subscribes raw and reads
 only the stamps from the CDR bytes (woken for every message, it took ~20 % of the simulator's
@@ -211,14 +212,25 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
            "samples_per_s": n_samples / wall if wall > 0 else 0.0,
            "skipped": skipped, "core_ms": core_ms,
            "cpus": {n: sorted(c) for n, c in cpus.items()}}
-    for name, a, b in (("state_estimator", "/joint_states", "/state/robot"),
-                       ("behavior", "/state/robot", "/behavior/status"),
-                       ("wbc_controller", "/behavior/status", "/joint_command"),
-                       ("loop", "/joint_states", "/joint_command")):
+    for name, a, b in (*node_hops(realtime), ("loop", "/joint_states", "/joint_command")):
         v = lat(a, b)
         out[name] = {"median_ms": float(np.median(v)) if len(v) else float("nan"),
                      "p99_ms": float(np.percentile(v, 99)) if len(v) else float("nan")}
     return out
+
+
+def node_hops(realtime: bool) -> tuple[tuple[str, str, str], ...]:
+    """(node, input topic, output topic) of each node's latency, keyed by the sensor stamp.
+
+    The controller's input is the behaviour's answer where it waits for it (lockstep), else the
+    estimate (real time: ``wait_for_behavior`` false in ``runner.REALTIME_OVERRIDES``; the
+    behaviour answers only at 100 Hz, and often after the command of the same sample).
+    """
+    from thor_wbc.ros.runner import REALTIME_OVERRIDES
+    waits = not realtime or REALTIME_OVERRIDES["wbc_controller"].get("wait_for_behavior") != "false"
+    return (("state_estimator", "/joint_states", "/state/robot"),
+            ("behavior", "/state/robot", "/behavior/status"),
+            ("wbc_controller", "/behavior/status" if waits else "/state/robot", "/joint_command"))
 
 
 def window_counts(sensor_ns: Iterable[int], command_ns: Iterable[int], first: int, last: int) -> tuple[int, int]:
@@ -255,6 +267,27 @@ def physics_rates(timestep: float, high_hz: float, low_hz: float) -> list[float]
     k_first = max(1, math.ceil(1.0 / (high_hz * timestep) - 1e-9))
     k_last = math.floor(1.0 / (low_hz * timestep) + 1e-9)
     return [1.0 / (k * timestep) for k in range(k_first, k_last + 1)]
+
+
+RATE_SNAP = 0.01
+"""``--rates`` within this fraction of a rate the physics step allows means that rate (333.3 → 2000/6)."""
+
+
+def physics_rate(rate_hz: float, timestep: float) -> float:
+    """The rate :func:`physics_rates` allows nearest to ``rate_hz``, if within :data:`RATE_SNAP` of it.
+
+    Raises:
+        ValueError: no such rate near ``rate_hz`` (the message names the nearest ones).
+    """
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise ValueError(f"control rate {rate_hz:g} Hz: must be a positive number")
+    k = max(1, round(1.0 / (rate_hz * timestep)))
+    exact = 1.0 / (k * timestep)
+    if abs(exact - rate_hz) > RATE_SNAP * rate_hz:
+        near = sorted({1.0 / (j * timestep) for j in (k - 1, k, k + 1) if j >= 1}, reverse=True)
+        raise ValueError(f"control rate {rate_hz:g} Hz is not a whole number of {timestep * 1e3:g} ms physics "
+                         f"steps; rates near it: {', '.join(f'{hz:g}' for hz in near)} Hz")
+    return exact
 
 
 def highest_sustained(rates: Sequence[float], sustained: Callable[[float], bool]) -> float | None:
@@ -326,6 +359,12 @@ def in_process_stages_us(seconds: float = IN_PROCESS_SECONDS) -> dict[str, float
 
 def run(args: argparse.Namespace) -> BenchResult:
     pins = dict(item for pin in args.cpus for item in pin.items())
+    if args.rates:
+        step = physics_step()
+        try:
+            args.rates = [physics_rate(hz, step) for hz in args.rates]
+        except ValueError as exc:
+            raise SystemExit(f"bench.py loop --rates: {exc}") from None
     domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
     reference = machine_reference_us()
     print(f"[bench loop] this machine: whole-body QP tick {reference:.0f} µs median in one process "
