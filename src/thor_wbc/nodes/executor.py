@@ -8,9 +8,9 @@ does the same work for what the nodes use — subscriptions, timers, services, g
 conditions, SIGINT/SIGTERM shutdown — with one reused entity list and direct calls.
 
 Not handled (:class:`ExecutorError` when a node has them): service clients, and callbacks
-that are coroutines. QoS event callbacks (incompatible QoS etc.) are not dispatched. Subscriptions marked polled
-(:func:`thor_wbc.nodes.queues.set_polled`) stay out of the wait set: their node takes their
-messages itself.
+that are coroutines. QoS event callbacks (incompatible QoS etc.) are not dispatched.
+Subscriptions marked polled (:func:`thor_wbc.nodes.queues.set_polled`) stay out of the wait
+set: their node takes their messages itself.
 Use as ``rclpy.spin(node, LeanExecutor())``.
 """
 from __future__ import annotations

@@ -13,8 +13,8 @@
 * :func:`set_polled` / :class:`CompletingTopicWake`: of the topics that make up one sample
   (the estimator's four sensor topics), wake the node only for the one whose message completes
   a sample; the others are polled (taken with :func:`take_queued` in that callback). Each wake
-  costs the node's thread ~0.1 ms of CPU (wait-set build, wait, context switches), three of
-  them per sample saved.
+  costs the node's thread ~0.1 ms of CPU (wait-set build, wait, context switches); up to three
+  per sample are saved (fewer in real time, where a busy node found several queued already).
 * :class:`LoopStats`: samples answered, skipped and decimated, and wall time spent per callback
   section (``time.perf_counter_ns``), logged once when the node shuts down.
 """

@@ -15,8 +15,8 @@ several samples at once they are all answered in stamp order, or, with ``skip_st
 time: the loop slower than the sensors), only the newest, the older complete ones skipped and
 counted. Only the topic whose message completes the samples (sim_bridge's last, ``/ft/right``)
 wakes the node; the other three are polled in its callback, and every topic wakes it again
-whenever a sample's messages come in another order (:class:`thor_wbc.nodes.queues.CompletingTopicWake`).
-Sensor messages are taken serialised and read straight from their CDR bytes
+whenever a sample's messages come in another order
+(:class:`thor_wbc.nodes.queues.CompletingTopicWake`). Sensor messages are taken serialised and read straight from their CDR bytes
 (:class:`thor_wbc.ros.convert.CdrReader`) when their sample is answered: ~20 us per sample
 instead of ~0.1 ms for rclpy's decoding into Python objects, and none for a skipped one;
 ``/state/robot`` is likewise written as CDR bytes (:class:`thor_wbc.ros.messages.RobotStateWriter`).
