@@ -10,6 +10,8 @@ see them. The next period starts with ``mj_step2``-ready data, so nothing is com
 """
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
@@ -47,8 +49,11 @@ class SimPhysics:
         steps = control_period / self.dt
         self.substeps = int(round(steps))
         if self.substeps < 1 or abs(steps - self.substeps) > 1e-6:
-            raise SimConfigError(f"control period {control_period} s is not a whole number of "
-                                 f"physics steps of {self.dt} s")
+            near = sorted({1.0 / (k * self.dt) for k in (math.floor(steps), math.ceil(steps)) if k >= 1},
+                          reverse=True)
+            raise SimConfigError(f"control period {control_period:.9g} s ({1.0 / control_period:.6g} Hz) is not a "
+                                 f"whole number of physics steps of {self.dt} s; control rates near it that are: "
+                                 + ", ".join(f"{hz!r} Hz" for hz in near))
         self.n = len(built.qpos_adr)
         self.pushes = PushQueue(self.model, push_limits)
         self._q = _index(self.data.qpos, built.qpos_adr)

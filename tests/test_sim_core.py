@@ -258,3 +258,13 @@ def test_a_silent_drive_is_detected_and_all_drives_go_to_damping(dynamics):
     gravity_comp_run(core, comp, 10)
     assert core.status()["level"] == 0, "a reset clears the latched fault"
     core.close()
+
+
+def test_a_control_rate_off_the_physics_steps_is_refused_with_the_rates_near_it():
+    from sim_bridge.errors import SimConfigError
+
+    with pytest.raises(SimConfigError, match=r"\(450 Hz\) is not a whole number of physics steps of 0.0005 s; "
+                                             r"control rates near it that are: 500.0 Hz, 400.0 Hz"):
+        make_core(control_rate_hz=450.0)
+    with pytest.raises(SimConfigError, match=r"near it that are: 333.3333333333333 Hz"):
+        make_core(control_rate_hz=333.333)
