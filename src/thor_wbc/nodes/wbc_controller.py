@@ -6,8 +6,9 @@ law (eqs. 19-20), task PD laws (21-22), the QP (12-18), the torque notch (23) an
 integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample's) and
 ``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only
 once ``/behavior/status`` has answered the same stamp and the references it names have
-arrived, so results do not depend on process timing. A failed tick never stalls the loop:
-the core's fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples
+arrived, so results do not depend on process timing; without it (real time) the node does not
+even wake for ``/behavior/status`` (the subscription is polled and never read,
+:func:`~thor_wbc.nodes.queues.set_polled`). A failed tick never stalls the loop: the core's fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples
 are ticked in stamp order, or, with ``skip_stale`` (real time), only the newest ready one, the
 older ones still waiting skipped and counted (:mod:`thor_wbc.nodes.queues`). State samples are
 taken serialised and read straight from their CDR bytes when ticked (``EstimateFromMsg.from_cdr``,
@@ -36,7 +37,7 @@ from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import FloatArray, cdr_stamp_ns, ns_to_stamp, set_vectors, stamp_to_ns
 from thor_wbc.ros.messages import (EstimateFromMsg, JointCommandWriter, MessageError, dcm_trajectory_from_msg,
                                    references_from_msg)
-from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
+from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, set_polled, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -75,6 +76,8 @@ class WbcControllerNode(Node):
                                  qos(itf.REFERENCES.qos))
         self.sub_status = self.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, self._on_status,
                                                    qos(itf.BEHAVIOR_STATUS.qos))
+        if not self.wait_for_behavior:               # nothing reads the answers: no wake for each (real time)
+            set_polled(self.sub_status, True)
         self.create_subscription(DCMTrajectory, itf.DCM_TRAJECTORY.name, self._on_plan, qos(itf.DCM_TRAJECTORY.qos))
         self.write_cmd = JointCommandWriter()
         self.cmd_data = b""                          # the last /joint_command sent, serialised
