@@ -181,3 +181,22 @@ def test_rates_are_snapped_to_whole_physics_steps_or_refused_with_the_nearest():
     for bad in (0.0, -250.0, float("nan")):
         with pytest.raises(ValueError, match="must be a positive number"):
             physics_rate(bad, 0.0005)
+
+
+def test_repeated_real_time_runs_are_judged_by_their_median():
+    import argparse
+
+    import pytest
+
+    from thor_wbc.bench.loop import add_arguments, median_run
+
+    runs = [{"answered_fraction": a, "rate_hz": 500 * a} for a in (0.93, 0.78, 0.98)]
+    chosen = median_run(runs)
+    assert chosen["answered_fraction"] == 0.93 and chosen["rate_hz"] == pytest.approx(465)
+    assert chosen["answered_runs"] == [0.93, 0.78, 0.98]
+    assert median_run(runs[:2])["answered_fraction"] == 0.93, "of two, the better"
+    parser = argparse.ArgumentParser(prog="bench.py loop")
+    add_arguments(parser)
+    assert parser.parse_args([]).repeat == 1 and parser.parse_args(["--repeat", "3"]).repeat == 3
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--repeat", "0"])

@@ -23,7 +23,9 @@ rate of ``--rates``; the true CoM height (``/ground_truth/com``, evaluation only
 whether the robot was still standing at the end. Goal: a 500 Hz loop that keeps up with
 real time. ``--sustained`` answers the question the other way round: the highest control rate
 that keeps up on this machine, searched by bisection over the rates the physics step allows
-(:func:`physics_rates`, :func:`highest_sustained`).
+(:func:`physics_rates`, :func:`highest_sustained`). Real-time runs minutes apart on a shared
+machine differ by up to 20 points answered: ``--repeat N`` runs each rate N times and judges
+the median run (:func:`median_run`).
 
 Before the stack runs, each stage's own cost is timed with no ROS in between
 (:func:`in_process_stages_us`: simulator, estimator, behaviour and controller as function calls,
@@ -81,6 +83,22 @@ def _time_scale(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _repeat(text: str) -> int:
+    n = int(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--repeat must be at least 1, got {n}")
+    return n
+
+
+def median_run(runs: Sequence[dict]) -> dict:
+    """Of real-time runs (:func:`_measure`'s figures), the median by fraction answered (of an even
+    number, the better of the middle two), with every run's fraction as ``answered_runs``."""
+    ordered = sorted(runs, key=lambda r: r["answered_fraction"])
+    chosen = dict(ordered[len(ordered) // 2])
+    chosen["answered_runs"] = [r["answered_fraction"] for r in runs]
+    return chosen
+
+
 def _pin(text: str) -> dict[str, frozenset[int]]:
     """One ``--cpus NODE=CPUS``, checked against the loop's nodes and this machine's CPUs."""
     from thor_wbc.ros.runner import RunnerError, cpu_layout, parse_pins
@@ -102,7 +120,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     rates.add_argument("--sustained", action="store_true",
                        help="real time: find the highest control rate that keeps up, by bisection over the rates "
                             f"the physics step allows, from the params' rate down to {SUSTAINED_MIN_HZ:g} Hz "
-                            "(one run of --seconds per rate tried)")
+                            "(one run of --seconds per rate tried, or --repeat)")
+    parser.add_argument("--repeat", type=_repeat, default=1, metavar="N",
+                        help="real time: run each rate N times and judge the median run by the fraction answered "
+                             "(runs minutes apart on a shared machine differ by up to 20 points)")
     parser.add_argument("--time-scale", type=_time_scale, default=1.0,
                         help="real time slowed to this many sim seconds per wall second, (0, 1] "
                              "(sim_bridge realtime.time_scale; for a machine too slow for real time)")
@@ -376,12 +397,16 @@ def run(args: argparse.Namespace) -> BenchResult:
     base = float(load_params("sim_bridge")["control_rate_hz"])            # rate None: the params' rate
 
     def measure(mode: str, rate: float | None) -> dict:
-        """One run of ``args.seconds``: its figures, and its rows of the table."""
+        """One run of ``args.seconds`` (real time: the median of ``--repeat`` runs): its figures, and its rows."""
         key = mode if rate is None else f"realtime_{rate:g}hz"
-        print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s ...",
-              flush=True)
-        r = figures[key] = _measure(mode, args.seconds, domain, rate, args.time_scale, pin=not args.no_pin,
-                                       pins=pins, drive_mode=args.drive_mode)
+        repeat = args.repeat if mode == "realtime" else 1
+        runs = []
+        for k in range(repeat):
+            print(f"[bench loop] {mode} at {rate or base:g} Hz: starting the stack and measuring {args.seconds:.0f} s"
+                  + (f" (run {k + 1} of {repeat})" if repeat > 1 else "") + " ...", flush=True)
+            runs.append(_measure(mode, args.seconds, domain, rate, args.time_scale, pin=not args.no_pin,
+                                 pins=pins, drive_mode=args.drive_mode))
+        r = figures[key] = median_run(runs) if mode == "realtime" else runs[0]
         r["time_scale"] = args.time_scale if mode == "realtime" else 1.0
         rate = r["control_rate_hz"] = rate or base
         for name in ("state_estimator", "behavior", "wbc_controller", "loop"):
@@ -396,7 +421,9 @@ def run(args: argparse.Namespace) -> BenchResult:
         if mode == "realtime":
             print(f"[bench loop]   {rate:g} Hz {'keeps up' if keeps_up(r) else 'does not keep up'}: "
                   f"{r['rate_hz']:.0f} commands/s for {r['samples_per_s']:.0f} sensor samples/s "
-                  f"({r['answered_fraction']:.0%} answered)", flush=True)
+                  f"({r['answered_fraction']:.0%} answered"
+                  + (f"; median of {', '.join(f'{a:.0%}' for a in r['answered_runs'])}" if repeat > 1 else "")
+                  + ")", flush=True)
         return r
 
     goals = {}
