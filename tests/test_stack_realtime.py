@@ -75,7 +75,7 @@ def test_full_stack_stands_in_real_time(stack, probe):
     A machine slower than that one (its whole-body QP tick, timed first) runs the same loop
     slowed by the ratio (``--time-scale``): on one ~4.5x slower the robot fell at full speed."""
     from geometry_msgs.msg import PointStamped
-    from thor_msgs.msg import ControllerDiagnostics, JointCommand
+    from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, JointCommand
 
     from thor_wbc.bench.loop import README_REFERENCE_US, machine_reference_us
 
@@ -89,6 +89,7 @@ def test_full_stack_stands_in_real_time(stack, probe):
     com = probe.collect("/ground_truth/com", PointStamped)
     commands = probe.collect("/joint_command", JointCommand)
     diagnostics = probe.collect("/wbc/diagnostics", ControllerDiagnostics)
+    statuses = probe.collect("/behavior/status", BehaviorStatus)
     assert probe.spin_until(lambda: len(commands) > 0, 30), "no commands in real-time mode"
     wall = min(30.0, 8.0 / scale)   # 8 s of sim time, or 30 s of wall time on a very slow machine
     probe.spin_for(wall)
@@ -103,3 +104,9 @@ def test_full_stack_stands_in_real_time(stack, probe):
     stamps = sorted({stamp_to_ns(d.sensor_stamp) for d in diagnostics})
     assert len(stamps) > 50 * sim_seconds and min(np.diff(stamps)) >= 10_000_000, \
         "real time: /wbc/diagnostics at most every diagnostics_period (0.01 s of sim time)"
+    # the behaviour, polling /state/robot on its 100 Hz sim-time timer after its first step:
+    # about one step per step_period, each on a newer sample
+    steps = [stamp_to_ns(m.sensor_stamp) for m in statuses]
+    assert np.all(np.diff(steps) > 0), "behaviour steps in stamp order, each sample once"
+    assert 50 * sim_seconds < len(steps) < 110 * (sim_seconds + 1.0), \
+        f"{len(steps)} behaviour steps in {sim_seconds:.1f} s of sim time (step_period 0.01 s)"
