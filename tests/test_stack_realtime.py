@@ -104,8 +104,8 @@ def test_full_stack_stands_in_real_time(stack, probe):
     stamps = sorted({stamp_to_ns(d.sensor_stamp) for d in diagnostics})
     assert len(stamps) > 50 * sim_seconds and min(np.diff(stamps)) >= 10_000_000, \
         "real time: /wbc/diagnostics at most every diagnostics_period (0.01 s of sim time)"
-    # the behaviour, polling /state/robot on its 100 Hz sim-time timer after its first step:
-    # about one step per step_period, each on a newer sample
+    # the behaviour in real time (step_period 0.01 s): about one step per step_period, each on a
+    # newer sample
     steps = [stamp_to_ns(m.sensor_stamp) for m in statuses]
     assert np.all(np.diff(steps) > 0), "behaviour steps in stamp order, each sample once"
     assert 50 * sim_seconds < len(steps) < 110 * (sim_seconds + 1.0), \

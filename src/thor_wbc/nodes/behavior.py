@@ -12,12 +12,7 @@ with ``skip_stale`` (real time, the loop slower than the sensor rate), only the 
 skipped ones counted (:mod:`thor_wbc.nodes.queues`).
 
 ``step_period`` (real time; 0 = every sample): a sample less than that much sim time after the
-last stepped one is neither stepped nor answered, and counted as decimated. With ``skip_stale``
-as well (real time), the node does not even wake for the samples in between: after its first
-step it polls ``/state/robot`` on a sim-time timer of ``step_period`` and steps the newest
-sample queued (the others counted as decimated), instead of being woken ~5 times per step
-(~0.2 ms of CPU each, on the simulator's CPU). Before the first step it wakes for every
-sample: until the first command the simulator republishes one sample and sim time stands still. The state machine is
+last stepped one is neither stepped nor answered, and counted as decimated. The state machine is
 supervisory and the references are trajectories the controller samples by time, so 100 Hz is
 enough; a controller that waits for every answer (``wait_for_behavior``, lockstep) must not be
 paired with it, it would wait forever for a sample that is not answered. State samples are taken
@@ -40,7 +35,7 @@ from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import cdr_stamp_ns, ns_to_stamp
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, references_to_msg
-from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, set_polled, take_queued
+from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -71,26 +66,9 @@ class BehaviorNode(Node):
         self.sub_state = self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state,
                                                   qos(itf.ROBOT_STATE.qos), raw=True)
         self.create_service(SetBehavior, "/behavior/set", self._on_request)
-        self.poll_state = self.skip_stale and self.step_gate.period_ns > 0
-        if self.poll_state:
-            self.create_timer(self.step_gate.period_ns * 1e-9, self._on_step_timer)
         self.refs_msg = TaskReferences()
         self.status_msg = BehaviorStatus(behavior="stand")
         self.stats = LoopStats()
-
-    def _on_step_timer(self) -> None:
-        """Real time, after the first step: step the newest state sample queued, if a new one is."""
-        if not self.started:
-            return                                    # woken by every sample until the first step
-        batch = take_queued(self.sub_state)
-        if not batch:
-            return
-        stamp = cdr_stamp_ns(batch[-1], "sensor_stamp")
-        self.stats.decimated += len(batch) - 1
-        if stamp != self.last_stamp:
-            self.step_gate.due(stamp)
-            with self.stats.timed("state"):
-                self._step(stamp, batch[-1])
 
     def _on_state(self, data: bytes) -> None:
         """Serialised state samples (taken raw: only the ones stepped are read)."""
@@ -127,8 +105,6 @@ class BehaviorNode(Node):
         inp = BehaviorInput.from_estimate(est)
         with self.stats.timed("core"):
             refs = self.core.step(inp) if self.started else self.core.start(inp)
-        if not self.started and self.poll_state:
-            set_polled(self.sub_state, True)          # from now on taken by _on_step_timer
         self.started = True
         if refs.revision != self.revision:
             self.revision = refs.revision
