@@ -10,22 +10,21 @@ every ``PROBE_POLL_S`` instead of waking for each), so each node's latency is
 
 sensor stamp → estimate (state_estimator), → behaviour status (behavior), → joint command
 (wbc_controller: from the behaviour status in lockstep, where it waits for that answer, from the
-estimate in real time, where it does not), and the whole loop sensor → command. The control rate is commands per
-wall second, and the fraction answered is commands per sensor sample, both counted in the same
-window (from the 20th command on: start-up is left out). The probe subscribes raw and reads
-only the stamps from the CDR bytes (woken for every message, it took ~20 % of the simulator's
-CPU at 500 Hz). Each node's count of skipped stale samples (real time: a
-newer one was already queued) and the mean wall time of its ROS-free core per answered sample
+estimate in real time, where it does not), and the whole loop sensor → command. The control rate
+is commands per wall second, and the fraction answered is commands per sensor sample, both
+counted in the same window (from the 20th command on: start-up is left out). The probe
+subscribes raw and reads only the stamps from the CDR bytes (woken for every message, it took
+~20 % of the simulator's CPU at 500 Hz). Each node's count of skipped stale samples (real time:
+a newer one was already queued) and the mean wall time of its ROS-free core per answered sample
 (``core ms``: the compute; the rest of a hop is messaging and waiting for a CPU) are read from
-its shutdown log line. Real time runs with
-``runner.timing_overrides`` (what ``run_stack.py --realtime --rate-hz R`` sets), at each
-rate of ``--rates``; the true CoM height (``/ground_truth/com``, evaluation only) tells
-whether the robot was still standing at the end. Goal: a 500 Hz loop that keeps up with
-real time. ``--sustained`` answers the question the other way round: the highest control rate
-that keeps up on this machine, searched by bisection over the rates the physics step allows
-(:func:`physics_rates`, :func:`highest_sustained`). Real-time runs minutes apart on a shared
-machine differ by up to 20 points answered: ``--repeat N`` runs each rate N times and judges
-the median run (:func:`median_run`).
+its shutdown log line. Real time runs with ``runner.timing_overrides`` (what ``run_stack.py
+--realtime --rate-hz R`` sets), at each rate of ``--rates``; the true CoM height
+(``/ground_truth/com``, evaluation only) tells whether the robot was still standing at the end.
+Goal: a 500 Hz loop that keeps up with real time. ``--sustained`` answers the question the other
+way round: the highest control rate that keeps up on this machine, searched by bisection over
+the rates the physics step allows (:func:`physics_rates`, :func:`highest_sustained`). Real-time
+runs minutes apart on a shared machine differ by up to 20 points answered: ``--repeat N`` runs
+each rate N times and judges the median run (:func:`median_run`).
 
 Before the stack runs, each stage's own cost is timed with no ROS in between
 (:func:`in_process_stages_us`: simulator, estimator, behaviour and controller as function calls,

@@ -16,10 +16,11 @@ time: the loop slower than the sensors), only the newest, the older complete one
 counted. Only the topic whose message completes the samples (sim_bridge's last, ``/ft/right``)
 wakes the node; the other three are polled in its callback, and every topic wakes it again
 whenever a sample's messages come in another order
-(:class:`thor_wbc.nodes.queues.CompletingTopicWake`). Sensor messages are taken serialised and read straight from their CDR bytes
-(:class:`thor_wbc.ros.convert.CdrReader`) when their sample is answered: ~20 us per sample
-instead of ~0.1 ms for rclpy's decoding into Python objects, and none for a skipped one;
-``/state/robot`` is likewise written as CDR bytes (:class:`thor_wbc.ros.messages.RobotStateWriter`).
+(:class:`thor_wbc.nodes.queues.CompletingTopicWake`). Sensor messages are taken serialised and
+read straight from their CDR bytes (:class:`thor_wbc.ros.convert.CdrReader`) when their sample
+is answered: ~20 us per sample instead of ~0.1 ms for rclpy's decoding into Python objects, and
+none for a skipped one; ``/state/robot`` is likewise written as CDR bytes
+(:class:`thor_wbc.ros.messages.RobotStateWriter`).
 
 ``/behavior/contacts`` sets the requested contact set; ``/wbc/diagnostics`` provides the Kalman
 input u = q̈_a (Eq. 29), held until a newer one arrives or it is older than ``input_timeout``

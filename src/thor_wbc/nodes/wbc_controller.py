@@ -4,16 +4,17 @@ Thin shell around :class:`thor_wbc.controller.controller.WholeBodyController` (r
 ``wbc_controller`` of docs/interfaces.md). One tick per ``/state/robot`` sample: the DCM
 law (eqs. 19-20), task PD laws (21-22), the QP (12-18), the torque notch (23) and the leaky
 integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample's) and
-``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only
-once ``/behavior/status`` has answered the same stamp and the references it names have
-arrived, so results do not depend on process timing; without it (real time) the node does not
-even wake for ``/behavior/status`` (the subscription is polled and never read,
-:func:`~thor_wbc.nodes.queues.set_polled`). A failed tick never stalls the loop: the core's fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples
-are ticked in stamp order, or, with ``skip_stale`` (real time), only the newest ready one, the
-older ones still waiting skipped and counted (:mod:`thor_wbc.nodes.queues`). State samples are
-taken serialised and read straight from their CDR bytes when ticked (``EstimateFromMsg.from_cdr``,
-~0.1 ms less per tick than rclpy's decoding); a skipped one is never read. The command is written
-as CDR bytes too (``JointCommandWriter``).
+``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only once
+``/behavior/status`` has answered the same stamp and the references it names have arrived, so
+results do not depend on process timing; without it (real time) the node does not even wake for
+``/behavior/status`` (the subscription is polled and never read,
+:func:`~thor_wbc.nodes.queues.set_polled`). A failed tick never stalls the loop: the core's
+fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples are ticked
+in stamp order, or, with ``skip_stale`` (real time), only the newest ready one, the older ones
+still waiting skipped and counted (:mod:`thor_wbc.nodes.queues`). State samples are taken
+serialised and read straight from their CDR bytes when ticked (``EstimateFromMsg.from_cdr``,
+~0.1 ms less per tick than rclpy's decoding); a skipped one is never read. The command is
+written as CDR bytes too (``JointCommandWriter``).
 
 ``diagnostics_period`` (real time; 0 = every tick): ``/wbc/diagnostics`` is published only for a
 tick at least that much sim time after the last published one; ``/joint_command`` answers every
