@@ -79,8 +79,8 @@ def main(argv: list[str] | None = None) -> int:
                              "for real time (default: params, 1)")
     parser.add_argument("--cpus", action="append", default=[], metavar="NODE=CPUS",
                         help="run NODE's process on these CPUs (taskset syntax: 1, 0,2, 0-3); with "
-                             "--realtime the default puts the estimator and the controller on the last "
-                             "CPU(s) and the other nodes on the rest (runner.cpu_layout)")
+                             "--realtime the default puts the controller alone on the last CPU and the "
+                             "other nodes on the rest (runner.cpu_layout)")
     parser.add_argument("--no-pin", action="store_true",
                         help="with --realtime: no default CPU layout (the OS schedules every node anywhere)")
     parser.add_argument("--domain-id", type=int, default=None,

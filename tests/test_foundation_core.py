@@ -357,7 +357,9 @@ def test_real_time_cpu_layout_isolates_the_control_chain():
 
     nodes = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
     two = cpu_layout(nodes, realtime=True, available=frozenset({0, 1}))
-    assert two == {"sim_bridge": {0}, "behavior": {0}, "state_estimator": {1}, "wbc_controller": {1}}
+    assert two == {"sim_bridge": {0}, "behavior": {0}, "state_estimator": {0}, "wbc_controller": {1}}
+    three = cpu_layout(nodes, realtime=True, available=frozenset({0, 1, 2}))
+    assert three == {"sim_bridge": {0}, "behavior": {0}, "state_estimator": {1}, "wbc_controller": {2}}
     four = cpu_layout(nodes, realtime=True, available=frozenset({0, 1, 2, 3}))
     assert four["wbc_controller"] == {3} and four["state_estimator"] == {2}
     assert four["sim_bridge"] == four["behavior"] == {0, 1}

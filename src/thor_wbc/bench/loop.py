@@ -127,13 +127,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="real time slowed to this many sim seconds per wall second, (0, 1] "
                              "(sim_bridge realtime.time_scale; for a machine too slow for real time)")
     parser.add_argument("--no-pin", action="store_true",
-                        help="real time without the default CPU layout (runner.cpu_layout: estimator and "
-                             "controller on the last CPU, the rest elsewhere): the OS schedules every node anywhere")
+                        help="real time without the default CPU layout (runner.cpu_layout: the controller "
+                             "alone on the last CPU, the rest elsewhere): the OS schedules every node anywhere")
     parser.add_argument("--drive-mode", choices=["ideal", "sea"], default=None,
                         help="sim_bridge drive_mode (default: params, ideal); sea: SEA drives over the CAN bus")
     parser.add_argument("--cpus", action="append", type=_pin, default=[], metavar="NODE=CPUS",
                         help="real time: put NODE on CPUS instead of the default layout (repeatable, as "
-                             "run_stack.py --cpus), e.g. state_estimator=0")
+                             "run_stack.py --cpus), e.g. state_estimator=1")
 
 
 def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None,

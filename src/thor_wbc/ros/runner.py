@@ -157,21 +157,24 @@ def timing_overrides(nodes: Sequence[str], realtime: bool = False, rate_hz: floa
 
 
 REALTIME_CONTROL_CHAIN = ("state_estimator", "wbc_controller")
-"""Real time on a machine with two or more CPUs: these nodes (the loop's chain, sensor → estimate
-→ command) get the highest CPUs to themselves and every other node (the simulator, the
-behaviour, a bench probe) shares the rest (:func:`cpu_layout`), as on a control computer whose
-real-time chain runs on isolated cores. Unpinned, the four processes preempt each other in the
-middle of their work on 2 cores: the controller's QP tick took 3.2-4.1 ms instead of ~2 ms and
-it answered 60 % of the samples at 250 Hz. Pinned, the control chain answers nearly every sample
-and the simulator's own cost, sharing the other CPU with the behaviour and any probe, sets the
-pace (it then runs behind the wall clock, ~0.7x). On the 2-core machine (QP tick 1.2-1.4 ms in
-one process), ``scripts/bench.py loop``, six 10 s runs pinned vs five unpinned (``--no-pin``):
-250 Hz answered 93-98 % vs 12-62 %, 165-185 vs 30-151 commands/s; 500 Hz 62-86 % vs 7-30 %,
-158-194 vs 37-117 commands/s; standing in every pinned run, falling in 3 of the 10 unpinned
-measurements. Other layouts tried: the controller alone on the second CPU (the estimator with
-the simulator) 97 % / 93 % answered but 130 / 165 commands/s; the behaviour on the chain's CPU
-57-59 % / 38-44 %. With two CPUs the chain shares the second one; with three or more the
-controller has one alone and the estimator the next (not measured here)."""
+"""Real time on a machine with two or more CPUs: the loop's chain (sensor → estimate → command).
+The controller, its costliest node (~0.8 ms of QP and glue per tick), gets the last CPU to itself;
+with three or more CPUs the estimator gets the one before, with two it shares the first with
+every other node (the simulator, the behaviour, a bench probe) (:func:`cpu_layout`), as on a
+control computer whose real-time loop runs on isolated cores.
+
+Why, on this 2-core machine at 500 Hz (``scripts/bench.py loop``, 2026-12-18, session 6, QP
+tick 406-473 µs, runs alternating with the layout of sessions 1-5, which had the estimator beside
+the controller and is now ``--cpus state_estimator=1``): the two of them loaded CPU 1 to ~95 %
+(controller 59 %, estimator 36 %, from /proc) while CPU 0 ran at ~56 %; with the estimator on
+CPU 0 that CPU is at ~91 % and the controller's tick is no longer preempted (core 0.73-0.84 ms
+per tick against 0.88-0.98 ms). Ideal drives: 98.8-99.9 % of the samples answered in nine runs
+(493-500 commands/s, all keeping up) against 88.6-99.6 % in seven (443-498, three keeping up).
+SEA drives over the CAN bus add to the simulator's CPU: at 500 Hz it then falls behind the wall
+clock (420-500 samples/s; the old layout answered 92-96 %, 462-478 commands/s); at 400 Hz 99.4
+and 99.5 % against 99.3 and 96.1 %. Unpinned, the processes preempt each other mid-tick: on a
+slower machine the QP tick took 3.2-4.1 ms instead of ~2 ms and 60 % of the samples were
+answered at 250 Hz (``--no-pin``); the behaviour on the controller's CPU: 38-59 %."""
 
 
 def parse_cpu_list(text: str) -> frozenset[int]:
@@ -209,11 +212,10 @@ def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[i
     """CPUs of each node's process: the real-time default, then the explicit ``pins``.
 
     Lockstep: none (results do not depend on scheduling). Real time with two or more
-    ``available`` CPUs (default: this process's affinity): :data:`REALTIME_CONTROL_CHAIN` on the
-    highest CPUs (with two CPUs both on the second; with more, the controller alone on the last
-    and the estimator on the one before), every other node on the remaining ones; nothing is
-    pinned in a run without either of them. ``pins``
-    (``run_stack.py --cpus``) set or replace single nodes' CPUs.
+    ``available`` CPUs (default: this process's affinity): the controller alone on the last CPU,
+    with three or more the estimator alone on the one before (:data:`REALTIME_CONTROL_CHAIN`),
+    every other node on the remaining ones; nothing is pinned in a run without either of
+    them. ``pins`` (``run_stack.py --cpus``) set or replace single nodes' CPUs.
 
     Raises:
         RunnerError: a pin names a node not in ``nodes`` or CPUs this machine does not offer.
@@ -224,8 +226,10 @@ def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[i
     out: dict[str, frozenset[int]] = {}
     if realtime and len(cpus) >= 2 and any(n in nodes for n in REALTIME_CONTROL_CHAIN):
         ordered = sorted(cpus)
-        chain = {REALTIME_CONTROL_CHAIN[1]: frozenset(ordered[-1:]),
-                 REALTIME_CONTROL_CHAIN[0]: frozenset(ordered[-1:] if len(cpus) == 2 else ordered[-2:-1])}
+        estimator, controller = REALTIME_CONTROL_CHAIN
+        chain = {controller: frozenset(ordered[-1:])}
+        if len(cpus) >= 3:
+            chain[estimator] = frozenset(ordered[-2:-1])
         rest = cpus.difference(*chain.values())
         out = {n: chain.get(n, rest) for n in nodes}
     for name, want in (pins or {}).items():
