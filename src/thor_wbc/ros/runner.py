@@ -174,7 +174,8 @@ SEA drives over the CAN bus add to the simulator's CPU: at 500 Hz it then falls 
 clock (420-500 samples/s; the old layout answered 92-96 %, 462-478 commands/s); at 400 Hz 99.4
 and 99.5 % against 99.3 and 96.1 %. Unpinned, the processes preempt each other mid-tick: on a
 slower machine the QP tick took 3.2-4.1 ms instead of ~2 ms and 60 % of the samples were
-answered at 250 Hz (``--no-pin``); the behaviour on the controller's CPU: 38-59 %."""
+answered at 250 Hz (``--no-pin``), and with the behaviour on the controller's CPU 38-59 % at
+250-500 Hz (93.5 and 99.1 % at 500 Hz this session)."""
 
 
 def parse_cpu_list(text: str) -> frozenset[int]:
