@@ -128,6 +128,23 @@ def test_keeps_up_needs_rate_answers_and_standing():
     assert keeps_up({**run, "rate_hz": 245.0, "time_scale": 0.5}), "the rate is scaled with the time scale"
 
 
+def test_why_behind_names_the_saturated_cpu():
+    from thor_wbc.bench.loop import why_behind
+
+    cpus = {"sim_bridge": [0], "state_estimator": [0], "behavior": [0], "wbc_controller": [1]}
+    run = {"rate_hz": 495.0, "control_rate_hz": 500.0, "time_scale": 1.0, "answered_fraction": 0.99,
+           "samples_per_s": 500.0, "standing": True, "cpus": cpus, "core_ms": {"wbc_controller": 0.8}}
+    assert why_behind(run) == "", "a run that kept up needs no reason"
+    sim = why_behind({**run, "rate_hz": 415.0, "samples_per_s": 420.0})
+    assert sim.startswith("the simulator fell behind the wall clock (420 sensor samples/s for 500)")
+    assert "CPU 0 with behavior, state_estimator" in sim and "--cpus" in sim
+    chain = why_behind({**run, "rate_hz": 450.0, "answered_fraction": 0.9})
+    assert chain.startswith("the chain answered 90% of the samples")
+    assert "0.80 ms per tick of a 2.00 ms period" in chain and "on CPU 1;" in chain
+    assert "(unpinned)" in why_behind({**run, "answered_fraction": 0.9, "cpus": {}})
+    assert why_behind({**run, "standing": False}).startswith("the robot fell")
+
+
 def test_sustained_search_excludes_fixed_rates():
     import argparse
 

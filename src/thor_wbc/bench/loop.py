@@ -278,6 +278,32 @@ def keeps_up(run: dict) -> bool:
             and run["answered_fraction"] > KEEP_UP_ANSWERED and run["standing"])
 
 
+def why_behind(run: dict) -> str:
+    """Why a real-time ``run`` that did not :func:`keep up <keeps_up>` fell short, and what to try ("" when
+    it kept up): the simulator behind the wall clock (its CPU is saturated), or the control chain
+    not answering every sample, naming the nodes that share the CPU of the one at fault."""
+    if keeps_up(run):
+        return ""
+    if not run["standing"]:
+        return "the robot fell (the node logs are kept, see above)"
+    rate = run["control_rate_hz"] * run["time_scale"]
+    cpus = {n: tuple(c) for n, c in run["cpus"].items()}
+
+    def sharing(node: str) -> str:
+        others = sorted(n for n, c in cpus.items() if n != node and c == cpus.get(node))
+        return (f" on CPU {','.join(map(str, cpus[node]))}" + (f" with {', '.join(others)}" if others else "")
+                if node in cpus else " (unpinned)")
+
+    if run["samples_per_s"] < KEEP_UP_RATE * rate:
+        return (f"the simulator fell behind the wall clock ({run['samples_per_s']:.0f} sensor samples/s for "
+                f"{rate:g}): its CPU is saturated{sharing('sim_bridge')}; try a lower --rates, "
+                "--cpus NODE=CPUS to move a node off it, or --time-scale")
+    core = run["core_ms"].get("wbc_controller")
+    load = f" (its core {core:.2f} ms per tick of a {1e3 / rate:.2f} ms period)" if core else ""
+    return (f"the chain answered {run['answered_fraction']:.0%} of the samples: the controller{load} runs"
+            f"{sharing('wbc_controller')}; try a lower --rates or --cpus NODE=CPUS")
+
+
 def physics_rates(timestep: float, high_hz: float, low_hz: float) -> list[float]:
     """The control rates [Hz] a physics step of ``timestep`` [s] allows, from ``high_hz`` down to ``low_hz``.
 
@@ -422,7 +448,7 @@ def run(args: argparse.Namespace) -> BenchResult:
                   f"{r['rate_hz']:.0f} commands/s for {r['samples_per_s']:.0f} sensor samples/s "
                   f"({r['answered_fraction']:.0%} answered"
                   + (f"; median of {', '.join(f'{a:.0%}' for a in r['answered_runs'])}" if repeat > 1 else "")
-                  + ")", flush=True)
+                  + ")" + (f": {why_behind(r)}" if not keeps_up(r) else ""), flush=True)
         return r
 
     goals = {}
@@ -442,7 +468,8 @@ def run(args: argparse.Namespace) -> BenchResult:
                 pace = "in real time" if r["time_scale"] == 1.0 else f"at {r['time_scale']:g}x real time"
                 goals[f"{rate:g} Hz {pace}, standing"] = (
                     keeps_up(r), f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
-                    f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)")
+                    f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)"
+                    + (f"; {why_behind(r)}" if r["standing"] and not keeps_up(r) else ""))
     if args.sustained and "realtime" in args.modes:
         tried = sorted((r["control_rate_hz"] for k, r in figures.items() if k.startswith("realtime_")), reverse=True)
         pace = "real time" if args.time_scale == 1.0 else f"{args.time_scale:g}x real time"
