@@ -136,12 +136,12 @@ def test_why_behind_names_the_saturated_cpu():
            "samples_per_s": 500.0, "standing": True, "cpus": cpus, "core_ms": {"wbc_controller": 0.8}}
     assert why_behind(run) == "", "a run that kept up needs no reason"
     sim = why_behind({**run, "rate_hz": 415.0, "samples_per_s": 420.0})
-    assert sim.startswith("the simulator fell behind the wall clock (420 sensor samples/s for 500)")
-    assert "CPU 0 with behavior, state_estimator" in sim and "--cpus" in sim
+    assert sim.startswith("the simulator fell behind the wall clock (420 of 500 sensor samples/s)")
+    assert "(on CPU 0, shared with behavior, state_estimator)" in sim and "--cpus" in sim
     chain = why_behind({**run, "rate_hz": 450.0, "answered_fraction": 0.9})
     assert chain.startswith("the chain answered 90% of the samples")
-    assert "0.80 ms per tick of a 2.00 ms period" in chain and "on CPU 1;" in chain
-    assert "(unpinned)" in why_behind({**run, "answered_fraction": 0.9, "cpus": {}})
+    assert "(the controller on CPU 1, its core 0.80 ms per tick of a 2.00 ms period)" in chain
+    assert "(the controller unpinned, its core" in why_behind({**run, "answered_fraction": 0.9, "cpus": {}})
     assert why_behind({**run, "standing": False}).startswith("the robot fell")
 
 

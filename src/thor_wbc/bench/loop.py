@@ -289,19 +289,20 @@ def why_behind(run: dict) -> str:
     rate = run["control_rate_hz"] * run["time_scale"]
     cpus = {n: tuple(c) for n, c in run["cpus"].items()}
 
-    def sharing(node: str) -> str:
-        others = sorted(n for n, c in cpus.items() if n != node and c == cpus.get(node))
-        return (f" on CPU {','.join(map(str, cpus[node]))}" + (f" with {', '.join(others)}" if others else "")
-                if node in cpus else " (unpinned)")
+    def where(node: str) -> str:
+        if node not in cpus:
+            return "unpinned"
+        others = sorted(n for n, c in cpus.items() if n != node and c == cpus[node])
+        return f"on CPU {','.join(map(str, cpus[node]))}" + (f", shared with {', '.join(others)}" if others else "")
 
     if run["samples_per_s"] < KEEP_UP_RATE * rate:
-        return (f"the simulator fell behind the wall clock ({run['samples_per_s']:.0f} sensor samples/s for "
-                f"{rate:g}): its CPU is saturated{sharing('sim_bridge')}; try a lower --rates, "
+        return (f"the simulator fell behind the wall clock ({run['samples_per_s']:.0f} of {rate:g} sensor "
+                f"samples/s): its CPU is saturated ({where('sim_bridge')}); try a lower --rates, "
                 "--cpus NODE=CPUS to move a node off it, or --time-scale")
     core = run["core_ms"].get("wbc_controller")
-    load = f" (its core {core:.2f} ms per tick of a {1e3 / rate:.2f} ms period)" if core else ""
-    return (f"the chain answered {run['answered_fraction']:.0%} of the samples: the controller{load} runs"
-            f"{sharing('wbc_controller')}; try a lower --rates or --cpus NODE=CPUS")
+    load = f", its core {core:.2f} ms per tick of a {1e3 / rate:.2f} ms period" if core else ""
+    return (f"the chain answered {run['answered_fraction']:.0%} of the samples (the controller "
+            f"{where('wbc_controller')}{load}); try a lower --rates or --cpus NODE=CPUS")
 
 
 def physics_rates(timestep: float, high_hz: float, low_hz: float) -> list[float]:
