@@ -364,6 +364,9 @@ def test_real_time_cpu_layout_isolates_the_control_chain():
     four = cpu_layout(nodes, realtime=True, available=frozenset({0, 1, 2, 3}))
     assert four["wbc_controller"] == {3} and four["state_estimator"] == {2}
     assert four["sim_bridge"] == four["behavior"] == {0, 1}
+    bring_up = cpu_layout(("sim_bridge", "state_estimator", "gravity_comp"), realtime=True,
+                          available=frozenset({0, 1}))
+    assert bring_up == {"sim_bridge": {0}, "gravity_comp": {0}, "state_estimator": {1}}, "no controller: the estimator"
     assert cpu_layout(nodes, realtime=False, available=frozenset({0, 1})) == {}, "lockstep: never pinned"
     assert cpu_layout(nodes, realtime=True, available=frozenset({0})) == {}, "one CPU: nothing to isolate"
     assert cpu_layout(("sim_bridge", "gravity_comp"), realtime=True, available=frozenset({0, 1})) == {}

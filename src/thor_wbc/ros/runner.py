@@ -214,9 +214,10 @@ def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[i
 
     Lockstep: none (results do not depend on scheduling). Real time with two or more
     ``available`` CPUs (default: this process's affinity): the controller alone on the last CPU,
-    with three or more the estimator alone on the one before (:data:`REALTIME_CONTROL_CHAIN`),
-    every other node on the remaining ones; nothing is pinned in a run without either of
-    them. ``pins`` (``run_stack.py --cpus``) set or replace single nodes' CPUs.
+    with three or more the estimator alone on the one before (:data:`REALTIME_CONTROL_CHAIN`;
+    without a controller, the estimator on the last), every other node on the remaining ones;
+    nothing is pinned in a run without either of them. ``pins`` (``run_stack.py --cpus``) set
+    or replace single nodes' CPUs.
 
     Raises:
         RunnerError: a pin names a node not in ``nodes`` or CPUs this machine does not offer.
@@ -227,10 +228,8 @@ def cpu_layout(nodes: Sequence[str], realtime: bool, pins: dict[str, frozenset[i
     out: dict[str, frozenset[int]] = {}
     if realtime and len(cpus) >= 2 and any(n in nodes for n in REALTIME_CONTROL_CHAIN):
         ordered = sorted(cpus)
-        estimator, controller = REALTIME_CONTROL_CHAIN
-        chain = {controller: frozenset(ordered[-1:])}
-        if len(cpus) >= 3:
-            chain[estimator] = frozenset(ordered[-2:-1])
+        isolated = [n for n in reversed(REALTIME_CONTROL_CHAIN) if n in nodes][: len(cpus) - 1]
+        chain = {n: frozenset([ordered[-1 - k]]) for k, n in enumerate(isolated)}
         rest = cpus.difference(*chain.values())
         out = {n: chain.get(n, rest) for n in nodes}
     for name, want in (pins or {}).items():
