@@ -183,8 +183,9 @@ class BagProcess:
         return code == 0, report
 
 
-def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, float]:
-    """Play the steps on sim time; print progress; return the sim time of each step (events)."""
+def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> tuple[dict[str, float], float]:
+    """Play the steps on sim time; print progress; return the time of each step from the start
+    (events) and the sim time of the start [s]."""
     events: dict[str, float] = {}
     t_wall0, next_report = time.monotonic(), 0.0
     while op.sim_time <= 0.0:
@@ -216,7 +217,7 @@ def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> dict[str, flo
                     raise RuntimeError(f"'{step.label}': behaviour still '{op.state}' after {step.timeout:.0f} s")
             elif waited >= step.after:
                 break
-    return events
+    return events, t0
 
 
 _INTERRUPTED: list[bool] = []
@@ -250,14 +251,14 @@ def main(argv: list[str] | None = None) -> int:
              for n in scenario["nodes"]]
     runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain, ready_timeout=90.0)
     print(f"[demo] scenario '{args.scenario}' on ROS_DOMAIN_ID={domain}; output in {out}", flush=True)
-    code, events, op, bag = 0, {}, None, None
+    code, events, origin, op, bag = 0, {}, None, None, None
     try:
         runner.start()
         runner.wait_ready()
         bag = BagProcess(out / "bag", out / "logs" / "record_bag.log")
         bag.wait_recording(topics=len(scenario["nodes"]))
         op = Operator()
-        events = run_timeline(op, runner, scenario["steps"])
+        events, origin = run_timeline(op, runner, scenario["steps"])
     except KeyboardInterrupt:
         _INTERRUPTED.append(True)
     except (RunnerError, RuntimeError) as exc:
@@ -279,19 +280,19 @@ def main(argv: list[str] | None = None) -> int:
             runner.stop()
             print(f"[demo] node logs: {out / 'logs'}")
     if bag is not None and code == 0:
-        artefacts(out, events, args.scenario, video=not args.no_video)
+        artefacts(out, events, origin, args.scenario, video=not args.no_video)
     print(f"[demo] {'done' if code == 0 else 'FAILED'}", flush=True)
     return code
 
 
-def artefacts(out: Path, events: dict[str, float], scenario: str, video: bool) -> None:
-    """The PNG of the run (when a controller ran) and the MP4."""
+def artefacts(out: Path, events: dict[str, float], origin: float | None, scenario: str, video: bool) -> None:
+    """The PNG of the run (when a controller ran; time from the timeline's start ``origin``) and the MP4."""
     from thor_wbc.viz.run_plots import PlotError, plot_run
     from thor_wbc.viz.video import VideoError, render_video
 
     try:
         png = plot_run(out / "bag", out / "run.png", title=f"scenario {scenario}: DCM, VRP, CoP, torques",
-                       events=events)
+                       events=events, origin=origin)
         print(f"[demo] plot: {png}", flush=True)
     except PlotError as exc:
         print(f"[demo] no plot: {exc}", flush=True)

@@ -60,6 +60,11 @@ def test_run_plot_reads_the_series_from_a_bag(tmp_path):
     np.testing.assert_allclose(run["support_min"][0], [0.0, 0.0])
     np.testing.assert_allclose(run["support_max"][0], [0.25, 0.2])
     assert run["torque"].shape == (60, 12)
+    assert run["t"][0] == 0.0, "default: time from the first diagnostics sample"
+    late = load_run(tmp_path / "bag", origin=-0.5)   # a recorder that started 0.5 s into the run
+    np.testing.assert_allclose(late["t"], run["t"] + 0.5)
+    np.testing.assert_allclose(late["support_t"], run["support_t"] + 0.5)
+    np.testing.assert_allclose(late["torque_t"], run["torque_t"] + 0.5)
     png = plot_run(tmp_path / "bag", tmp_path / "run.png")
     assert png.stat().st_size > 10_000
 

@@ -27,8 +27,9 @@ def _t(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def load_run(bag: Path) -> dict[str, np.ndarray]:
-    """Time series of a run, as arrays (time [s] from the first diagnostics sample)."""
+def load_run(bag: Path, origin: float | None = None) -> dict[str, np.ndarray]:
+    """Time series of a run, as arrays; time [s] from sim time ``origin`` [s] (default: the first
+    diagnostics sample's stamp)."""
     store = stack_typestore()
     contents = read_bag(Path(bag), list(TOPICS))
     diag, support, torque = [], [], []
@@ -48,7 +49,7 @@ def load_run(bag: Path) -> dict[str, np.ndarray]:
     if not diag:
         raise PlotError(f"{bag}: no /wbc/diagnostics messages (is the controller running?)")
     d = np.array(diag)
-    t0 = d[0, 0]
+    t0 = d[0, 0] if origin is None else origin
     out = {"t": d[:, 0] - t0, "dcm": d[:, 1:3], "dcm_ref": d[:, 3:5], "vrp": d[:, 5:7], "cop": d[:, 7:9]}
     if support:
         s = np.array(support)
@@ -71,17 +72,20 @@ def event_marks(events: dict[str, float]) -> list[tuple[float, str]]:
     return [(t, ",".join(numbers)) for t, numbers in marks.items()]
 
 
-def plot_run(bag: Path, out: Path, title: str = "", events: dict[str, float] | None = None) -> Path:
+def plot_run(bag: Path, out: Path, title: str = "", events: dict[str, float] | None = None,
+             origin: float | None = None) -> Path:
     """Write a PNG like Fig. 8: x and y of DCM/VRP/CoP with the support region, and leg torques.
 
     Args:
-        events: labelled times [s since the first diagnostics sample] drawn as vertical lines.
+        events: labelled times [s since ``origin``] drawn as vertical lines.
+        origin: sim time [s] of the time axis' zero (default: the first diagnostics sample, which
+            is later than the run's start when the recorder started after the stack).
     """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    run = load_run(bag)
+    run = load_run(bag, origin)
     fig, axes = plt.subplots(3, 1, figsize=(11, 10), sharex=True)
     for k, (ax, axis) in enumerate(zip(axes[:2], "xy")):
         if "support_t" in run:
