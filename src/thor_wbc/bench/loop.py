@@ -449,7 +449,7 @@ def run(args: argparse.Namespace) -> BenchResult:
                   f"{r['rate_hz']:.0f} commands/s for {r['samples_per_s']:.0f} sensor samples/s "
                   f"({r['answered_fraction']:.0%} answered"
                   + (f"; median of {', '.join(f'{a:.0%}' for a in r['answered_runs'])}" if repeat > 1 else "")
-                  + ")" + (f": {why_behind(r)}" if not keeps_up(r) else ""), flush=True)
+                  + ")" + (f": {why}" if (why := why_behind(r)) else ""), flush=True)
         return r
 
     goals = {}
@@ -470,7 +470,7 @@ def run(args: argparse.Namespace) -> BenchResult:
                 goals[f"{rate:g} Hz {pace}, standing"] = (
                     keeps_up(r), f"{r['rate_hz']:.0f} commands/s, {r['answered_fraction']:.0%} of sensor "
                     f"samples answered, {'standing' if r['standing'] else 'FELL'} (CoM z {r['com_z_end']:.3f} m)"
-                    + (f"; {why_behind(r)}" if r["standing"] and not keeps_up(r) else ""))
+                    + (f"; {why}" if r["standing"] and (why := why_behind(r)) else ""))
     if args.sustained and "realtime" in args.modes:
         tried = sorted((r["control_rate_hz"] for k, r in figures.items() if k.startswith("realtime_")), reverse=True)
         pace = "real time" if args.time_scale == 1.0 else f"{args.time_scale:g}x real time"
