@@ -16,6 +16,12 @@ wbc_controller:
         contact_points: 1.0e4                   # (s^2/m)^2, Table 2 r_contact points
         swing_foot_linear: [1000.0, 1000.0, 1000.0]   # Table 2 r_swing foot
         swing_foot_angular: [1000.0, 1000.0, 1000.0]  # Table 2 omega_swing foot
+        # not in Table 2: a lifted foot whose reference is at rest (standing on one foot, not a
+        # step) is weighted this much instead: soft across and up, so the QP may swing the free leg
+        # out as a reaction mass against a push towards the stance side; firm along x, so it does not
+        # swing it forward or back and delay a capture step (docs/controller.md); moving: Table 2
+        swing_foot_hover_linear: [1000.0, 30.0, 30.0]
+        swing_foot_hover_angular: [30.0, 30.0, 30.0]
         pelvis_linear: [0.0, 0.0, 0.0]                # Table 2 has only the pelvis angular task
         pelvis_angular: [30.0, 30.0, 30.0]            # Table 2 omega_pelvis
       regularization:

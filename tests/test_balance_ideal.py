@@ -30,13 +30,15 @@ def test_single_support_survives_a_25_Ns_push_at_the_back_of_the_pelvis():
     assert loop.controller.diagnostics.qp_ok
 
 
-def test_single_support_recovers_from_30_Ns_with_the_hip_strategy():
-    """30 N s at the back on one foot is beyond what CoP shifting alone catches (~25 N s: DCM offset up
-    to the toe, m ω d): the robot must pitch its trunk (angular momentum, Sec. 6.1) and come back upright."""
+def test_single_support_recovers_from_27_5_Ns_with_the_hip_strategy():
+    """27.5 N s at the back on one foot is beyond what CoP shifting alone catches (~25 N s: DCM offset up
+    to the toe, m ω d): the robot must pitch its trunk (angular momentum, Sec. 6.1) and come back upright,
+    without a step. (30 N s it also survives, since the lifted foot's hover weights with a step:
+    docs/controller.md, "The free leg as a reaction mass".)"""
     loop = ClosedLoop("ideal")
     assert loop.reach_single_support("left"), loop.behavior.status
     loop.run(0.3)
-    loop.push((300.0, 0.0, 0.0), 0.1, point=PELVIS_BACK)
+    loop.push((275.0, 0.0, 0.0), 0.1, point=PELVIS_BACK)
     st = loop.run(3.1)
     assert not st.fell, f"fell at {st.fall_time:.2f} s"
     assert st.max_pelvis_tilt > 0.3, "no trunk pitch: the angular-momentum strategy was not used"

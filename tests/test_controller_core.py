@@ -95,7 +95,9 @@ def test_single_support_uses_four_contacts_and_the_swing_task(ctrl, dyn):
     ctrl.set_references(refs)
     _, diag = ctrl.tick(est)
     assert diag.qp_ok and diag.contact_names == left and diag.contact_forces.shape == (4, 3)
-    assert ctrl.qp.task("swing[r_sole_center]").weights.min() == 1000.0
+    hover = load_params("wbc_controller")["qp"]["weights"]["swing_foot_hover_linear"]
+    assert hover[1] < 1000.0      # a foot held at rest is the soft hover task, not Table 2's 1000
+    np.testing.assert_array_equal(ctrl.qp.task("swing[r_sole_center]").weights[:3], hover)
     assert ctrl.qp.task("swing[l_sole_center]").weights.max() == 0.0
     swing = ctrl.qp.task("swing[r_sole_center]").target
     dt = ctrl.config.dt                                                     # Eq. (22) + integral, foot at rest
@@ -104,6 +106,35 @@ def test_single_support_uses_four_contacts_and_the_swing_task(ctrl, dyn):
     ctrl.set_references(replace(references(dyn, est), revision=2))
     _, diag = ctrl.tick(est)
     assert diag.qp_ok and ctrl.qp.task("swing[r_sole_center]").weights.max() == 0.0
+
+
+def test_a_moving_swing_foot_has_table_2_weight_and_a_held_one_the_hover_weight(ctrl, dyn):
+    est = standing_estimate(dyn)
+    t0 = est.stamp_ns * 1e-9
+    foot = dyn.position("r_sole_center")
+    refs = references(dyn, est, contacts=CONTACT_SITES["left"], swing_side="right",
+                      swing_position=MinJerkTrajectory.move(foot, foot + [0.0, 0.0, 0.05], t0, 0.5),
+                      swing_orientation=MinJerkOrientation.hold([0.0, 0.0, 0.0, 1.0], t0))
+    ctrl.set_references(refs)
+    weights = load_params("wbc_controller")["qp"]["weights"]
+    table2 = np.r_[weights["swing_foot_linear"], weights["swing_foot_angular"]]
+    hover = np.r_[weights["swing_foot_hover_linear"], weights["swing_foot_hover_angular"]]
+    task = ctrl.qp.task("swing[r_sole_center]")
+    for dt, expected in ((0.0, table2), (0.25, table2), (0.5, hover), (0.7, hover)):
+        est.stamp_ns = int(round((t0 + dt) * 1e9))
+        _, diag = ctrl.tick(est)
+        assert diag.qp_ok
+        np.testing.assert_array_equal(task.weights, expected, err_msg=f"{dt} s into a 0.5 s lift")
+    # a new lift (new references, the same foot) is tracked firmly again
+    t1 = t0 + 0.7
+    ctrl.set_references(replace(refs, revision=2, swing_position=MinJerkTrajectory.move(foot, foot, t1, 0.3)))
+    _, diag = ctrl.tick(est)
+    np.testing.assert_array_equal(task.weights, table2)
+    # a foot held below the ground (pressed down until its touchdown is seen) is not hovering
+    ctrl.set_references(replace(refs, revision=3, swing_position=MinJerkTrajectory.hold(foot - [0.0, 0.0, 0.01], t1)))
+    est.stamp_ns += 100_000_000
+    _, diag = ctrl.tick(est)
+    np.testing.assert_array_equal(task.weights, table2)
 
 
 def test_fallback_holds_then_damps_then_recovers(ctrl, dyn):

@@ -6,8 +6,9 @@ One :meth:`WholeBodyController.tick`:
    l̇_d = m(ω² − ω̇)(x − r_vrp), k̇_d = 0 → ``momentum_rate`` task (weights 10 / 1, Table 2);
 2. pelvis orientation PID, Eq. (22) angular part → ``pelvis`` task (linear rows weight 0);
 3. upper-body joint PD, Eq. (21) → ``waist``, ``arms``, ``neck`` tasks;
-4. swing foot PID, Eq. (22), when a foot is lifted → ``swing[<frame>]`` task (weight 1000),
-   the other swing task weighted 0; contact points get the automatic no-slip task (1e4);
+4. swing foot PID, Eq. (22), when a foot is lifted → ``swing[<frame>]`` task (weight 1000
+   while its reference moves or presses it down, ``swing_foot_hover_*`` while it is held at rest in
+   the air), the other swing task weighted 0; contact points get the automatic no-slip task (1e4);
 5. the QP, Eqs. (12)-(18) → q̈_a, τ_a (:class:`~thor_wbc.wbc.WholeBodyQP`, exact re-solve
    when OSQP's answer fails the accuracy check);
 6. output filters, Sec. 5.1.1: notch Eq. (23) on τ_a → τ*_a, leaky integrator Eq. (24) on
@@ -102,6 +103,8 @@ class WholeBodyController:
         self._virtual = {c: (c + VIRTUAL_SUFFIX if dyn.model.existFrame(c + VIRTUAL_SUFFIX) else c)
                          for side in SIDES for c in CONTACT_SITES[side]}
         self._swing_weights = np.r_[w["swing_foot_linear"], w["swing_foot_angular"]].astype(float)
+        self._hover_weights = np.r_[w["swing_foot_hover_linear"], w["swing_foot_hover_angular"]].astype(float)
+        self._swing_hovering = False
         self._swing_task = {side: self.qp.task(f"swing[{frames[side]}]") for side in SIDES}
         for task in self._swing_task.values():
             task.weights = 0.0
@@ -170,6 +173,7 @@ class WholeBodyController:
         if fresh or old.swing_side != refs.swing_side:
             for side, task in self._swing_task.items():
                 task.weights = self._swing_weights if side == refs.swing_side else 0.0
+            self._swing_hovering = False
             self.swing_lin.reset()
             self.swing_ang.reset()
         if fresh:
@@ -279,7 +283,16 @@ class WholeBodyController:
             Rs_r, ws_r, dws_r = refs.swing_orientation.sample(t)
             self._swing_target[:3] = self.swing_lin.update(p_r, v_r, a_r, frame.translation, twist.linear)
             self._swing_target[3:] = self.swing_ang.update(Rs_r, ws_r, dws_r, frame.rotation, twist.angular)
-            self._swing_task[refs.swing_side].set_target(self._swing_target)
+            task = self._swing_task[refs.swing_side]
+            task.set_target(self._swing_target)
+            # a foot held at rest in the air (single-support balance) is a soft task across, so the
+            # QP may swing the free leg out against a push; a moving one (a lift, a step) or one held
+            # below the ground (pressed down until touchdown) keeps Table 2's weight
+            hovering = (t >= max(refs.swing_position.end_time, refs.swing_orientation.end_time)
+                        and refs.swing_position.points[-1, 2] > est.support_height)
+            if hovering != self._swing_hovering:
+                task.weights = self._hover_weights if hovering else self._swing_weights
+                self._swing_hovering = hovering
 
     def _success(self, est, res) -> None:
         cmd, diag = self.command, self.diagnostics
