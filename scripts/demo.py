@@ -192,6 +192,8 @@ def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> tuple[dict[st
         op.spin()
         runner.check()
     t0 = op.sim_time
+    print(f"[demo] the timeline starts at sim time {t0:.3f} s; t and sim t below count from there "
+          "(the nodes' replies quote the sim time itself)", flush=True)
     for k, step in enumerate(steps, 1):
         start = op.sim_time
         if step.action:

@@ -30,6 +30,7 @@ def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, t
     assert "(no loss)" in out, out  # proven by the publishers' sequence numbers, per topic
     assert (tmp_path / "bag" / "metadata.yaml").exists()
     assert "sim t =" in out, "no progress was shown"
+    assert "[demo] the timeline starts at sim time" in out, out   # the origin of the printed times
     assert "[demo] video:" in out or "[demo] no video: off-screen rendering unavailable" in out, out
     assert "[demo] done" in out
 
