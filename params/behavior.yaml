@@ -1,4 +1,4 @@
-# Behaviour state machine (paper Sec. 4.1-4.2): the stand behaviour in double and single support.
+# Behaviour state machines (paper Sec. 4.1-4.2): stand in double and single support, walk (Fig. 4).
 # Read by thor_wbc.behavior.BehaviorConfig via thor_wbc.params.load_params("behavior").
 # SI units: m, s, N, rad. See docs/controller.md.
 behavior:
@@ -14,7 +14,9 @@ behavior:
     touchdown_depth: 0.01           # lowering target below the ground pose, so the foot presses on [m]
     touchdown_force: 60.0           # sole F/T normal force that counts as touchdown [N] (~10 % of the weight)
     touchdown_min_fraction: 0.5     # touchdown is accepted only after this fraction of lower_duration
-    touchdown_timeout: 1.5          # no touchdown this long after the lowering ended: safe mode [s]
+    touchdown_timeout: 1.5          # no touchdown this long after the planned touchdown: safe mode [s]
+    late_touchdown_speed: 0.1       # no load when the swing target is reached: lower on at this peak speed [m/s]
+    late_touchdown_depth: 0.05      # ... by at most this much more (then wait for the timeout) [m]
     max_dcm_error: 0.03             # |xi - xi_r| above this: support switches are rejected [m]
     invalid_estimate_ticks: 25      # consecutive invalid estimates before the behaviour goes safe
     recover_max_tilt: 0.2           # stand_double leaves safe mode only with the pelvis tilted at most this [rad]
@@ -35,3 +37,14 @@ behavior:
       replan_window: 0.04           # the re-plan at the end of the lift averages the targets planned over this long before it [s]
       landing_offset: 0.05          # the swing sole lands this far beyond the predicted DCM, along its travel [m]
       max_steps: 6                  # capture steps in a row without standing settled: then safe mode (falling)
+    walk:                           # the walk behaviour (Fig. 4; thor_wbc.behavior.walk, docs/controller.md)
+      walk_on_plan: true            # a plan for a new goal (/goal_pose -> planner) starts the walk from standing
+      touchdown_min_fraction: 0.5   # heel strike accepted only after this fraction of the single support
+      adjust_dcm_error: 0.04        # |xi - xi_r| in single support above this moves the landing point [m]
+      adjust_gain: 1.0              # share of the predicted DCM offset at touchdown added to the landing point
+      adjust_min_time_left: 0.15    # no adjustment when the swing lands in less than this [s]
+      max_adjustment: 0.25          # largest move of a landing point from its plan [m]
+      toe_off: true                 # reactive toe-off (Sec. 4.2) of the trailing foot in double support
+      knee_soft_limit: 0.08         # trailing knee pitch below this (its limit is 0: straight) starts toe-off [rad]
+      ankle_soft_limit: -0.31       # trailing ankle pitch below this (its limit -0.35) starts toe-off [rad]
+      toe_pitch_limit: 0.35         # the pivoting foot is kept from pitching further than this [rad]

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from thor_wbc.behavior import BehaviorConfig, BehaviorInput, StandBehavior, foot_pose
+from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor, foot_pose
 from thor_wbc.behavior.capture import (CaptureConfig, nearest_support_point, predicted_dcm, stance_vrp,
                                        step_target, support_distance)
 from thor_wbc.controller.closed_loop import ClosedLoop
@@ -77,10 +77,10 @@ def _input(t: float, dcm, force, corners) -> BehaviorInput:
                          np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(30))
 
 
-def _behavior(**capture) -> StandBehavior:
+def _behavior(**capture) -> Supervisor:
     params = copy.deepcopy(load_params("behavior"))
     params["capture"].update(capture)
-    return StandBehavior(BehaviorConfig.from_params(params))
+    return Supervisor(BehaviorConfig.from_params(params))
 
 
 def test_a_dcm_outside_the_support_starts_a_capture_step_that_ends_in_double_support(corners):
@@ -122,7 +122,7 @@ def test_a_dcm_outside_the_support_starts_a_capture_step_that_ends_in_double_sup
     np.testing.assert_allclose(beh.refs.dcm.final[:2], landed[:, :2].mean(axis=0), atol=1e-9)
 
 
-def _swing_and_land(beh: StandBehavior, t: float, dcm, corners) -> tuple[float, np.ndarray]:
+def _swing_and_land(beh: Supervisor, t: float, dcm, corners) -> tuple[float, np.ndarray]:
     """Fly the capture step in progress with the DCM at ``dcm``; land the swing sole on its final
     target. Returns the time and the sole corners after touchdown."""
     swing, cap = beh.refs.swing_side, beh.config.capture

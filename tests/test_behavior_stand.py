@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from thor_wbc.behavior import BehaviorConfig, BehaviorConfigError, BehaviorInput, StandBehavior, foot_pose
+from thor_wbc.behavior import BehaviorConfig, BehaviorConfigError, BehaviorInput, Supervisor, foot_pose
 from thor_wbc.controller.references import DCM_HOLD
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation import CONTACT_NAMES
@@ -31,7 +31,7 @@ class Robot:
     """A perfect-tracking stand-in: the DCM follows its reference, the swing foot touches down
     when its reference reaches the ground."""
 
-    def __init__(self, corners: np.ndarray, behavior: StandBehavior) -> None:
+    def __init__(self, corners: np.ndarray, behavior: Supervisor) -> None:
         self.t = 10.0
         self.corners = corners.copy()
         self.beh = behavior
@@ -56,7 +56,7 @@ class Robot:
 
 
 def started(corners, config) -> Robot:
-    beh = StandBehavior(config)
+    beh = Supervisor(config)
     robot = Robot(corners, beh)
     beh.start(robot.input())
     robot.run(config.weight_shift_duration)
@@ -127,12 +127,21 @@ def test_no_touchdown_goes_safe(corners, config):
     assert not beh.request("stand_double").accepted
 
 
-@pytest.mark.parametrize("name", ["walk", "stand_middle", "", "STAND_LEFT"])
+@pytest.mark.parametrize("name", ["walking", "stand_middle", "", "STAND_LEFT"])
 def test_unknown_requests_are_rejected_and_change_nothing(corners, config, name):
     robot = started(corners, config)
     before = robot.beh.refs
     result = robot.beh.request(name)
     assert not result.accepted and "unknown" in result.reason
+    assert robot.beh.refs is before and robot.beh.state == "double_support"
+
+
+@pytest.mark.parametrize("name", ["walk", "stop"])
+def test_walk_and_stop_without_a_plan_are_rejected_with_the_reason_and_change_nothing(corners, config, name):
+    robot = started(corners, config)
+    before = robot.beh.refs
+    result = robot.beh.request(name)
+    assert not result.accepted and ("no footstep plan" in result.reason if name == "walk" else "not taken" in result.reason)
     assert robot.beh.refs is before and robot.beh.state == "double_support"
 
 

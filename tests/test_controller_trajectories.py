@@ -75,3 +75,30 @@ def test_orientation_slerp_with_min_jerk_timing():
     assert not w_end.any()
     with pytest.raises(TrajectoryError):
         MinJerkOrientation.hold([0.0, 0.0, 0.0, 2.0])
+
+
+def test_waypoint_velocities_split_a_min_jerk_move_exactly_and_are_honoured():
+    """A move split at its mid-point with the mid-point's velocity is the same quintic; every
+    waypoint is passed at its velocity with zero acceleration (Hermite pieces)."""
+    whole = MinJerkTrajectory.move([0.0, 0.0, 0.0], [0.3, -0.1, 0.02], t0=1.0, duration=2.0)
+    mid_p, mid_v, _ = whole.sample(2.0)
+    split = MinJerkTrajectory(np.array([1.0, 2.0, 3.0]), np.stack([whole.points[0], mid_p, whole.points[1]]),
+                              velocities=np.stack([np.zeros(3), mid_v, np.zeros(3)]))
+    for t in np.linspace(0.9, 3.1, 45):
+        for a, b in zip(split.sample(t), whole.sample(t)):
+            np.testing.assert_allclose(a, b, atol=1e-12)
+    swing = MinJerkTrajectory(np.array([0.0, 0.5, 1.0]), np.array([[0.0, 0.0], [0.1, 0.09], [0.2, 0.0]]),
+                              velocities=np.array([[0.0, 0.0], [0.375, 0.0], [0.0, 0.0]]))
+    p, v, a = swing.sample(0.5)
+    np.testing.assert_allclose(p, [0.1, 0.09]) and np.testing.assert_allclose(v, [0.375, 0.0], atol=1e-12)
+    np.testing.assert_allclose(a, 0.0, atol=1e-12)
+    h = 1e-5
+    for t in np.linspace(0.01, 0.99, 29):
+        p1, v1, _ = swing.sample(t + h)
+        p0, v0, _ = swing.sample(t - h)
+        np.testing.assert_allclose(swing.sample(t)[1], (p1 - p0) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(swing.sample(t)[2], (v1 - v0) / (2 * h), atol=1e-3)
+    with pytest.raises(TrajectoryError, match="first and last"):
+        MinJerkTrajectory(np.array([0.0, 1.0]), np.zeros((2, 2)), velocities=np.array([[0.0, 0.0], [1.0, 0.0]]))
+    with pytest.raises(TrajectoryError, match="finite"):
+        MinJerkTrajectory(np.array([0.0, 1.0, 2.0]), np.zeros((3, 1)), velocities=np.array([0.0, np.nan, 0.0]))

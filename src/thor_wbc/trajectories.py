@@ -7,7 +7,10 @@ upper-body joint targets. Each piece goes rest-to-rest between two waypoints,
     p(t) = p_k + (p_{k+1} - p_k) s(τ),   s(τ) = 10τ³ - 15τ⁴ + 6τ⁵,   τ = (t - t_k)/(t_{k+1} - t_k),
 
 so velocity and acceleration are zero at every waypoint (continuous to second order across
-pieces). Orientations use the same time scaling on the geodesic (slerp) between waypoint
+pieces). A vector trajectory may also pass its waypoints at given velocities v_k (still with zero
+acceleration): each piece is then the quintic Hermite polynomial of those six boundary values,
+e.g. a swing foot that moves on horizontally while it passes its apex (one min-jerk move split at
+its mid-point is reproduced exactly). Orientations use the same time scaling on the geodesic (slerp) between waypoint
 rotations: R(t) = R_k exp([θ_k ê_k]× s(τ)), world angular velocity ω = ṡ θ_k R_k ê_k and
 acceleration ω̇ = s̈ θ_k R_k ê_k (the axis is fixed along a piece).
 
@@ -42,6 +45,21 @@ def min_jerk_scaling(tau: float) -> tuple[float, float, float]:
     return s, ds, dds
 
 
+def hermite_scaling(tau: float) -> tuple[Vector, Vector, Vector]:
+    """Quintic Hermite basis on τ ∈ [0, 1] with zero end accelerations: the weights of
+    (p_k, p_{k+1}, D v_k, D v_{k+1}) in p(τ), and their first and second τ-derivatives."""
+    u = min(max(tau, 0.0), 1.0)
+    u2, u3 = u * u, u * u * u
+    s, ds, dds = min_jerk_scaling(u)
+    h1 = u - 6.0 * u3 + 8.0 * u3 * u - 3.0 * u3 * u2
+    h4 = -4.0 * u3 + 7.0 * u3 * u - 3.0 * u3 * u2
+    d1 = 1.0 - 18.0 * u2 + 32.0 * u3 - 15.0 * u3 * u
+    d4 = -12.0 * u2 + 28.0 * u3 - 15.0 * u3 * u
+    dd1 = -36.0 * u + 96.0 * u2 - 60.0 * u3
+    dd4 = -24.0 * u + 84.0 * u2 - 60.0 * u3
+    return (np.array([1.0 - s, s, h1, h4]), np.array([-ds, ds, d1, d4]), np.array([-dds, dds, dd1, dd4]))
+
+
 def _times(times: ArrayLike) -> Vector:
     t = np.asarray(times, dtype=float).reshape(-1)
     if t.size == 0:
@@ -71,10 +89,13 @@ class MinJerkTrajectory:
     Attributes:
         times: (K,) strictly increasing waypoint times [s] (absolute, same clock as ``sample``).
         points: (K, d) waypoint values (any unit u); a (K,) input is treated as d = 1.
+        velocities: (K, d) velocities at the waypoints [u/s], or None: at rest at every waypoint.
+            The first and last must be zero (the trajectory is held before and after).
     """
 
     times: Vector
     points: Vector
+    velocities: Vector | None = None
 
     def __post_init__(self) -> None:
         t = _times(self.times)
@@ -87,6 +108,13 @@ class MinJerkTrajectory:
             raise TrajectoryError("waypoint values must be finite")
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "points", p)
+        if self.velocities is not None:
+            v = np.asarray(self.velocities, dtype=float).reshape(p.shape)
+            if not np.all(np.isfinite(v)):
+                raise TrajectoryError("waypoint velocities must be finite")
+            if np.any(v[0] != 0.0) or np.any(v[-1] != 0.0):
+                raise TrajectoryError("the first and last waypoint velocities must be zero (held outside)")
+            object.__setattr__(self, "velocities", v if np.any(v) else None)
 
     @classmethod
     def hold(cls, value: ArrayLike, t0: float = 0.0) -> "MinJerkTrajectory":
@@ -125,9 +153,14 @@ class MinJerkTrajectory:
         if k < 0 or k == self.times.size - 1:
             p = self.points[max(k, 0)].copy()
             return p, np.zeros_like(p), np.zeros_like(p)
-        s, ds, dds = min_jerk_scaling(tau)
-        delta = self.points[k + 1] - self.points[k]
-        return (self.points[k] + s * delta, (ds / duration) * delta, (dds / duration ** 2) * delta)
+        if self.velocities is None:
+            s, ds, dds = min_jerk_scaling(tau)
+            delta = self.points[k + 1] - self.points[k]
+            return (self.points[k] + s * delta, (ds / duration) * delta, (dds / duration ** 2) * delta)
+        h, dh, ddh = hermite_scaling(tau)
+        basis = np.stack([self.points[k], self.points[k + 1], duration * self.velocities[k],
+                          duration * self.velocities[k + 1]])
+        return h @ basis, (dh @ basis) / duration, (ddh @ basis) / duration ** 2
 
 
 def _unit_quat(q: ArrayLike) -> Vector:

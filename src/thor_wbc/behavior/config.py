@@ -1,4 +1,5 @@
-"""Stand-behaviour settings read from ``params/behavior.yaml`` (section ``behavior``)."""
+"""Behaviour settings read from ``params/behavior.yaml`` (section ``behavior``): the stand
+behaviour's timings and thresholds, its ``capture`` block and the walk behaviour's ``walk`` block."""
 from __future__ import annotations
 
 import math
@@ -15,6 +16,35 @@ class BehaviorConfigError(ValueError):
 
 
 @dataclass(frozen=True)
+class WalkConfig:
+    """Walk-behaviour settings (meanings: the ``walk`` block of ``params/behavior.yaml``).
+
+    Attributes:
+        walk_on_plan: start walking when the planner publishes a plan for a new goal.
+        touchdown_min_fraction: heel strike accepted only after this fraction of the single support.
+        adjust_dcm_error: |ξ − ξ_r| during single support above which the landing point is moved [m].
+        adjust_gain: share of the predicted DCM offset at touchdown added to the landing point.
+        adjust_min_time_left: no adjustment when the swing lands in less than this [s].
+        max_adjustment: largest move of a landing point from its plan [m].
+        toe_off: the reactive toe-off of Sec. 4.2 is enabled.
+        knee_soft_limit, ankle_soft_limit: the trailing leg's knee pitch below / ankle pitch below
+            these in double support starts toe-off [rad].
+        toe_pitch_limit: the pivoting foot is kept from pitching further than this [rad].
+    """
+
+    walk_on_plan: bool
+    touchdown_min_fraction: float
+    adjust_dcm_error: float
+    adjust_gain: float
+    adjust_min_time_left: float
+    max_adjustment: float
+    toe_off: bool
+    knee_soft_limit: float
+    ankle_soft_limit: float
+    toe_pitch_limit: float
+
+
+@dataclass(frozen=True)
 class BehaviorConfig:
     """Timings and thresholds of the stand behaviour (meanings: ``params/behavior.yaml``).
 
@@ -26,10 +56,13 @@ class BehaviorConfig:
         touchdown_force: sole normal force of a touchdown [N];
         touchdown_min_fraction: fraction of ``lower_duration`` before touchdown is accepted;
         touchdown_timeout: time after the lowering without touchdown before going safe [s].
+        late_touchdown_speed, late_touchdown_depth: a swing foot that has reached its target
+            without touchdown is lowered further at this speed [m/s], by at most this much [m].
         max_dcm_error: largest |ξ − ξ_r| for a support switch [m].
         invalid_estimate_ticks: consecutive invalid estimates before going safe.
         recover_max_tilt: largest pelvis tilt [rad] at which ``stand_double`` leaves safe mode.
         capture: capture-step settings (``capture`` block).
+        walk: walk-behaviour settings (``walk`` block).
     """
 
     com_height: float
@@ -45,10 +78,13 @@ class BehaviorConfig:
     touchdown_force: float
     touchdown_min_fraction: float
     touchdown_timeout: float
+    late_touchdown_speed: float
+    late_touchdown_depth: float
     max_dcm_error: float
     invalid_estimate_ticks: int
     recover_max_tilt: float
     capture: CaptureConfig
+    walk: WalkConfig
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None = None,
@@ -67,11 +103,14 @@ class BehaviorConfig:
             switches = {name: bool(c.pop(name)) for name in ("in_single_support", "in_double_support")}
             capture = CaptureConfig(**switches, **{f.name: (int if f.name == "max_steps" else float)(c[f.name])
                                                    for f in fields(CaptureConfig) if f.name not in switches})
+            w = dict(p.pop("walk"))
+            flags = {name: bool(w.pop(name)) for name in ("walk_on_plan", "toe_off")}
+            walk = WalkConfig(**flags, **{f.name: float(w[f.name]) for f in fields(WalkConfig) if f.name not in flags})
             values = {f.name: p[f.name] for f in fields(cls)
-                      if not f.name.startswith("stance_offset") and f.name != "capture"}
+                      if not f.name.startswith("stance_offset") and f.name not in ("capture", "walk")}
         except KeyError as exc:
             raise BehaviorConfigError(f"behavior params: missing key {exc}") from None
-        cfg = cls(stance_offset_x=offset[0], stance_offset_y=offset[1], capture=capture,
+        cfg = cls(stance_offset_x=offset[0], stance_offset_y=offset[1], capture=capture, walk=walk,
                   **{k: (int(v) if k == "invalid_estimate_ticks" else float(v)) for k, v in values.items()})
         cfg._validate()
         return cfg
@@ -79,14 +118,15 @@ class BehaviorConfig:
     def _validate(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name != "capture" and not math.isfinite(v):
+            if f.name not in ("capture", "walk") and not math.isfinite(v):
                 raise BehaviorConfigError(f"behavior.{f.name} must be finite, got {v}")
         positive = ("weight_shift_duration", "lift_duration", "lower_duration", "touchdown_force",
-                    "max_dcm_error", "hover_height", "settle_timeout", "touchdown_timeout", "recover_max_tilt")
+                    "max_dcm_error", "hover_height", "settle_timeout", "touchdown_timeout", "recover_max_tilt",
+                    "late_touchdown_speed")
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise BehaviorConfigError(f"behavior.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("com_height", "settle_duration", "touchdown_depth"):
+        for name in ("com_height", "settle_duration", "touchdown_depth", "late_touchdown_depth"):
             if getattr(self, name) < 0.0:
                 raise BehaviorConfigError(f"behavior.{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.touchdown_min_fraction <= 1.0:
@@ -109,3 +149,17 @@ class BehaviorConfig:
         if c.touchdown_fraction > 1.0:
             raise BehaviorConfigError(f"behavior.capture.touchdown_fraction must be in [0, 1], got "
                                       f"{c.touchdown_fraction}")
+        w = self.walk
+        for f in fields(w):
+            v = getattr(w, f.name)
+            if not isinstance(v, bool) and not math.isfinite(v):
+                raise BehaviorConfigError(f"behavior.walk.{f.name} must be finite, got {v}")
+        for name in ("touchdown_min_fraction", "adjust_gain"):
+            if not 0.0 <= getattr(w, name) <= 1.0:
+                raise BehaviorConfigError(f"behavior.walk.{name} must be in [0, 1], got {getattr(w, name)}")
+        for name in ("adjust_dcm_error", "adjust_min_time_left", "max_adjustment", "toe_pitch_limit"):
+            if getattr(w, name) < 0.0:
+                raise BehaviorConfigError(f"behavior.walk.{name} must be >= 0, got {getattr(w, name)}")
+        if self.late_touchdown_depth / self.late_touchdown_speed * 1.875 > self.touchdown_timeout:
+            raise BehaviorConfigError("behavior: lowering late_touchdown_depth at late_touchdown_speed must end "
+                                      "within touchdown_timeout")

@@ -1,11 +1,14 @@
 """In-process closed loop for tests and benchmarks (no ROS):
 
-    SimCore (MuJoCo, drives, sensors) → StateEstimator → StandBehavior → WholeBodyController → SimCore
+    SimCore (MuJoCo, drives, sensors) → StateEstimator → Supervisor (behaviours) → WholeBodyController → SimCore
+                                                            ↕ replan requests / plans
+                                                      PlannerSession
 
 at the simulator's control rate. The controller only sees sensor data through the estimator;
 the simulator's ground truth is read for evaluation only (:class:`LoopStats`). This is the
-same data flow as the ROS graph (sim_bridge → state_estimator → behaviour → controller), with
-messages replaced by function calls.
+same data flow as the ROS graph (sim_bridge → state_estimator → behaviour ↔ planner →
+controller), with messages replaced by function calls: a replan request is answered in the
+tick it is made, as the lockstep graph does.
 
 A real-time stack that cannot keep up is emulated with ``decimation`` (the chain answers only
 every n-th sensor sample) and ``latency_periods`` (a command reaches the simulator that many
@@ -23,12 +26,15 @@ import numpy as np
 
 from sim_bridge.actuation import JointCommandData
 from sim_bridge.core import SimCore, default_drive_params, default_params
-from thor_wbc.behavior import BehaviorConfig, BehaviorInput, RequestResult, StandBehavior
+from thor_wbc.behavior import BehaviorConfig, BehaviorInput, RequestResult, Supervisor
+from thor_wbc.behavior.walk import measured_feet
 from thor_wbc.controller.controller import WholeBodyController
 from thor_wbc.controller.references import UPPER_BODY_JOINTS
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation import CONTACT_NAMES, EstimatorConfig, SensorInput, StateEstimate, StateEstimator
 from thor_wbc.params import load_params
+from thor_wbc.planning import DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanner, Pose2D
+from thor_wbc.planning.session import MeasuredState, Plan, PlannerSession
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.trajectories import quat_to_matrix
 
@@ -87,7 +93,8 @@ class ClosedLoop:
     Args:
         drive_mode: "ideal" or "sea" (SEA drives; ``sea_transport`` from the sim params, default CAN).
         sim_overrides: entries replacing ``params/sim_bridge.yaml`` values (e.g. ``{"seed": 3}``).
-        behavior_params, controller_path: optional parameter overrides.
+        behavior_params, controller_path, planner_params: optional parameter overrides (the
+            ``behavior`` mapping, a ``wbc_controller`` file, the ``planner`` mapping).
         decimation: the estimator/behaviour/controller chain runs on every ``decimation``-th sensor
             sample only (>= 1; 1: every sample).
         latency_periods: a command is applied ``latency_periods`` control periods after the sample
@@ -99,7 +106,7 @@ class ClosedLoop:
 
     def __init__(self, drive_mode: str = "ideal", sim_overrides: dict[str, Any] | None = None,
                  behavior_params: dict[str, Any] | None = None, controller_path: str | None = None,
-                 decimation: int = 1, latency_periods: int = 0) -> None:
+                 decimation: int = 1, latency_periods: int = 0, planner_params: dict[str, Any] | None = None) -> None:
         if not isinstance(decimation, int) or decimation < 1:
             raise ValueError(f"decimation must be an integer >= 1, got {decimation!r}")
         if not isinstance(latency_periods, int) or latency_periods < 0:
@@ -115,7 +122,10 @@ class ClosedLoop:
         self.controller = WholeBodyController.from_params(path=controller_path)
         nominal = self.controller.dyn.q_nominal[7:]
         posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
-        self.behavior = StandBehavior(BehaviorConfig.from_params(behavior_params), posture)
+        self.behavior = Supervisor(BehaviorConfig.from_params(behavior_params), posture)
+        pp = planner_params if planner_params is not None else load_params("planner")
+        self.planner = PlannerSession(FootstepPlanner(FootstepParams.from_params(pp["footsteps"])),
+                                      DCMPlanner(DCMPlannerParams.from_params(pp["dcm"])))
         self._input = SensorInput.zeros()
         self._revision = -1
         self.stats = LoopStats()
@@ -159,7 +169,10 @@ class ClosedLoop:
             self._started = True
             self.stats.com_start = self.sim.sample.com.copy()
         else:
-            refs = self.behavior.step(inp)
+            self.behavior.step(inp)
+            for request in self.behavior.take_replan_requests():
+                self._deliver(self.planner.handle(request))
+            refs = self.behavior.refs
         if refs.revision != self._revision:
             self.controller.set_references(refs)
             self.estimator.set_contacts(CONTACT_NAMES, refs.contact_mask())
@@ -172,6 +185,25 @@ class ClosedLoop:
             self.stats.fallback_ticks += 1
         return JointCommandData(cmd.mode, cmd.effort.copy(), cmd.velocity.copy(), cmd.position.copy(),
                                 cmd.stiffness.copy(), cmd.damping.copy(), cmd.sensor_stamp_ns)
+
+    def _deliver(self, plan: Plan) -> None:
+        """A plan to the controller and the behaviour (as the planner node's topics do)."""
+        self.controller.set_dcm_plan(plan.dcm, plan.plan_id)
+        self.behavior.on_plan(plan)
+
+    def walk_to(self, x: float, y: float, yaw: float) -> Plan:
+        """A goal for the stance centre (world frame [m, rad]): planned from the current estimate
+        and handed to the behaviour, which walks it (``walk_on_plan``); returns the plan.
+
+        Raises:
+            FootstepPlanError: the goal cannot be planned (the reason says why).
+        """
+        est = self.estimator.estimate
+        feet = measured_feet(est.contact_positions)
+        state = MeasuredState(feet["left"], feet["right"], est.dcm.copy(), est.com.copy())
+        plan = self.planner.plan_goal(Pose2D(float(x), float(y), float(yaw)), state, est.stamp_ns * 1e-9)
+        self._deliver(plan)
+        return plan
 
     def _evaluate(self, est: StateEstimate | None) -> None:
         """Ground truth every tick; the estimate (``None``: none computed this tick) when valid."""

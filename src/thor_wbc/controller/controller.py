@@ -46,6 +46,10 @@ _STATUS = {WbcStatus.OK: STATUS_OK, WbcStatus.INACCURATE: STATUS_INACCURATE,
            WbcStatus.FAILED: STATUS_FAILED}
 
 
+KEPT_PLANS = 8
+"""DCM plans the controller keeps (the references may still name an older one)."""
+
+
 class ControllerError(RuntimeError):
     """The controller was used out of order (e.g. ticked before any reference was set)."""
 
@@ -135,7 +139,7 @@ class WholeBodyController:
         self._last_good = JointCommand()
         self.diagnostics = ControllerDiagnostics()
         self._refs: TaskReferences | None = None
-        self._plan = None
+        self._plans: dict[int, object] = {}
         self._filters_fresh = True
         self._have_good = False
         self.failures = 0
@@ -184,9 +188,16 @@ class WholeBodyController:
             self.failures = 0
         self._refs = refs
 
-    def set_dcm_plan(self, trajectory) -> None:
-        """The planner's :class:`~thor_wbc.planning.DCMTrajectory` (used in ``follow_plan`` mode)."""
-        self._plan = trajectory
+    def set_dcm_plan(self, trajectory, plan_id: int) -> None:
+        """The planner's :class:`~thor_wbc.planning.DCMTrajectory` number ``plan_id``: sampled in
+        ``follow_plan`` mode while the references name it (the last :data:`KEPT_PLANS` are kept)."""
+        self._plans[int(plan_id)] = trajectory
+        while len(self._plans) > KEPT_PLANS:
+            del self._plans[min(self._plans)]
+
+    def has_plan(self, plan_id: int) -> bool:
+        """The DCM plan ``plan_id`` has been received."""
+        return plan_id in self._plans
 
     # ------------------------------------------------------------------ the tick
     def tick(self, est, t: float | None = None) -> tuple[JointCommand, ControllerDiagnostics]:
@@ -242,9 +253,11 @@ class WholeBodyController:
         diag = self.diagnostics
         # 1. DCM law, Eqs. (19)-(20)
         if refs.dcm_mode == DCM_FOLLOW_PLAN:
-            if self._plan is None:
-                raise DCMInputError("dcm_mode follow_plan but no DCM trajectory received")
-            s = self._plan.sample(t)
+            plan = self._plans.get(refs.plan_id)
+            if plan is None:
+                raise DCMInputError(f"dcm_mode follow_plan but DCM plan {refs.plan_id} not received "
+                                    f"(have {sorted(self._plans)})")
+            s = plan.sample(t)
             xi_r, xi_r_dot, omega, omega_dot = s.xi, s.xi_dot, s.omega, s.omega_dot
         else:
             xi_r, xi_r_dot, _ = refs.dcm.sample(t)

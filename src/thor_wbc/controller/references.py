@@ -59,6 +59,11 @@ class TaskReferences:
         swing_orientation: sole orientation reference of the swing foot.
         upper_body: (18,) joint references for :data:`UPPER_BODY_JOINTS` [rad] (Eq. 21).
         safe: True: the controller sends safe damping (``JointCommand.MODE_DAMPING``).
+        plan_id: the planner's DCM plan (``DCMTrajectory.plan_id``) that :data:`DCM_FOLLOW_PLAN`
+            follows (0: none); the controller samples that plan and no other.
+        toe_off_side: "left"/"right" while that foot pivots about its toe contacts (Sec. 4.2
+            reactive toe-off: only its toe points are contacts), else "".
+        toe_pitch_limit: the pivoting foot is kept from pitching further than this [rad].
     """
 
     revision: int
@@ -71,6 +76,9 @@ class TaskReferences:
     swing_position: MinJerkTrajectory | None = None
     swing_orientation: MinJerkOrientation | None = None
     safe: bool = False
+    plan_id: int = 0
+    toe_off_side: str = ""
+    toe_pitch_limit: float = 0.0
 
     def __post_init__(self) -> None:
         unknown = [c for c in self.contacts if c not in CONTACT_NAMES]
@@ -90,6 +98,15 @@ class TaskReferences:
                 raise ReferenceError("a swing foot needs a 3-D position and an orientation trajectory")
             if any(c in CONTACT_SITES[self.swing_side] for c in self.contacts):
                 raise ReferenceError(f"the {self.swing_side} foot cannot swing and be in contact")
+        if self.dcm_mode == DCM_FOLLOW_PLAN and self.plan_id <= 0:
+            raise ReferenceError("dcm_mode follow_plan needs the plan_id of the plan it follows")
+        if self.toe_off_side:
+            if self.toe_off_side not in SIDES or self.toe_off_side == self.swing_side:
+                raise ReferenceError(f"toe_off_side must be '', or a foot in contact, got {self.toe_off_side!r}")
+            toes = {c for c in CONTACT_SITES[self.toe_off_side] if "_toe_" in c}
+            mine = {c for c in self.contacts if c in CONTACT_SITES[self.toe_off_side]}
+            if mine != toes:
+                raise ReferenceError(f"a foot in toe-off has exactly its toe contacts {sorted(toes)}, got {sorted(mine)}")
 
     @property
     def phase(self) -> int:

@@ -251,7 +251,8 @@ class FootstepPlanner:
 
     def plan(self, goal: Pose2D | Sequence[float], left_foot: FootPose | Sequence[float],
              right_foot: FootPose | Sequence[float], obstacles: Iterable[Region] = (),
-             terrain: Callable[[float, float], float] | None = None) -> FootstepPlan:
+             terrain: Callable[[float, float], float] | None = None,
+             first_side: Side | None = None) -> FootstepPlan:
         """Plan footsteps that bring the stance centre to ``goal`` and square the feet up.
 
         Args:
@@ -260,6 +261,8 @@ class FootstepPlanner:
             obstacles: keep-out regions (:class:`CircleRegion`/:class:`RectangleRegion`).
             terrain: optional ground height z(x, y) [m] for the footholds; without it the
                 footholds keep the mean height of the start feet.
+            first_side: the foot that steps first (e.g. the one that did not just land when
+                a walk is planned again mid-way); default: towards the motion.
 
         Raises:
             FootstepPlanError: with a ``reason`` code (see the class docstring).
@@ -292,7 +295,7 @@ class FootstepPlanner:
             if sum(counts) + 2 > p.max_steps:
                 break
             centres = self._centres(start, segments, counts)
-            steps = self._footholds(centres, left, right, height)
+            steps = self._footholds(centres, left, right, height, first_side)
             if self._within_limits(steps, left, right):
                 self._check_obstacles(steps, obstacles)
                 return FootstepPlan(left, right, tuple(steps), p.final_double_support_duration, goal)
@@ -371,13 +374,13 @@ class FootstepPlanner:
         return p.first_swing_side
 
     def _footholds(self, centres: list[Pose2D], left: FootPose, right: FootPose,
-                   height: Callable[[float, float], float]) -> list[Footstep]:
+                   height: Callable[[float, float], float], first_side: Side | None = None) -> list[Footstep]:
         p = self.params
         start = Pose2D(0.5 * (left.x + right.x), 0.5 * (left.y + right.y),
                        math.atan2(math.sin(left.yaw) + math.sin(right.yaw),
                                   math.cos(left.yaw) + math.cos(right.yaw)))
         final = centres[-1] if centres else start
-        side: Side = self._first_side(start, centres)
+        side: Side = first_side or self._first_side(start, centres)
         targets: list[tuple[Side, Pose2D]] = []
         for c in centres:
             targets.append((side, c))
@@ -432,6 +435,16 @@ class FootstepPlanner:
                         "foothold_in_obstacle", f"step {i} ({step.side} foot at "
                         f"{step.x:.3f}, {step.y:.3f}) overlaps keep-out region {region}; "
                         "the planner walks straight and does not search around obstacles")
+
+
+def square_up_step(stance: FootPose, side: Side, params: FootstepParams) -> Footstep:
+    """The ``side`` foot placed beside ``stance`` at the nominal ``step_width``, same yaw and height,
+    with the nominal step timing: the step that ends a walk with the feet squared."""
+    sign = 1.0 if side == "left" else -1.0
+    x = stance.x - math.sin(stance.yaw) * params.step_width * sign
+    y = stance.y + math.cos(stance.yaw) * params.step_width * sign
+    t_ds = params.double_support_fraction * params.step_duration
+    return Footstep(side, x, y, stance.yaw, stance.z, t_ds, params.step_duration - t_ds, params.swing_apex_height)
 
 
 def foot_corners(foot: FootPose | Footstep, length: float, width: float) -> np.ndarray:

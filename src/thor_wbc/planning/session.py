@@ -1,20 +1,28 @@
-"""Planner session: the state a planner node keeps between an operator goal and replans.
+"""Planner session: the plans a planner keeps between an operator goal and its replans.
 
-ROS-free. A goal produces a footstep plan and its DCM reference; a replan at the start of
-a double support (Sec. 4.2: "updated at the onset of each step") drops the steps already
-taken, restarts the remaining plan from the measured feet, DCM and CoM, and plans the DCM
-again, so the reference starts at the measured DCM (no jump).
+ROS-free. A goal produces a footstep plan and its DCM reference (a new ``goal_id``); a
+:class:`ReplanRequest` from the behaviour (Sec. 4.2: the DCM plan "is updated at the onset of
+each step", i.e. at every touchdown, and after a push that moves the next foothold) restarts the
+remaining steps of the plan it names from the measured feet, DCM and CoM at the request's stamp,
+so the reference starts at the measured DCM (no jump). Every plan has a ``plan_id``; the
+behaviour's references name the one they follow (``TaskReferences.plan_id``), so a controller
+never samples a plan its references were not made for.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from thor_wbc.planning.dcm_planner import DCMPlanner, DCMTrajectory
-from thor_wbc.planning.footsteps import FootPose, FootstepPlan, FootstepPlanError, FootstepPlanner, Pose2D
+from thor_wbc.planning.footsteps import (Footstep, FootPose, FootstepPlan, FootstepPlanError, FootstepPlanner,
+                                         Pose2D, square_up_step)
+
+KEPT_PLANS = 8
+"""Plans a session remembers (a request may name any of them)."""
 
 
 class PlannerSessionError(ValueError):
@@ -36,19 +44,63 @@ class MeasuredState:
 
 
 @dataclass(frozen=True)
+class ReplanRequest:
+    """The behaviour asks for the rest of a plan again (``thor_msgs/ReplanRequest``).
+
+    Attributes:
+        stamp: time of the state sample it was made from: the new plan's start t0 [s].
+        plan_id: the plan being followed.
+        next_step: index, in that plan, of the first step that has not landed yet.
+        state: feet (the swing foot's current pose while it is in the air), DCM and CoM at ``stamp``.
+        swing_time_left: > 0 when step ``next_step`` is in the air now: its single support is
+            re-timed to end this long after ``stamp`` [s].
+        target: the landing pose of step ``next_step`` when it was moved (step adjustment); the
+            steps after it are planned again from there to the goal. None: as planned.
+        stop: end the walk: only the step in the air (if any) and a square-up step remain.
+    """
+
+    stamp: float
+    plan_id: int
+    next_step: int
+    state: MeasuredState
+    swing_time_left: float = 0.0
+    target: FootPose | None = None
+    stop: bool = False
+
+
+@dataclass(frozen=True)
 class Plan:
+    """One plan of the session.
+
+    Attributes:
+        footsteps: the steps still to take (the first starts at ``start_time``).
+        dcm: their DCM reference.
+        start_time: t0 [s].
+        plan_id: this plan's id (increasing from 1).
+        goal_id: the goal it walks to (a replan keeps its base plan's).
+        steps_done: steps of that goal's walk landed before ``footsteps.steps[0]``.
+        request_stamp: the :class:`ReplanRequest` it answers (None: planned from a new goal).
+    """
+
     footsteps: FootstepPlan
     dcm: DCMTrajectory
     start_time: float
+    plan_id: int = 1
+    goal_id: int = 1
+    steps_done: int = 0
+    request_stamp: float | None = None
 
 
 class PlannerSession:
-    """Holds the active plan; see the module docstring."""
+    """Holds the recent plans; see the module docstring."""
 
     def __init__(self, footstep_planner: FootstepPlanner, dcm_planner: DCMPlanner) -> None:
         self.footstep_planner = footstep_planner
         self.dcm_planner = dcm_planner
         self.active: Plan | None = None
+        self._plans: OrderedDict[int, Plan] = OrderedDict()
+        self._next_plan_id = 1
+        self._goals = 0
 
     def plan_goal(self, goal: Pose2D, state: MeasuredState, now: float) -> Plan:
         """Footsteps from the measured feet to ``goal`` and their DCM plan, starting at ``now``.
@@ -58,14 +110,68 @@ class PlannerSession:
             DCMPlanError / DCMFrequencyError: the DCM plan is infeasible.
         """
         footsteps = self.footstep_planner.plan(goal, state.left_foot, state.right_foot)
-        return self._activate(footsteps, state, now)
+        plan = self._activate(footsteps, state, now, goal_id=self._goals + 1, steps_done=0)
+        self._goals += 1
+        return plan
+
+    def plan(self, plan_id: int) -> Plan:
+        """A remembered plan.
+
+        Raises:
+            PlannerSessionError: ``unknown_plan``.
+        """
+        if plan_id not in self._plans:
+            raise PlannerSessionError("unknown_plan", f"plan {plan_id} is not among the last {KEPT_PLANS} plans "
+                                                      f"({list(self._plans)})")
+        return self._plans[plan_id]
+
+    def handle(self, request: ReplanRequest) -> Plan:
+        """The rest of plan ``request.plan_id`` from the request's measured state and stamp.
+
+        Raises:
+            PlannerSessionError: ``unknown_plan``, ``bad_step`` (``next_step`` outside the plan),
+                ``bad_time`` (stamp not finite or before the base plan's start).
+            FootstepPlanError: a moved target from which the goal cannot be planned again.
+        """
+        base = self.plan(request.plan_id)
+        if not math.isfinite(request.stamp) or request.stamp < base.start_time - 1e-9:
+            raise PlannerSessionError("bad_time", f"replan time {request.stamp} is before the start "
+                                                  f"{base.start_time} of plan {base.plan_id}")
+        steps = base.footsteps.steps
+        if not 0 <= request.next_step <= len(steps):
+            raise PlannerSessionError("bad_step", f"next_step {request.next_step} is outside plan {base.plan_id} "
+                                                  f"of {len(steps)} steps")
+        in_air = request.swing_time_left > 0.0
+        if in_air and request.next_step == len(steps):
+            raise PlannerSessionError("bad_step", "a swing time is given but every step has landed")
+        rest = list(steps[request.next_step:])
+        feet = {"left": request.state.left_foot, "right": request.state.right_foot}
+        if in_air:
+            swing = rest[0]
+            if request.target is not None:
+                swing = dataclasses.replace(swing, x=request.target.x, y=request.target.y,
+                                            yaw=request.target.yaw, z=request.target.z)
+            rest[0] = dataclasses.replace(swing, double_support_duration=0.0,
+                                          single_support_duration=request.swing_time_left)
+            landed = dict(feet, **{swing.side: swing.pose})
+            if request.stop:
+                rest = rest[:1] + self._square_up(landed, swing.side)
+            elif request.target is not None:
+                rest = rest[:1] + self._to_goal(base.footsteps.goal, landed, swing.side)
+        elif request.stop:
+            rest = self._square_up(feet, None)
+        footsteps = dataclasses.replace(base.footsteps, left_start=feet["left"], right_start=feet["right"],
+                                        steps=tuple(rest))
+        cop = base.dcm.sample(request.stamp).cop
+        return self._activate(footsteps, request.state, request.stamp, goal_id=base.goal_id,
+                              steps_done=base.steps_done + request.next_step, request_stamp=request.stamp,
+                              initial_cop=cop)
 
     def replan(self, state: MeasuredState, now: float) -> Plan:
-        """Re-plan the rest of the active plan from the measured state at ``now``.
+        """Re-plan the rest of the active plan from the measured state at ``now`` (operator use).
 
-        Meant for the start of a double support (heel strike), as in the paper: steps whose
-        whole duration has elapsed (within half a planner step) count as taken; the
-        remaining ones start from the measured feet.
+        Steps whose whole duration has elapsed (within half a planner step) count as taken;
+        the remaining ones start from the measured feet.
         """
         if self.active is None:
             raise PlannerSessionError("no_plan", "nothing to replan: no goal has been planned yet")
@@ -73,22 +179,46 @@ class PlannerSession:
         if not math.isfinite(elapsed) or elapsed < 0:
             raise PlannerSessionError("bad_time", f"replan time {now} is before the plan start "
                                                   f"{self.active.start_time}")
-        old = self.active.footsteps
         tol = 0.5 * self.dcm_planner.params.dt
         taken, t = 0, 0.0
-        for step in old.steps:
+        for step in self.active.footsteps.steps:
             if t + step.duration > elapsed + tol:
                 break
             taken += 1
             t += step.duration
-        remaining = dataclasses.replace(old, left_start=state.left_foot, right_start=state.right_foot,
-                                        steps=old.steps[taken:])
-        return self._activate(remaining, state, now)
+        return self.handle(ReplanRequest(now, self.active.plan_id, taken, state))
 
-    def _activate(self, footsteps: FootstepPlan, state: MeasuredState, now: float) -> Plan:
-        dcm = self.dcm_planner.plan(footsteps, state.dcm, state.com, t0=now)
-        self.active = Plan(footsteps, dcm, now)
-        return self.active
+    # ------------------------------------------------------------------ internals
+    def _square_up(self, feet: dict[str, FootPose], last_side: str | None) -> list[Footstep]:
+        """One step of the trailing foot beside the leading one (none when the feet are square)."""
+        p = self.footstep_planner.params
+        left, right = feet["left"], feet["right"]
+        if last_side is None:   # standing: the foot further behind (in the mean heading) steps
+            yaw = math.atan2(math.sin(left.yaw) + math.sin(right.yaw), math.cos(left.yaw) + math.cos(right.yaw))
+            ahead = (left.x - right.x) * math.cos(yaw) + (left.y - right.y) * math.sin(yaw)
+            last_side = "left" if ahead >= 0.0 else "right"
+        step = square_up_step(feet[last_side], "right" if last_side == "left" else "left", p)
+        mover = feet[step.side]
+        if math.hypot(step.x - mover.x, step.y - mover.y) <= 0.01 and abs(step.yaw - mover.yaw) <= 0.02:
+            return []
+        return [step]
+
+    def _to_goal(self, goal: Pose2D, feet: dict[str, FootPose], landed_side: str) -> list[Footstep]:
+        """Steps from the feet (one just landed) to ``goal``, starting with the other foot."""
+        plan = self.footstep_planner.plan(goal, feet["left"], feet["right"],
+                                          first_side="right" if landed_side == "left" else "left")
+        return list(plan.steps)
+
+    def _activate(self, footsteps: FootstepPlan, state: MeasuredState, now: float, goal_id: int,
+                  steps_done: int, request_stamp: float | None = None, initial_cop=None) -> Plan:
+        dcm = self.dcm_planner.plan(footsteps, state.dcm, state.com, t0=now, initial_cop=initial_cop)
+        plan = Plan(footsteps, dcm, now, self._next_plan_id, goal_id, steps_done, request_stamp)
+        self._next_plan_id += 1
+        self._plans[plan.plan_id] = plan
+        while len(self._plans) > KEPT_PLANS:
+            self._plans.popitem(last=False)
+        self.active = plan
+        return plan
 
 
-__all__ = ["FootstepPlanError", "MeasuredState", "Plan", "PlannerSession", "PlannerSessionError"]
+__all__ = ["FootstepPlanError", "MeasuredState", "Plan", "PlannerSession", "PlannerSessionError", "ReplanRequest"]
