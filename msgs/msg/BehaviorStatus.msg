@@ -8,3 +8,8 @@ string state                  # state inside it, e.g. "double_support", "single_
 float64 time_in_state         # [s] since the state was entered
 bool ok                       # false when the behaviour has faulted into a safe mode
 string message                # human-readable detail: last transition, last rejected request and why
+uint32 step_index             # walking: the step being taken (1-based; 0: not walking)
+uint32 step_count             # walking: steps in the walk (taken + left)
+float64 distance_left         # walking: stance centre to goal [m]
+float64 yaw_left              # walking: heading to goal [rad]
+uint32 plan_id                # walking: the plan followed

@@ -2,6 +2,7 @@
 # All arrays have the same length N; sample i is at time t0 + i*dt. Vectors are in the world frame.
 
 std_msgs/Header header                     # stamp: when planned (sim time); frame_id: "world"
+uint32 plan_id                             # the plan (FootstepPlan.plan_id) this reference belongs to
 builtin_interfaces/Time t0                 # sim time of sample 0
 float64 dt                                 # sample period [s]
 geometry_msgs/Point[] dcm                  # reference DCM xi_r [m]

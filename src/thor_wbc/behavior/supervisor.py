@@ -113,6 +113,11 @@ class Supervisor:
         self.active.message = (f"plan {plan.plan_id} for goal ({plan.footsteps.goal.x:.3f}, "
                                f"{plan.footsteps.goal.y:.3f}) received")
 
+    def on_plan_rejected(self, stamp: float | None, reason: str) -> None:
+        """The planner refused the pending replan request of ``stamp`` (None: no answer came)."""
+        if self.active is self.walk and not self.safe:
+            self.walk.on_plan_rejected(stamp, reason)
+
     def take_replan_requests(self) -> list:
         """Replan requests to send to the planner (made since the last call)."""
         return self.active.take_replan_requests()

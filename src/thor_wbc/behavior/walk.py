@@ -109,6 +109,7 @@ class WalkBehavior(Behavior):
         self._target: FootPose | None = None
         self._ds_end = self._final_end = math.inf
         self._stop = False
+        self._abort = ""
         self._last: BehaviorInput | None = None
         self.landings: list[tuple[FootPose, FootPose]] = []
         """(commanded, landed) sole-centre pose of every step taken."""
@@ -157,6 +158,17 @@ class WalkBehavior(Behavior):
         self._pending = req
         self._outbox.append(req)
 
+    def on_plan_rejected(self, stamp: float | None, reason: str) -> None:
+        """The pending request was refused (or not answered: ``stamp`` None). In the air the swing
+        goes on to its target; otherwise the walk ends and the robot stands where it is."""
+        if self._pending is None or (stamp is not None and abs(stamp - self._pending.stamp) > 1e-6):
+            return
+        self._pending = None
+        if self._swing is None:
+            self._abort = f"replan refused ({reason}): walk stopped"
+        else:
+            self.message = f"replan refused ({reason}): landing as planned"
+
     def on_plan(self, plan) -> None:
         """Adopt the plan that answers the pending request (others are stale and ignored)."""
         if self._pending is None or abs(plan.request_stamp - self._pending.stamp) > 1e-6:
@@ -191,7 +203,7 @@ class WalkBehavior(Behavior):
         if self._goal_plan is None:
             raise RuntimeError("WalkBehavior.start needs a plan (set_plan)")
         self.t, self._last = inp.t, inp
-        self.plan, self._swing, self._stop = self._goal_plan, None, False
+        self.plan, self._swing, self._stop, self._abort = self._goal_plan, None, False, ""
         self._goal_plan = None
         self._ds_end = self._final_end = math.inf
         self._enter_phase(WalkPhase.STARTING, "", f"walking plan {self.plan.plan_id}: replanning from the "
@@ -221,6 +233,9 @@ class WalkBehavior(Behavior):
     # ------------------------------------------------------------------ the tick
     def step(self, inp: BehaviorInput) -> Outcome:
         self.t, self._last = inp.t, inp
+        if self._abort:
+            self.message = self._abort
+            return Outcome.SUCCEEDED
         if self._pending is not None and self._swing is None:
             return Outcome.RUNNING                      # waiting for the plan (lockstep: same tick)
         phase = self.phase

@@ -1,40 +1,51 @@
-"""Behaviour node: the stand state machine (Sec. 4.1) between the estimator and the controller.
+"""Behaviour node: the behaviour supervisor (stand, walk; Sec. 4.1-4.2) between the estimator,
+the planner and the controller.
 
-Thin shell around :class:`thor_wbc.behavior.StandBehavior` (rows ``behavior`` of
+Thin shell around :class:`thor_wbc.behavior.Supervisor` (rows ``behavior`` of
 docs/interfaces.md). Every ``/state/robot`` sample is stepped once; when the task references
 change (a new revision) they are published on ``/behavior/references`` and the active
 contacts on ``/behavior/contacts`` (both latched), then ``/behavior/status`` answers the
 sample with its ``sensor_stamp`` and the revision in force — the controller waits for that
 answer in lockstep, so which references a tick uses never depends on process timing.
-Operator requests arrive on the ``/behavior/set`` service and are accepted or rejected with
-a reason by the core. State samples already queued are taken at once and stepped in order, or,
-with ``skip_stale`` (real time, the loop slower than the sensor rate), only the newest, the
-skipped ones counted (:mod:`thor_wbc.nodes.queues`).
 
-``step_period`` (real time; 0 = every sample): a sample less than that much sim time after the
-last stepped one is neither stepped nor answered, and counted as decimated. The state machine is
-supervisory and the references are trajectories the controller samples by time, so 100 Hz is
-enough; a controller that waits for every answer (``wait_for_behavior``, lockstep) must not be
-paired with it, it would wait forever for a sample that is not answered. State samples are taken
-serialised and only the stepped ones are read, straight from the CDR bytes
-(``EstimateFromMsg.from_cdr``; rclpy's decoding of a ``RobotState`` costs ~0.1 ms, done only
-when new references echo the state's contacts).
+Walking: a plan for a new goal on ``/planner/footsteps`` + ``/planner/dcm_trajectory`` (paired
+by ``plan_id``) is handed to the supervisor, which walks it from standing or rejects it with the
+reason (in ``/behavior/status``' message). The walk's replan requests go out on
+``/planner/replan_request``; the answer is the plan whose ``request_stamp`` is the request's, or
+a rejection on ``/planner/status`` with that ``sensor_stamp`` (then the walk stops and the robot
+stands). In lockstep (``hold_for_plan``) the status answer of the sample that asked is held until
+the plan has arrived and the references follow it, so the replan takes effect in the very tick
+it was asked for whatever the process timing; after ``plan_timeout`` s of wall time without an
+answer the walk stops as if rejected. Operator requests arrive on ``/behavior/set``.
+
+State samples already queued are taken at once and stepped in order, or, with ``skip_stale``
+(real time, the loop slower than the sensor rate), only the newest, the skipped ones counted
+(:mod:`thor_wbc.nodes.queues`). ``step_period`` (real time; 0 = every sample): a sample less
+than that much sim time after the last stepped one is neither stepped nor answered, and counted
+as decimated; a controller that waits for every answer (``wait_for_behavior``, lockstep) must
+not be paired with it. State samples are read straight from the CDR bytes
+(``EstimateFromMsg.from_cdr``).
 """
 from __future__ import annotations
 
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from thor_msgs.msg import BehaviorStatus, ContactState, RobotState, TaskReferences
+from thor_msgs.msg import (BehaviorStatus, ContactState, DCMTrajectory, FootstepPlan, ReplanRequest, RobotState,
+                           TaskReferences)
 from thor_msgs.srv import SetBehavior
 
-from thor_wbc.behavior import BehaviorConfig, BehaviorInput, StandBehavior
+from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor
 from thor_wbc.controller.references import UPPER_BODY_JOINTS, TaskReferences as TaskReferencesCore
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation.contacts import CONTACT_NAMES
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
-from thor_wbc.ros.convert import cdr_stamp_ns, ns_to_stamp
+from thor_wbc.ros.convert import cdr_stamp_ns, ns_to_stamp, stamp_to_ns, stamp_to_sec
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, references_to_msg
+from thor_wbc.ros.plan_messages import plan_from_msgs, replan_request_to_msg
 from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -52,24 +63,44 @@ class BehaviorNode(Node):
             self, "step_period", "step the state machine and answer on /behavior/status only when the sample is "
                                  "this much newer than the last stepped one (real time; needs the controller's "
                                  "wait_for_behavior false)")
+        self.hold_for_plan = bool(self.declare_parameter("hold_for_plan", True, ParameterDescriptor(
+            description="lockstep: answer a sample that asked for a replan only once the plan has arrived "
+                        "(false in real time: the new plan is taken when it comes)")).value)
+        self.plan_timeout = float(self.declare_parameter("plan_timeout", 5.0, ParameterDescriptor(
+            description="wall time [s] to wait for the planner's answer to a replan request before the walk "
+                        "stops")).value)
         nominal = RobotDynamics.from_mjcf().q_nominal[7:]
         posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
-        self.core = StandBehavior(BehaviorConfig.from_params(params), posture)
+        self.core = Supervisor(BehaviorConfig.from_params(params), posture)
         self.read = EstimateFromMsg()
         self.revision = -1
         self.started = False
         self.last_stamp: int | None = None          # sensor stamp [ns] of the last stepped sample
+        self.last_state: bytes | None = None         # its serialised state (contact positions for references)
+        self.held: int | None = None                 # stamp of a sample whose answer waits for a plan
+        self.asked_at = 0.0                          # wall time of the pending replan request
+        self.steps_msgs: dict[int, FootstepPlan] = {}
+        self.dcm_msgs: dict[int, DCMTrajectory] = {}
+        self.seen_plans: set[int] = set()
+        self.last_label = ""
         self.pub_refs = self.create_publisher(TaskReferences, itf.REFERENCES.name, qos(itf.REFERENCES.qos))
         self.pub_contacts = self.create_publisher(ContactState, itf.CONTACTS.name, qos(itf.CONTACTS.qos))
         self.pub_status = self.create_publisher(BehaviorStatus, itf.BEHAVIOR_STATUS.name,
                                                 qos(itf.BEHAVIOR_STATUS.qos))
+        self.pub_replan = self.create_publisher(ReplanRequest, itf.REPLAN_REQUEST.name, qos(itf.REPLAN_REQUEST.qos))
         self.sub_state = self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state,
                                                   qos(itf.ROBOT_STATE.qos), raw=True)
+        self.create_subscription(FootstepPlan, itf.FOOTSTEPS.name, self._on_footsteps, qos(itf.FOOTSTEPS.qos))
+        self.create_subscription(DCMTrajectory, itf.DCM_TRAJECTORY.name, self._on_dcm, qos(itf.DCM_TRAJECTORY.qos))
+        self.create_subscription(BehaviorStatus, itf.PLANNER_STATUS.name, self._on_planner_status,
+                                 qos(itf.PLANNER_STATUS.qos))
         self.create_service(SetBehavior, "/behavior/set", self._on_request)
+        self.create_timer(0.5, self._check_plan_timeout)
         self.refs_msg = TaskReferences()
         self.status_msg = BehaviorStatus(behavior="stand")
         self.stats = LoopStats()
 
+    # -- state samples ---------------------------------------------------------------------------
     def _on_state(self, data: bytes) -> None:
         """Serialised state samples (taken raw: only the ones stepped are read)."""
         batch = [(cdr_stamp_ns(d, "sensor_stamp"), d) for d in (data, *take_queued(self.sub_state))]
@@ -94,9 +125,10 @@ class BehaviorNode(Node):
         """Step the core on the serialised state sample ``data`` of ``stamp`` and answer it."""
         if stamp == self.last_stamp:
             # the same sample again (lockstep start-up republish): answer again, do not step twice
-            self.pub_status.publish(self.status_msg)
+            if self.held is None:
+                self.pub_status.publish(self.status_msg)
             return
-        self.last_stamp = stamp
+        self.last_stamp, self.last_state = stamp, data
         try:
             est = self.read.from_cdr(data)
         except MessageError as exc:
@@ -104,23 +136,44 @@ class BehaviorNode(Node):
             return
         inp = BehaviorInput.from_estimate(est)
         with self.stats.timed("core"):
-            refs = self.core.step(inp) if self.started else self.core.start(inp)
-        self.started = True
-        if refs.revision != self.revision:
-            self.revision = refs.revision
-            self._publish_references(refs, deserialize_message(data, RobotState))
+            if self.started:
+                self.core.step(inp)
+            else:
+                self.core.start(inp)
+                self.started = True
+        for request in self.core.take_replan_requests():
+            self.pub_replan.publish(replan_request_to_msg(request))
+            self.asked_at = time.monotonic()
+        self._publish_references()
+        if self.hold_for_plan and self.core.awaiting_plan:
+            self.held = stamp                        # answered once the plan is in (_adopt)
+            return
+        self._answer(stamp)
+
+    def _answer(self, stamp: int) -> None:
         s = self.core.status
         st = self.status_msg
         st.header.stamp = st.sensor_stamp = ns_to_stamp(stamp)
         st.reference_revision = self.revision
         st.behavior, st.state, st.time_in_state, st.ok, st.message = (
             s.behavior, s.state, float(s.time_in_state), bool(s.ok), s.message)
+        if s.state != self.last_label:           # every transition in the log (a fall, a step, safe mode)
+            self.last_label = s.state
+            self.get_logger().info(f"{s.behavior}: {s.state} at t={stamp * 1e-9:.3f} s: {s.message}")
+        p = s.progress
+        st.step_index, st.step_count, st.plan_id = p.step_index, p.step_count, p.plan_id
+        st.distance_left, st.yaw_left = float(p.distance_left), float(p.yaw_left)
         with self.stats.timed("publish status"):
             self.pub_status.publish(st)
         self.stats.answered += 1
 
-    def _publish_references(self, refs: TaskReferencesCore, state: RobotState) -> None:
-        """The new references, with the contact positions and friction of the state they were made from."""
+    def _publish_references(self) -> None:
+        """The references, when changed, with the contact positions and friction of the last state."""
+        refs: TaskReferencesCore = self.core.refs
+        if refs is None or refs.revision == self.revision:
+            return
+        self.revision = refs.revision
+        state = deserialize_message(self.last_state, RobotState)
         m = references_to_msg(refs, self.refs_msg)
         m.header.stamp = state.sensor_stamp
         m.contacts.header.stamp = state.sensor_stamp
@@ -130,6 +183,58 @@ class BehaviorNode(Node):
         self.pub_refs.publish(m)
         self.pub_contacts.publish(m.contacts)
 
+    # -- plans -----------------------------------------------------------------------------------
+    def _on_footsteps(self, msg: FootstepPlan) -> None:
+        self.steps_msgs[msg.plan_id] = msg
+        self._pair(msg.plan_id)
+
+    def _on_dcm(self, msg: DCMTrajectory) -> None:
+        self.dcm_msgs[msg.plan_id] = msg
+        self._pair(msg.plan_id)
+
+    def _pair(self, plan_id: int) -> None:
+        """A plan whose two messages are in: to the core (each plan once)."""
+        if plan_id not in self.steps_msgs or plan_id not in self.dcm_msgs or plan_id in self.seen_plans:
+            return
+        steps, dcm = self.steps_msgs.pop(plan_id), self.dcm_msgs.pop(plan_id)
+        for old in [k for k in (*self.steps_msgs, *self.dcm_msgs) if k < plan_id]:
+            self.steps_msgs.pop(old, None)
+            self.dcm_msgs.pop(old, None)
+        self.seen_plans.add(plan_id)
+        if not self.started:
+            return                                   # a plan from before this node ran: not walked
+        try:
+            plan = plan_from_msgs(steps, dcm)
+        except MessageError as exc:
+            self.get_logger().error(f"plan {plan_id} ignored: {exc}")
+            return
+        if plan.request_stamp is None:
+            self.get_logger().info(f"plan {plan_id}: goal ({plan.footsteps.goal.x:.3f}, {plan.footsteps.goal.y:.3f}, "
+                                   f"{plan.footsteps.goal.yaw:.3f}), {len(plan.footsteps.steps)} steps")
+        self.core.on_plan(plan)
+        self._adopted()
+
+    def _on_planner_status(self, msg: BehaviorStatus) -> None:
+        if msg.state == "rejected" and self.core.awaiting_plan and stamp_to_ns(msg.sensor_stamp) != 0:
+            self.core.on_plan_rejected(stamp_to_sec(msg.sensor_stamp), msg.message)
+            self._adopted()
+
+    def _check_plan_timeout(self) -> None:
+        if self.core.awaiting_plan and time.monotonic() - self.asked_at > self.plan_timeout:
+            self.core.on_plan_rejected(None, f"no answer from the planner within {self.plan_timeout:g} s")
+            self._adopted()
+
+    def _adopted(self) -> None:
+        """After a plan (or its refusal): new references out, then the held answer."""
+        for request in self.core.take_replan_requests():
+            self.pub_replan.publish(replan_request_to_msg(request))
+            self.asked_at = time.monotonic()
+        self._publish_references()
+        if self.held is not None and not self.core.awaiting_plan:
+            stamp, self.held = self.held, None
+            self._answer(stamp)
+
+    # -- operator --------------------------------------------------------------------------------
     def _on_request(self, req: SetBehavior.Request, res: SetBehavior.Response) -> SetBehavior.Response:
         result = self.core.request(req.behavior)
         res.accepted, res.reason = bool(result.accepted), result.reason

@@ -3,17 +3,21 @@
 Thin shell around :class:`thor_wbc.planning.session.PlannerSession`. Topics and services
 are the ``planner`` row of docs/interfaces.md. Goals arrive as ``geometry_msgs/PoseStamped``
 (frame ``world``; the heading is the quaternion's yaw); bad goals are rejected with the
-reason on ``/planner/status`` and nothing is published on the plan topics.
+reason on ``/planner/status`` and nothing is published on the plan topics. The behaviour's
+``/planner/replan_request`` (every heel strike, a moved landing point, a stop) is answered with
+the rest of the plan from the measured state the request carries, on the same plan topics
+(``FootstepPlan.replan``, ``request_stamp``); a request that cannot be served is answered on
+``/planner/status`` (state ``rejected``, ``sensor_stamp`` = the request's stamp).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from geometry_msgs.msg import Pose, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from std_srvs.srv import Trigger
-from thor_msgs.msg import BehaviorStatus, ContactState, DCMTrajectory, Footstep, FootstepPlan, RobotState
+from thor_msgs.msg import BehaviorStatus, DCMTrajectory, FootstepPlan, ReplanRequest, RobotState
 
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.planning import DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanError, FootstepPlanner
@@ -21,8 +25,9 @@ from thor_wbc.planning.footsteps import FootPose, Pose2D
 from thor_wbc.planning.session import MeasuredState, PlannerSession, PlannerSessionError
 from thor_wbc.robot import JOINT_NAMES, SOLE_SITES
 from thor_wbc.ros import interfaces as itf
-from thor_wbc.ros.convert import (points, quaternion_from_yaw, sec_to_stamp, vectors, xyz,
-                                  yaw_from_quaternion)
+from thor_wbc.ros.convert import xyz, yaw_from_quaternion
+from thor_wbc.ros.messages import MessageError
+from thor_wbc.ros.plan_messages import plan_to_msgs, replan_request_from_msg
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
@@ -44,6 +49,8 @@ class PlannerNode(Node):
                                                 qos(itf.PLANNER_STATUS.qos))
         self.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state, qos(itf.ROBOT_STATE.qos))
         self.create_subscription(PoseStamped, itf.GOAL_POSE.name, self._on_goal, qos(itf.GOAL_POSE.qos))
+        self.create_subscription(ReplanRequest, itf.REPLAN_REQUEST.name, self._on_replan_request,
+                                 qos(itf.REPLAN_REQUEST.qos))
         self.create_service(Trigger, "/planner/replan", self._on_replan)
         self._status("idle", True, "waiting for a goal on /goal_pose")
 
@@ -63,6 +70,18 @@ class PlannerNode(Node):
         self._publish(plan)
         self._status("planned", True, f"{len(plan.footsteps.steps)} steps to ({goal.x:.3f}, {goal.y:.3f}, "
                                       f"{goal.yaw:.3f}), {plan.footsteps.duration:.2f} s")
+
+    def _on_replan_request(self, msg: ReplanRequest) -> None:
+        try:
+            plan = self.session.handle(replan_request_from_msg(msg))
+        except (MessageError, FootstepPlanError, PlannerSessionError, ValueError) as exc:
+            reason = getattr(exc, "reason", "invalid")
+            self.get_logger().warning(f"replan request rejected ({reason}): {exc}")
+            self._status("rejected", False, f"replan rejected ({reason}): {exc}", msg.header.stamp)
+            return
+        self._publish(plan)
+        self._status("planned", True, f"replanned plan {msg.plan_id} from step {msg.next_step}: plan {plan.plan_id}, "
+                                      f"{len(plan.footsteps.steps)} steps left", msg.header.stamp)
 
     def _on_replan(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         try:
@@ -116,48 +135,15 @@ class PlannerNode(Node):
         return MeasuredState(feet["left"], feet["right"], xyz(s.dcm), xyz(s.com))
 
     def _publish(self, plan) -> None:
-        stamp = self.get_clock().now().to_msg()
-        steps = FootstepPlan()
-        steps.header.stamp, steps.header.frame_id = stamp, "world"
-        steps.start_time = sec_to_stamp(plan.start_time)
-        g = plan.footsteps.goal
-        steps.goal = Pose()
-        steps.goal.position.x, steps.goal.position.y = g.x, g.y
-        steps.goal.orientation = quaternion_from_yaw(g.yaw)
-        for s in plan.footsteps.steps:
-            f = Footstep(side=Footstep.SIDE_LEFT if s.side == "left" else Footstep.SIDE_RIGHT,
-                         step_duration=s.duration,
-                         double_support_fraction=s.double_support_duration / s.duration,
-                         swing_apex=s.swing_apex_height)
-            f.pose.position.x, f.pose.position.y, f.pose.position.z = s.x, s.y, s.z
-            f.pose.orientation = quaternion_from_yaw(s.yaw)
-            steps.steps.append(f)
-        traj = plan.dcm
-        msg = DCMTrajectory()
-        msg.header.stamp, msg.header.frame_id = stamp, "world"
-        msg.t0, msg.dt = sec_to_stamp(float(traj.t[0])), traj.dt
-        msg.dcm, msg.dcm_velocity, msg.vrp = points(traj.xi), vectors(traj.xi_dot), points(traj.vrp)
-        msg.cop, msg.com = points(traj.cop), points(traj.com)
-        msg.omega, msg.omega_dot = traj.omega.tolist(), traj.omega_dot.tolist()
-        msg.phase = self._phase_per_sample(traj).tolist()
+        steps, dcm = plan_to_msgs(plan, self.get_clock().now().to_msg())
+        self.pub_dcm.publish(dcm)             # first: the controller must hold it when the references name it
         self.pub_steps.publish(steps)
-        self.pub_dcm.publish(msg)
 
-    @staticmethod
-    def _phase_per_sample(traj) -> np.ndarray:
-        codes = []
-        for ph in traj.phases:
-            if ph.kind == "double":
-                codes.append(ContactState.PHASE_DOUBLE_SUPPORT)
-            else:
-                codes.append(ContactState.PHASE_LEFT_SUPPORT if ph.stance_side == "left"
-                             else ContactState.PHASE_RIGHT_SUPPORT)
-        idx = np.clip(np.searchsorted(traj.phase_times, traj.t, side="right") - 1, 0, len(codes) - 1)
-        return np.asarray(codes, dtype=np.uint8)[idx]
-
-    def _status(self, state: str, ok: bool, message: str) -> None:
+    def _status(self, state: str, ok: bool, message: str, request_stamp=None) -> None:
         msg = BehaviorStatus(behavior="planner", state=state, ok=ok, message=message)
         msg.header.stamp = self.get_clock().now().to_msg()
+        if request_stamp is not None:
+            msg.sensor_stamp = request_stamp
         self.pub_status.publish(msg)
 
 

@@ -5,7 +5,8 @@ Thin shell around :class:`thor_wbc.controller.controller.WholeBodyController` (r
 law (eqs. 19-20), task PD laws (21-22), the QP (12-18), the torque notch (23) and the leaky
 integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample's) and
 ``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only once
-``/behavior/status`` has answered the same stamp and the references it names have arrived, so
+``/behavior/status`` has answered the same stamp and the references it names (and the DCM plan
+they follow) have arrived, so
 results do not depend on process timing; without it (real time) the node does not even wake for
 ``/behavior/status`` (the subscription is polled and never read,
 :func:`~thor_wbc.nodes.queues.set_polled`). A failed tick never stalls the loop: the core's
@@ -33,6 +34,7 @@ from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
 from thor_wbc.controller.config import ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
+from thor_wbc.controller.references import DCM_FOLLOW_PLAN
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import FloatArray, cdr_stamp_ns, ns_to_stamp, set_vectors, stamp_to_ns
@@ -100,9 +102,11 @@ class WbcControllerNode(Node):
 
     def _on_plan(self, msg: DCMTrajectory) -> None:
         try:
-            self.core.set_dcm_plan(dcm_trajectory_from_msg(msg))
+            self.core.set_dcm_plan(dcm_trajectory_from_msg(msg), msg.plan_id)
         except MessageError as exc:
-            self.get_logger().error(f"DCM trajectory rejected: {exc}")
+            self.get_logger().error(f"DCM trajectory {msg.plan_id} rejected: {exc}")
+            return
+        self._try_ticks()
 
     def _on_status(self, msg: BehaviorStatus) -> None:
         for m in (msg, *take_queued(self.sub_status)):
@@ -116,12 +120,16 @@ class WbcControllerNode(Node):
 
     # -- ticking ---------------------------------------------------------------------------------
     def _ready(self, stamp: int) -> bool:
-        if self.core.references is None:
+        refs = self.core.references
+        if refs is None:
             return False
         if not self.wait_for_behavior:
             return True
         revision = self.answered.get(stamp)
-        return revision is not None and self.revision >= revision
+        if revision is None or self.revision < revision:
+            return False
+        # the DCM plan the references follow (published before them, but on its own topic)
+        return refs.dcm_mode != DCM_FOLLOW_PLAN or self.core.has_plan(refs.plan_id)
 
     def _try_ticks(self) -> None:
         """Tick the ready samples in stamp order (``skip_stale``: only the newest ready one)."""

@@ -7,7 +7,8 @@ must publish and subscribe exactly what its row says.
 
 QoS names: ``stream`` = reliable, keep-last ``qos.STREAM_DEPTH``, volatile (lossless in lockstep);
 ``latched`` = reliable, keep-last 1, transient-local (late joiners get the last message);
-``status`` = reliable, keep-last 10, volatile, low rate.
+``status`` = reliable, keep-last 10, volatile, low rate; ``plans`` = reliable, keep-last
+``qos.PLANS_DEPTH``, transient-local (the last few plans, latched).
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ class Topic:
     Attributes:
         name: absolute topic name.
         type: ROS interface type, e.g. ``"sensor_msgs/msg/JointState"``.
-        qos: one of ``"stream"``, ``"latched"``, ``"status"``.
+        qos: one of ``"stream"``, ``"latched"``, ``"status"``, ``"plans"``.
         rate: human-readable rate, e.g. ``"control rate (500 Hz)"``.
         description: what it carries.
     """
@@ -96,18 +97,23 @@ STATE_ODOM = Topic("/state/odom", "nav_msgs/msg/Odometry", "stream",
                    decimated("state_estimator", "odometry_period", 100), "estimated pelvis pose and twist")
 GOAL_POSE = Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", "status", "on demand",
                   "operator waypoint: goal pelvis pose, world frame")
-FOOTSTEPS = Topic("/planner/footsteps", "thor_msgs/msg/FootstepPlan", "latched", "on (re)plan",
-                  "footholds and step timing")
-DCM_TRAJECTORY = Topic("/planner/dcm_trajectory", "thor_msgs/msg/DCMTrajectory", "latched", "on (re)plan",
-                       "time-varying DCM/VRP/CoP reference")
+FOOTSTEPS = Topic("/planner/footsteps", "thor_msgs/msg/FootstepPlan", "plans", "on (re)plan",
+                  "footholds and step timing of a goal, or the rest of a walk answering a replan request (plan_id)")
+DCM_TRAJECTORY = Topic("/planner/dcm_trajectory", "thor_msgs/msg/DCMTrajectory", "plans", "on (re)plan",
+                       "time-varying DCM/VRP/CoP reference of the plan of the same plan_id")
 PLANNER_STATUS = Topic("/planner/status", "thor_msgs/msg/BehaviorStatus", "latched", "on request",
-                       "outcome of the last goal or replan: planned, or rejected with the reason")
+                       "outcome of the last goal or replan: planned, or rejected with the reason (sensor_stamp: "
+                       "the replan request's stamp)")
+REPLAN_REQUEST = Topic("/planner/replan_request", "thor_msgs/msg/ReplanRequest", "status", "every heel strike",
+                       "the rest of a walk again from the measured feet, DCM and CoM: at heel strike, after a "
+                       "push moved the landing point, or to stop")
 CONTACTS = Topic("/behavior/contacts", "thor_msgs/msg/ContactState", "latched", "on change",
                  "support phase and active contact points requested by the behaviour")
 BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "stream",
                         decimated("behavior", "step_period", 100),
-                        "state machine state, last request outcome; answers every state sample it steps (all in "
-                        "lockstep) with its sensor_stamp and the reference revision in force")
+                        "state machine state, last request outcome, walk progress (step i of n, distance left); "
+                        "answers every state sample it steps (all in lockstep, once its replan is answered) with "
+                        "its sensor_stamp and the reference revision in force")
 REFERENCES = Topic("/behavior/references", "thor_msgs/msg/TaskReferences", "latched", "on change",
                    "task references (contacts, DCM, pelvis, swing foot, upper body) sampled by time")
 WBC_DIAG = Topic("/wbc/diagnostics", "thor_msgs/msg/ControllerDiagnostics", "stream",
@@ -153,7 +159,7 @@ PLANNER = NodeInterface(
     module="thor_wbc.nodes.planner",
     summary="footsteps from an operator goal and the time-varying DCM plan (Sec. 4.2)",
     publishes=(FOOTSTEPS, DCM_TRAJECTORY, PLANNER_STATUS),
-    subscribes=(GOAL_POSE, ROBOT_STATE),
+    subscribes=(GOAL_POSE, ROBOT_STATE, REPLAN_REQUEST),
     services=(Service("/planner/replan", "std_srvs/srv/Trigger",
                       "replan the DCM from the measured state (start of each double support)"),),
     ready_topic="/planner/status",
@@ -162,11 +168,13 @@ PLANNER = NodeInterface(
 BEHAVIOR = NodeInterface(
     name="behavior",
     module="thor_wbc.nodes.behavior",
-    summary="stand behaviour in double and single support (Sec. 4.1): weight shift, lift, touchdown from the sole F/T",
-    publishes=(CONTACTS, REFERENCES, BEHAVIOR_STATUS),
-    subscribes=(ROBOT_STATE,),
+    summary="stand (Sec. 4.1: double/single support, capture steps) and walk (Sec. 4.2, Fig. 4: the planner's "
+            "footsteps, heel strike from the sole F/T, toe-off, step adjustment) behaviours under one supervisor",
+    publishes=(CONTACTS, REFERENCES, BEHAVIOR_STATUS, REPLAN_REQUEST),
+    subscribes=(ROBOT_STATE, FOOTSTEPS, DCM_TRAJECTORY, PLANNER_STATUS),
     services=(Service("/behavior/set", "thor_msgs/srv/SetBehavior",
-                      "switch stand_double / stand_left / stand_right / safe; rejected with a reason when unsafe"),),
+                      "stand_double / stand_left / stand_right / walk / stop / safe; rejected with a reason when "
+                      "unsafe"),),
     ready_topic="/behavior/references",
 )
 

@@ -18,7 +18,7 @@ import struct
 from collections.abc import Sequence
 
 import numpy as np
-from geometry_msgs.msg import Point, Quaternion
+from geometry_msgs.msg import Point, Quaternion, Vector3
 from thor_msgs.msg import RobotState
 from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
@@ -250,20 +250,25 @@ def references_to_msg(refs: TaskReferences, msg: TaskReferencesMsg | None = None
     m.contacts.names = list(CONTACT_NAMES)
     m.contacts.active = [bool(a) for a in refs.contact_mask()]
     m.dcm_mode = refs.dcm_mode
+    m.dcm_plan_id = int(refs.plan_id)
     m.dcm_times, m.dcm_points = refs.dcm.times.tolist(), _points(refs.dcm.points)
     m.pelvis_times = refs.pelvis_orientation.times.tolist()
     m.pelvis_orientations = _quats(refs.pelvis_orientation.quats)
     m.swing_side = refs.swing_side
     if refs.swing_side:
         m.swing_times, m.swing_positions = refs.swing_position.times.tolist(), _points(refs.swing_position.points)
+        v = refs.swing_position.velocities
+        m.swing_velocities = [] if v is None else [Vector3(x=float(a), y=float(b), z=float(c)) for a, b, c in v]
         m.swing_orientation_times = refs.swing_orientation.times.tolist()
         m.swing_orientations = _quats(refs.swing_orientation.quats)
     else:
         m.swing_times, m.swing_positions, m.swing_orientation_times, m.swing_orientations = [], [], [], []
+        m.swing_velocities = []
     m.joint_names = list(UPPER_BODY_JOINTS)
     m.joint_times = refs.upper_body.times.tolist()
     m.joint_positions = refs.upper_body.points.reshape(-1).tolist()
     m.safe = bool(refs.safe)
+    m.toe_off_side, m.toe_pitch_limit = refs.toe_off_side, float(refs.toe_pitch_limit)
     return m
 
 
@@ -285,7 +290,10 @@ def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
     contacts = tuple(n for n, a in zip(CONTACT_NAMES, m.contacts.active) if a)
     swing_pos = swing_rot = None
     if m.swing_side:
-        swing_pos = MinJerkTrajectory(np.array(m.swing_times), np.array([_xyz(p) for p in m.swing_positions]))
+        vel = np.array([_xyz(v) for v in m.swing_velocities]) if len(m.swing_velocities) else None
+        if vel is not None and len(vel) != len(m.swing_positions):
+            raise MessageError(f"swing_velocities has {len(vel)} entries for {len(m.swing_positions)} positions")
+        swing_pos = MinJerkTrajectory(np.array(m.swing_times), np.array([_xyz(p) for p in m.swing_positions]), vel)
         swing_rot = MinJerkOrientation(np.array(m.swing_orientation_times), np.array(
             [(q.x, q.y, q.z, q.w) for q in m.swing_orientations]))
     return TaskReferences(
@@ -294,7 +302,8 @@ def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
         pelvis_orientation=MinJerkOrientation(np.array(m.pelvis_times), np.array(
             [(q.x, q.y, q.z, q.w) for q in m.pelvis_orientations])),
         upper_body=MinJerkTrajectory(np.array(m.joint_times), np.array(m.joint_positions).reshape(n_t, n_j)),
-        swing_side=m.swing_side, swing_position=swing_pos, swing_orientation=swing_rot, safe=bool(m.safe))
+        swing_side=m.swing_side, swing_position=swing_pos, swing_orientation=swing_rot, safe=bool(m.safe),
+        plan_id=int(m.dcm_plan_id), toe_off_side=m.toe_off_side, toe_pitch_limit=float(m.toe_pitch_limit))
 
 
 def dcm_trajectory_from_msg(m) -> DCMTrajectory:

@@ -9,6 +9,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 # longer than that by other load misses samples; in lockstep the loop nodes cannot fall that
 # far behind, the sim waits for their command).
 STREAM_DEPTH = 250
+PLANS_DEPTH = 4
 
 _PROFILES = {
     "stream": QoSProfile(depth=STREAM_DEPTH, history=HistoryPolicy.KEEP_LAST,
@@ -17,6 +18,9 @@ _PROFILES = {
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
     "status": QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
+    # a walk replans at every heel strike: the references may still name the plan before the newest
+    "plans": QoSProfile(depth=PLANS_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
 }
 
 

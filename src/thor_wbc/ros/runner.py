@@ -81,7 +81,7 @@ def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool,
 REALTIME_OVERRIDES: dict[str, dict[str, str]] = {
     "sim_bridge": {"mode": "realtime", "clock_period": "0.01", "ground_truth_period": "0.01"},
     "state_estimator": {"skip_stale": "true", "odometry_period": "0.01", "input_timeout": "0.03"},
-    "behavior": {"skip_stale": "true", "step_period": "0.01"},
+    "behavior": {"skip_stale": "true", "step_period": "0.01", "hold_for_plan": "false"},
     "wbc_controller": {"skip_stale": "true", "wait_for_behavior": "false", "diagnostics_period": "0.01"},
 }
 """Real time as one switch: the sim runs on the wall clock, and every node answers only the
@@ -93,7 +93,8 @@ what a node computes from a sample, except that the estimator's Kalman input may
 
 * ``step_period`` 0.01 s: the behaviour (a supervisory state machine whose references are
   trajectories the controller samples by time) steps and answers at 100 Hz; the controller must
-  not wait for it (``wait_for_behavior`` false).
+  not wait for it (``wait_for_behavior`` false), and the behaviour does not hold an answer until
+  a replan has arrived (``hold_for_plan`` false): the new plan is taken when it comes.
 * ``diagnostics_period`` 0.01 s: ``/wbc/diagnostics`` at 100 Hz (``/joint_command`` every tick).
   The estimator holds the last q̈_a as its Kalman input, so its ``input_timeout`` is raised from
   0.01 s to 0.03 s: measured at 500 Hz, the input's age (sample stamp minus the stamp the QP
