@@ -39,7 +39,8 @@ sim_bridge:
         kp_ApN: 0.0128
         ki_ApNs: 0.3
         kd_AspN: 0.00014
-        derivative_filter_hz: 200.0
+        derivative_filter_hz: 100.0   # 200 Hz let the current chatter at the 2 kHz Nyquist (stick-slip):
+                                      # RMS 512 N-equivalent for a 300 N mean, I2t derating within ~12 s of walking
         dob:
           enabled: true
           q_filter_hz: 30.0        # Q_d break frequency (paper: 30 Hz)

@@ -110,6 +110,7 @@ class WalkBehavior(Behavior):
         self._ds_end = self._final_end = math.inf
         self._stop = False
         self._abort = ""
+        self._adjust_refused = False
         self._last: BehaviorInput | None = None
         self.landings: list[tuple[FootPose, FootPose]] = []
         """(commanded, landed) sole-centre pose of every step taken."""
@@ -167,6 +168,7 @@ class WalkBehavior(Behavior):
         if self._swing is None:
             self._abort = f"replan refused ({reason}): walk stopped"
         else:
+            self._adjust_refused = True
             self.message = f"replan refused ({reason}): landing as planned"
 
     def on_plan(self, plan) -> None:
@@ -277,6 +279,7 @@ class WalkBehavior(Behavior):
                                 MinJerkOrientation.move(quat, yaw_quat(step.yaw), t, duration),
                                 cfg.walk.touchdown_min_fraction)
         self._swing.begin(toe_off_side="", toe_pitch_limit=0.0)
+        self._adjust_refused = False
         self._enter_phase(WalkPhase.SWING, side, f"step {self.plan.steps_done + 1}: {side} foot swinging to "
                                                  f"({step.x:.3f}, {step.y:.3f})")
 
@@ -307,7 +310,7 @@ class WalkBehavior(Behavior):
         """Step adjustment: move the landing point by the DCM offset predicted at touchdown."""
         w, t = self.config.walk, self.t
         time_left = self._swing.end - t
-        if self._swing.lowered_late or time_left < w.adjust_min_time_left:
+        if self._swing.lowered_late or time_left < w.adjust_min_time_left or self._adjust_refused:
             return
         ref = self.plan.dcm.sample(t)
         error = np.asarray(inp.dcm[:2]) - ref.xi[:2]

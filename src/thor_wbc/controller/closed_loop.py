@@ -171,7 +171,10 @@ class ClosedLoop:
         else:
             self.behavior.step(inp)
             for request in self.behavior.take_replan_requests():
-                self._deliver(self.planner.handle(request))
+                try:
+                    self._deliver(self.planner.handle(request))
+                except (ValueError, ArithmeticError) as exc:     # as the planner node answers on /planner/status
+                    self.behavior.on_plan_rejected(request.stamp, str(exc))
             refs = self.behavior.refs
         if refs.revision != self._revision:
             self.controller.set_references(refs)

@@ -8,7 +8,11 @@ One :meth:`WholeBodyController.tick`:
 3. upper-body joint PD, Eq. (21) → ``waist``, ``arms``, ``neck`` tasks;
 4. swing foot PID, Eq. (22), when a foot is lifted → ``swing[<frame>]`` task (weight 1000
    while its reference moves or presses it down, ``swing_foot_hover_*`` while it is held at rest in
-   the air), the other swing task weighted 0; contact points get the automatic no-slip task (1e4);
+   the air), the other swing task weighted 0; contact points get the automatic no-slip task (1e4).
+   A foot in toe-off (Sec. 4.2: only its toe points are contacts, it pivots about them) gets the
+   angular rows of its swing task only once it pitches beyond ``toe_pitch_limit``: then they hold
+   it at that pitch ("the swing foot tracking controller is configured to prevent the foot from
+   rotating further");
 5. the QP, Eqs. (12)-(18) → q̈_a, τ_a (:class:`~thor_wbc.wbc.WholeBodyQP`, exact re-solve
    when OSQP's answer fails the accuracy check);
 6. output filters, Sec. 5.1.1: notch Eq. (23) on τ_a → τ*_a, leaky integrator Eq. (24) on
@@ -37,7 +41,7 @@ from thor_wbc.dynamics.dcm import DCMFrequencyError, DCMInputError, DCMTracker, 
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.params import load_params
 from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES, MODEL_PATH, SEA_JOINTS, SOLE_SITES
-from thor_wbc.trajectories import quat_to_matrix
+from thor_wbc.trajectories import quat_to_matrix, yaw_rotation
 from thor_wbc.wbc import WbcConfig, WbcInputError, WbcStatus, WholeBodyQP
 from thor_wbc.wbc.defaults import JOINT_GROUPS, default_tasks, joint_indices
 
@@ -145,6 +149,8 @@ class WholeBodyController:
         self.failures = 0
         self._pelvis_target = np.zeros(6)
         self._swing_target = np.zeros(6)
+        self._toe_weights = np.r_[0.0, 0.0, 0.0, w["swing_foot_angular"]].astype(float)
+        self._toe_held = False
 
     @classmethod
     def from_params(cls, dynamics: RobotDynamics | None = None, path: str | Path | None = None,
@@ -174,10 +180,10 @@ class WholeBodyController:
         fresh = old is None or (old.safe and not refs.safe)
         if old is None or old.contacts != refs.contacts:
             self.qp.set_contacts([self._virtual[c] for c in refs.contacts])
-        if fresh or old.swing_side != refs.swing_side:
+        if fresh or old.swing_side != refs.swing_side or old.toe_off_side != refs.toe_off_side:
             for side, task in self._swing_task.items():
                 task.weights = self._swing_weights if side == refs.swing_side else 0.0
-            self._swing_hovering = False
+            self._swing_hovering = self._toe_held = False
             self.swing_lin.reset()
             self.swing_ang.reset()
         if fresh:
@@ -284,7 +290,9 @@ class WholeBodyController:
         qdd_d = qdd_r + self._kp_upper * (q_r - est.joint_position[up]) + self._kd_upper * (qd_r - est.joint_velocity[up])
         for task, sel in self._joint_tasks:
             task.set_target(qdd_d[sel])
-        # 4. swing foot, Eq. (22)
+        # 4. swing foot, Eq. (22); a foot in toe-off only once it pitches beyond its limit
+        if refs.toe_off_side:
+            self._limit_toe_pitch(est, refs)
         if refs.swing_side:
             model, data = self.dyn.model, self._fk
             fid = self._swing_fid[refs.swing_side]
@@ -306,6 +314,29 @@ class WholeBodyController:
             if hovering != self._swing_hovering:
                 task.weights = self._hover_weights if hovering else self._swing_weights
                 self._swing_hovering = hovering
+
+    def _limit_toe_pitch(self, est, refs: TaskReferences) -> None:
+        """Toe-off: hold the pivoting foot at ``toe_pitch_limit`` once it pitches beyond it."""
+        model, data = self.dyn.model, self._fk
+        fid = self._swing_fid[refs.toe_off_side]
+        pin.forwardKinematics(model, data, est.q, est.v)
+        pin.updateFramePlacement(model, data, fid)
+        R = data.oMf[fid].rotation
+        pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))         # toe down: heel lifted
+        held = pitch > refs.toe_pitch_limit
+        task = self._swing_task[refs.toe_off_side]
+        if held != self._toe_held:
+            task.weights = self._toe_weights if held else 0.0
+            self.swing_ang.reset()
+            self._toe_held = held
+        if held:
+            yaw = math.atan2(R[1, 0], R[0, 0])
+            c, s = math.cos(refs.toe_pitch_limit), math.sin(refs.toe_pitch_limit)
+            R_lim = yaw_rotation(yaw) @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+            w = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).angular
+            self._swing_target[:3] = 0.0
+            self._swing_target[3:] = self.swing_ang.update(R_lim, np.zeros(3), np.zeros(3), R, w)
+            task.set_target(self._swing_target)
 
     def _success(self, est, res) -> None:
         cmd, diag = self.command, self.diagnostics

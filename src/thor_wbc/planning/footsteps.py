@@ -252,7 +252,7 @@ class FootstepPlanner:
     def plan(self, goal: Pose2D | Sequence[float], left_foot: FootPose | Sequence[float],
              right_foot: FootPose | Sequence[float], obstacles: Iterable[Region] = (),
              terrain: Callable[[float, float], float] | None = None,
-             first_side: Side | None = None) -> FootstepPlan:
+             first_side: Side | None = None, check_start: bool = True) -> FootstepPlan:
         """Plan footsteps that bring the stance centre to ``goal`` and square the feet up.
 
         Args:
@@ -263,6 +263,8 @@ class FootstepPlanner:
                 footholds keep the mean height of the start feet.
             first_side: the foot that steps first (e.g. the one that did not just land when
                 a walk is planned again mid-way); default: towards the motion.
+            check_start: reject start feet beyond the step limits (``bad_start``); False for a
+                walk planned again after a step adjustment, whose landing may lie beyond them.
 
         Raises:
             FootstepPlanError: with a ``reason`` code (see the class docstring).
@@ -272,7 +274,8 @@ class FootstepPlanner:
         if not _finite(goal.x, goal.y, goal.yaw):
             raise FootstepPlanError("non_finite", f"goal is not finite: {goal}")
         left, right = _as_foot(left_foot), _as_foot(right_foot)
-        self._check_start(left, right)
+        if check_start:
+            self._check_start(left, right)
         obstacles = tuple(obstacles)
         yaw0 = math.atan2(math.sin(left.yaw) + math.sin(right.yaw),
                           math.cos(left.yaw) + math.cos(right.yaw))

@@ -206,7 +206,7 @@ class PlannerSession:
     def _to_goal(self, goal: Pose2D, feet: dict[str, FootPose], landed_side: str) -> list[Footstep]:
         """Steps from the feet (one just landed) to ``goal``, starting with the other foot."""
         plan = self.footstep_planner.plan(goal, feet["left"], feet["right"],
-                                          first_side="right" if landed_side == "left" else "left")
+                                          first_side="right" if landed_side == "left" else "left", check_start=False)
         return list(plan.steps)
 
     def _activate(self, footsteps: FootstepPlan, state: MeasuredState, now: float, goal_id: int,
