@@ -74,12 +74,14 @@ wbc_controller:
     swing_foot:                         # Eq. (22), Table 2 r_swing foot / omega_swing foot
       frames: {left: l_sole_center, right: r_sole_center}
       kp_linear: [150.0, 150.0, 200.0]
-      ki_linear: [100.0, 100.0, 100.0]
+      # integral [1/s^3]: Table 2 has 100; horizontally 400 (|int| up to 0.02 m s): the SEA legs'
+      # stiction left the swing sole ~2 cm short of its foothold with 100 (docs/controller.md)
+      ki_linear: [400.0, 400.0, 100.0]
       kd_linear: [20.0, 20.0, 20.0]
       kp_angular: [100.0, 100.0, 100.0]
       ki_angular: [100.0, 100.0, 100.0]
       kd_angular: [10.0, 10.0, 20.0]
-      integral_limit_linear: 0.01       # [m s]
+      integral_limit_linear: 0.02       # [m s]
       integral_limit_angular: 0.02      # [rad s]
     joints:                             # Eq. (21) joint PD per task group, Table 2
       waist: {kp: 40.0, kd: 20.0}

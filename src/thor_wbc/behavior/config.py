@@ -22,10 +22,15 @@ class WalkConfig:
     Attributes:
         walk_on_plan: start walking when the planner publishes a plan for a new goal.
         touchdown_min_fraction: heel strike accepted only after this fraction of the single support.
+        swing_horizontal_fraction: the swing foot's horizontal move ends at this fraction of the
+            single support; it then comes down over its target.
         adjust_dcm_error: |ξ − ξ_r| during single support above which the landing point is moved [m].
         adjust_gain: share of the predicted DCM offset at touchdown added to the landing point.
         adjust_min_time_left: no adjustment when the swing lands in less than this [s].
         max_adjustment: largest move of a landing point from its plan [m].
+        adjust_forward, adjust_backward: the moved landing point stays at most this far ahead of /
+            behind the stance sole [m]; adjust_min_width, adjust_max_width: between these beside it [m]
+            (the region the planner can continue a walk from).
         toe_off: the reactive toe-off of Sec. 4.2 is enabled.
         knee_soft_limit, ankle_soft_limit: the trailing leg's knee pitch below / ankle pitch below
             these in double support starts toe-off [rad].
@@ -34,10 +39,15 @@ class WalkConfig:
 
     walk_on_plan: bool
     touchdown_min_fraction: float
+    swing_horizontal_fraction: float
     adjust_dcm_error: float
     adjust_gain: float
     adjust_min_time_left: float
     max_adjustment: float
+    adjust_forward: float
+    adjust_backward: float
+    adjust_min_width: float
+    adjust_max_width: float
     toe_off: bool
     knee_soft_limit: float
     ankle_soft_limit: float
@@ -154,10 +164,16 @@ class BehaviorConfig:
             v = getattr(w, f.name)
             if not isinstance(v, bool) and not math.isfinite(v):
                 raise BehaviorConfigError(f"behavior.walk.{f.name} must be finite, got {v}")
+        if not 0.0 < w.swing_horizontal_fraction <= 1.0:
+            raise BehaviorConfigError(f"behavior.walk.swing_horizontal_fraction must be in (0, 1], got "
+                                      f"{w.swing_horizontal_fraction}")
         for name in ("touchdown_min_fraction", "adjust_gain"):
             if not 0.0 <= getattr(w, name) <= 1.0:
                 raise BehaviorConfigError(f"behavior.walk.{name} must be in [0, 1], got {getattr(w, name)}")
-        for name in ("adjust_dcm_error", "adjust_min_time_left", "max_adjustment", "toe_pitch_limit"):
+        if not 0.0 < w.adjust_min_width <= w.adjust_max_width:
+            raise BehaviorConfigError("behavior.walk: need 0 < adjust_min_width <= adjust_max_width")
+        for name in ("adjust_dcm_error", "adjust_min_time_left", "max_adjustment", "toe_pitch_limit",
+                     "adjust_forward", "adjust_backward"):
             if getattr(w, name) < 0.0:
                 raise BehaviorConfigError(f"behavior.walk.{name} must be >= 0, got {getattr(w, name)}")
         if self.late_touchdown_depth / self.late_touchdown_speed * 1.875 > self.touchdown_timeout:

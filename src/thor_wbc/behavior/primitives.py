@@ -36,17 +36,30 @@ def shift_dcm(board: ReferenceBoard, start: Vector, target: Vector, t: float, du
     board.publish(dcm=MinJerkTrajectory.move(start, target, t, duration))
 
 
-def apex_swing(start: Vector, target: Vector, t0: float, duration: float, apex: float) -> MinJerkTrajectory:
-    """Swing-foot sole path of a walking step: horizontally one minimum-jerk move over ``duration``,
-    vertically up to ``apex`` [m] above the higher of ``start`` and ``target`` at mid-swing and
-    down to ``target`` (the mid-point is passed at the move's peak horizontal speed)."""
+def apex_swing(start: Vector, target: Vector, t0: float, duration: float, apex: float,
+               horizontal_fraction: float = 1.0) -> MinJerkTrajectory:
+    """Swing-foot sole path of a walking step: horizontally one minimum-jerk move over the first
+    ``horizontal_fraction`` of ``duration`` (the rest lets the foot settle over its target before
+    it lands), vertically up to ``apex`` [m] above the higher of ``start`` and ``target`` half-way
+    through the horizontal move and then one minimum-jerk move down to ``target``."""
     start, target = np.asarray(start, dtype=float), np.asarray(target, dtype=float)
+    t_h = horizontal_fraction * duration
+    t_apex = 0.5 * t_h
     mid = 0.5 * (start + target)
     mid[2] = max(start[2], target[2]) + apex
     v_mid = np.zeros(3)
-    v_mid[:2] = MIN_JERK_PEAK_SPEED * (target[:2] - start[:2]) / duration
-    return MinJerkTrajectory(np.array([t0, t0 + 0.5 * duration, t0 + duration]), np.stack([start, mid, target]),
-                             velocities=np.stack([np.zeros(3), v_mid, np.zeros(3)]))
+    v_mid[:2] = MIN_JERK_PEAK_SPEED * (target[:2] - start[:2]) / t_h
+    times, points, vels = [t0, t0 + t_apex], [start, mid], [np.zeros(3), v_mid]
+    if horizontal_fraction < 1.0:          # the horizontal move ends on the way down
+        descent = MinJerkTrajectory.move([mid[2]], [target[2]], t0 + t_apex, duration - t_apex)
+        z, vz, _ = descent.sample(t0 + t_h)
+        times.append(t0 + t_h)
+        points.append(np.array([target[0], target[1], z[0]]))
+        vels.append(np.array([0.0, 0.0, vz[0]]))
+    times.append(t0 + duration)
+    points.append(target)
+    vels.append(np.zeros(3))
+    return MinJerkTrajectory(np.array(times), np.stack(points), velocities=np.stack(vels))
 
 
 def lift_then_move(start: Vector, target: Vector, t0: float, duration: float, lift_fraction: float,

@@ -34,7 +34,6 @@ import math
 
 import numpy as np
 
-from thor_wbc.behavior.capture import step_target
 from thor_wbc.behavior.config import BehaviorConfig
 from thor_wbc.behavior.geometry import OTHER, corners, foot_pose, mean_yaw, wrap, yaw_quat
 from thor_wbc.behavior.interface import (Behavior, BehaviorInput, Outcome, ReferenceBoard, RequestResult,
@@ -275,7 +274,8 @@ class WalkBehavior(Behavior):
         duration = step.single_support_duration
         quat = sole_quat(inp.contact_positions, side) if self.refs.toe_off_side == side else yaw_quat(yaw)
         self._target = step.pose
-        self._swing = SwingStep(self.board, cfg, side, apex_swing(start, target, t, duration, step.swing_apex_height),
+        path = apex_swing(start, target, t, duration, step.swing_apex_height, cfg.walk.swing_horizontal_fraction)
+        self._swing = SwingStep(self.board, cfg, side, path,
                                 MinJerkOrientation.move(quat, yaw_quat(step.yaw), t, duration),
                                 cfg.walk.touchdown_min_fraction)
         self._swing.begin(toe_off_side="", toe_pitch_limit=0.0)
@@ -322,17 +322,29 @@ class WalkBehavior(Behavior):
         if norm > w.max_adjustment:
             move *= w.max_adjustment / norm
         side = self._swing.side
-        stance_centre, stance_yaw = foot_pose(inp.contact_positions, OTHER[side])
         planned = self._target
-        wanted = np.array([planned.x + move[0], planned.y + move[1], planned.z])
-        landing = step_target(wanted, stance_centre, stance_yaw, side, self.config.capture)
+        landing = self._reachable(inp, side, planned.x + move[0], planned.y + move[1])
         delta = np.array([landing[0] - planned.x, landing[1] - planned.y, 0.0])
+        if float(np.linalg.norm(delta)) < 0.005:
+            return
         self._swing.retarget(t, shifted(self._swing.position, t, delta))
         self._target = FootPose(float(landing[0]), float(landing[1]), planned.yaw, planned.z)
         self.adjustments += 1
         self.message = (f"step {self.plan.steps_done + 1}: DCM {np.linalg.norm(error):.3f} m off its plan, landing "
                         f"point moved by ({delta[0]:+.3f}, {delta[1]:+.3f}) m")
         self._request(inp, self.plan.plan_id, 0, time_left, self._target)
+
+    def _reachable(self, inp: BehaviorInput, side: str, x: float, y: float) -> tuple[float, float]:
+        """(x, y) clamped to where the swing foot may land beside the stance sole."""
+        w = self.config.walk
+        centre, yaw = foot_pose(inp.contact_positions, OTHER[side])
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = x - centre[0], y - centre[1]
+        fwd, lat = c * dx + s * dy, -s * dx + c * dy
+        sign = 1.0 if side == "left" else -1.0
+        fwd = min(max(fwd, -w.adjust_backward), w.adjust_forward)
+        lat = sign * min(max(sign * lat, w.adjust_min_width), w.adjust_max_width)
+        return centre[0] + c * fwd - s * lat, centre[1] + s * fwd + c * lat
 
     def __repr__(self) -> str:
         return f"WalkBehavior(state={self.state!r}, plan={self.plan.plan_id if self.plan else 0})"
