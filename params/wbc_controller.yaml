@@ -5,8 +5,10 @@ wbc_controller:
   ros__parameters:
     gravity: 9.81                       # m/s^2, w_g of Eq. (2)
     qp:
-      backend: osqp                     # osqp (design) | daqp (exact dense active set)
-      fallback: daqp                    # re-solves a tick whose answer fails the accuracy check ("" = none)
+      # daqp (exact dense dual active set, warm-started: 1 iteration a tick) | osqp (ADMM). On one
+      # foot OSQP needed ~135 iterations and ended ~4 ticks/s "inaccurate" or at max_iter (docs/wbc.md)
+      backend: daqp
+      fallback: osqp                    # re-solves a tick whose answer fails the accuracy check ("" = none)
       weights:
         linear_momentum: [10.0, 10.0, 10.0]     # 1/N^2, Table 2 "l"
         angular_momentum: [1.0, 1.0, 1.0]       # 1/(Nm)^2, Table 2 "k"

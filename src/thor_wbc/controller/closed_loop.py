@@ -29,6 +29,7 @@ from sim_bridge.core import SimCore, default_drive_params, default_params
 from thor_wbc.behavior import BehaviorConfig, BehaviorInput, RequestResult, Supervisor
 from thor_wbc.behavior.walk import measured_feet
 from thor_wbc.controller.controller import WholeBodyController
+from thor_wbc.controller.outputs import STATUS_OK
 from thor_wbc.controller.references import UPPER_BODY_JOINTS
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation import CONTACT_NAMES, EstimatorConfig, SensorInput, StateEstimate, StateEstimator
@@ -63,7 +64,9 @@ class LoopStats:
         est_pelvis_err_max, est_com_err_max: max |estimate − truth| of pelvis position / CoM [m];
         est_pelvis_vel_err_rms: RMS |estimated − true| pelvis linear velocity [m/s]; these and
             ``dcm_err_max`` use the estimates computed (every ``decimation``-th tick).
-        dcm_err_max: max |ξ_est − ξ_r| [m]; fallback_ticks: ticks with a controller fallback;
+        dcm_err_max: max |ξ_est − ξ_r| [m]; fallback_ticks: ticks with a controller fallback
+            (hold or damping); qp_fallback_ticks: ticks whose QP answer was not OK as solved
+            (the fallback backend's re-solve, or a failure);
         qp_time_median: median QP solve time [s]; min_pelvis_height [m].
         pelvis_tilt: true pelvis tilt from upright at the last tick [rad]; max_pelvis_tilt [rad].
     """
@@ -81,6 +84,7 @@ class LoopStats:
     est_pelvis_vel_err_rms: float = 0.0
     dcm_err_max: float = 0.0
     fallback_ticks: int = 0
+    qp_fallback_ticks: int = 0
     qp_time_median: float = math.nan
     min_pelvis_height: float = math.inf
     pelvis_tilt: float = 0.0
@@ -181,6 +185,8 @@ class ClosedLoop:
             self.estimator.set_contacts(CONTACT_NAMES, refs.contact_mask())
             self._revision = refs.revision
         cmd, diag = self.controller.tick(est)
+        if diag.status != STATUS_OK:
+            self.stats.qp_fallback_ticks += 1
         if diag.qp_ok:
             self.estimator.set_acceleration_input(diag.qdd_admissible, est.stamp_ns)
             self._qp_times.append(diag.solve_time)

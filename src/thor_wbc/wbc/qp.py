@@ -225,7 +225,8 @@ class WholeBodyQP:
             acceleration task is added automatically (:attr:`contact_task`).
         backend: ``"osqp"`` or ``"daqp"``; default ``config.backend``.
         fallback: backend that re-solves a tick whose primary answer fails the accuracy
-            check (``""``: none; default ``config.fallback``). ``result.fallback_used``
+            check (``""``: none; default ``config.fallback``; the primary's own name: the other
+            backend, since the same one would only repeat its answer). ``result.fallback_used``
             and ``result.message`` say when it did.
 
     Typical tick::
@@ -243,7 +244,7 @@ class WholeBodyQP:
         make_backend(self.backend_name, config)  # validate the name early
         self.fallback_name = fallback if fallback is not None else config.fallback
         if self.fallback_name == self.backend_name:
-            self.fallback_name = ""
+            self.fallback_name = "daqp" if self.backend_name == "osqp" else "osqp"
         if self.fallback_name:
             make_backend(self.fallback_name, config)
         self.contact_task = ContactAccelerationTask(config.contact_weight)
