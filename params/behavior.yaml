@@ -43,6 +43,8 @@ behavior:
       swing_horizontal_fraction: 0.85  # the swing foot's horizontal move ends here; then it comes down over its target
       adjust_dcm_error: 0.04        # |xi - xi_r| in single support above this moves the landing point [m]
       adjust_gain: 1.0              # share of the predicted DCM offset at touchdown added to the landing point
+      adjust_cop_forward: 0.08      # DCM error the stance sole's CoP takes back (sole half-length 0.125) [m]
+      adjust_cop_lateral: 0.04      # ... sideways (sole half-width 0.0625): only the rest moves the landing [m]
       adjust_min_time_left: 0.15    # no adjustment when the swing lands in less than this [s]
       max_adjustment: 0.25          # largest move of a landing point from its plan [m]
       adjust_forward: 0.25          # a moved landing point at most this far ahead of the stance sole [m]
@@ -50,6 +52,7 @@ behavior:
       adjust_min_width: 0.15        # ... and between these beside it (the planner's step limits) [m]
       adjust_max_width: 0.30
       toe_off: true                 # reactive toe-off (Sec. 4.2) of the trailing foot in double support
+      toe_off_min_fraction: 0.5     # ... not before this share of the double support (before, the trailing heel carries the weight)
       knee_soft_limit: 0.08         # trailing knee pitch below this (its limit is 0: straight) starts toe-off [rad]
       ankle_soft_limit: -0.31       # trailing ankle pitch below this (its limit -0.35) starts toe-off [rad]
       toe_pitch_limit: 0.35         # the pivoting foot is kept from pitching further than this [rad]

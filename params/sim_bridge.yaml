@@ -23,13 +23,14 @@ sim_bridge:
       max_catchup_periods: 5  # control periods stepped per timer tick at most when behind
       time_scale: 1.0         # sim s per wall s, (0, 1]: < 1 runs real time slowed for a slow machine
     terrain:
-      name: flat              # flat | slope | compliant | debris | low_friction
-      parameter: 0.0          # slope [deg], stiffness [N/m], debris height [m], friction [-]
+      name: flat              # flat | slope | compliant | debris | block | low_friction
+      parameter: 0.0          # slope [deg], stiffness [N/m], debris or block height [m], friction [-]
       seed: 1                 # debris layout
       limits:                 # accepted parameter range per terrain (requests outside: rejected)
         slope: [-20.0, 20.0]
         compliant: [10000.0, 10000000.0]
         debris: [0.002, 0.08]
+        block: [0.005, 0.08]
         low_friction: [0.02, 2.0]
       slope:
         start_x: 0.6          # [m] ramp starts ahead of the robot
@@ -43,6 +44,9 @@ sim_bridge:
         count: 40
         region: [0.4, 3.0, -0.6, 0.6]   # x_min, x_max, y_min, y_max [m]
         half_size: [0.02, 0.06]         # [m] min, max half extent of a box in x and y
+      block:                            # one box: the second foothold of a straight walk stands on it
+        center: [0.375, -0.10]          # [m] x, y of its centre (under the right sole's 2nd landing, x 0.358)
+        half_size: [0.175, 0.10]        # [m] half extent in x and y (the sole: 0.125 x 0.0625)
     hand_load:
       left: 0.0               # [kg] mass added at site l_hand (built at start / reset)
       right: 0.0

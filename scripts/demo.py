@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """The main job: run the stack in simulation, push the robot, record a bag, plot, render.
 
-    scripts/demo.py                         # stand, one foot, 25 N s push, sideways push → capture step
+    scripts/demo.py                         # stand, walk 2 m, push while walking → adjusted step, turn, stop
+    scripts/demo.py --scenario stand_push   # stand, one foot, 25 N s push, sideways push → capture step
     scripts/demo.py --scenario fall_reset   # a push too hard: it falls, lies there, is reset, stands
     scripts/demo.py --scenario hang         # the hanging robot under gravity compensation
     scripts/demo.py --out out/demo --no-video
 
 Every node is its own process (sim_bridge, state_estimator, planner, behavior,
-wbc_controller) in lockstep on sim time; the demo process plays the operator: it calls
-``/behavior/set`` and ``/sim/push`` on a sim-time timeline and prints progress;
+wbc_controller) in lockstep on sim time; the demo process plays the operator: it publishes
+``/goal_pose`` and calls ``/behavior/set`` and ``/sim/push`` on a sim-time timeline and prints progress;
 ``scripts/record_bag.py`` records every topic into an MCAP bag in its own process; at the
 end the demo writes a Fig. 8-style PNG and an MP4.
 """
@@ -37,11 +38,35 @@ class Step:
     label: str
     after: float
     action: tuple = ()
-    until: str | None = None  # behaviour state to wait for before the step counts as done
+    until: str | None = None  # behaviour state ("state" or "behaviour/state") to wait for
     timeout: float = 15.0
 
 
+WALK_GAIT = "1.2 s steps, 0.175 m"
+"""The walking scenario's gait (params/planner.yaml has the paper's 3.5 s steps; this one is faster)."""
+
+
 SCENARIOS = {
+    "walk": {
+        "nodes": STACK,
+        "overrides": {"planner": {"footsteps.step_duration": "1.2", "footsteps.final_double_support_duration": "0.45"}},
+        "steps": (
+            Step("stand in double support", 1.5),
+            Step("goal 2 m ahead (/goal_pose)", 0.0, ("goal", 2.0, 0.0, 0.0), until="walk/swing_left"),
+            Step("walk", 4.0),
+            Step("wait for a left swing", 0.0, until="walk/swing_left"),
+            Step("then for the right swing", 0.0, until="walk/swing_right"),
+            Step("mid swing", 0.3),
+            Step("push: 15 N s from the left at the pelvis (150 N for 0.1 s, -y)", 0.0,
+                 ("push", "pelvis", (0.0, 0.0, 0.0), (0.0, -150.0, 0.0), 0.1)),
+            Step("adjusted step and on to the goal", 0.0, until="stand/double_support", timeout=40.0),
+            Step("stand", 1.0),
+            Step("goal: turn 90 degrees to the left in place", 0.0, ("goal", 2.0, 0.0, 1.5708),
+                 until="walk/swing_left"),
+            Step("turn", 0.0, until="stand/double_support", timeout=40.0),
+            Step("stand", 1.5),
+        ),
+    },
     "stand_push": {
         "nodes": STACK, "overrides": {},
         "steps": (
@@ -101,16 +126,24 @@ class Operator:
         self.executor.add_node(self.node)
         self.sim_time = 0.0
         self.state = ""
+        self.behavior = ""
         self.node.create_subscription(Clock, "/clock", self._on_clock, qos("stream"))
         self.node.create_subscription(BehaviorStatus, "/behavior/status", self._on_status, qos("stream"))
         self.set_behavior = self.node.create_client(SetBehavior, "/behavior/set")
         self.push = self.node.create_client(Push, "/sim/push")
         self.Push, self.SetBehavior = Push, SetBehavior
+        from geometry_msgs.msg import PoseStamped
+        self.goal = self.node.create_publisher(PoseStamped, "/goal_pose", qos("status"))
+        self.PoseStamped = PoseStamped
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
 
     def _on_status(self, msg) -> None:
-        self.state = msg.state
+        self.state, self.behavior = msg.state, msg.behavior
+
+    def in_state(self, until: str) -> bool:
+        """``until`` is a state ("double_support") or a behaviour's state ("walk/double_support")."""
+        return until in (self.state, f"{self.behavior}/{self.state}")
 
     def spin(self, seconds: float = 0.05) -> None:
         self.executor.spin_once(timeout_sec=seconds)
@@ -120,6 +153,16 @@ class Operator:
 
         from thor_wbc.ros.recovery import ResetError, reset_robot
         kind = action[0]
+        if kind == "goal":
+            import math
+            _, x, y, yaw = action
+            msg = self.PoseStamped()
+            msg.header.frame_id = "world"
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(self.sim_time * 1e9), 1_000_000_000)
+            msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+            msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+            self.goal.publish(msg)
+            return f"goal ({x:.2f}, {y:.2f}, yaw {math.degrees(yaw):.0f} deg) sent"
         if kind == "reset":
             try:
                 return reset_robot(self.node, self.spin, say=lambda line: print(f"[demo]     {line}", flush=True))
@@ -213,7 +256,7 @@ def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> tuple[dict[st
                 next_report = now + 3.0
             waited = op.sim_time - start
             if step.until is not None:
-                if op.state == step.until and waited >= step.after:
+                if op.in_state(step.until) and waited >= step.after:
                     break
                 if waited > step.timeout:
                     raise RuntimeError(f"'{step.label}': behaviour still '{op.state}' after {step.timeout:.0f} s")
@@ -237,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):  # stop the nodes and the recorder, then exit with 130
         signal.signal(sig, _interrupt)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="stand_push")
+    parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="walk")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
     parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--no-video", action="store_true", help="skip the off-screen MP4")
@@ -298,10 +341,17 @@ def artefacts(out: Path, events: dict[str, float], origin: float | None, scenari
         print(f"[demo] plot: {png}", flush=True)
     except PlotError as exc:
         print(f"[demo] no plot: {exc}", flush=True)
+    if scenario == "walk":
+        from thor_wbc.viz.walk_plots import plot_walk
+        figures = plot_walk(out / "bag", out, origin=origin)
+        for png in figures:
+            print(f"[demo] plot: {png}", flush=True)
+        for name, why in figures.skipped.items():
+            print(f"[demo] no {name}: {why}", flush=True)
     if video:
         print("[demo] rendering the video off-screen ...", flush=True)
         try:
-            mp4 = render_video(out / "bag", out / "run.mp4",
+            mp4 = render_video(out / "bag", out / "run.mp4", origin=origin,
                                progress=lambda k, n: print(f"[demo]   frame {k}/{n}", flush=True) if k % 150 == 0
                                else None)
             print(f"[demo] video: {mp4}", flush=True)

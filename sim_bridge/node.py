@@ -38,8 +38,8 @@ from sim_bridge.sensor_cdr import SensorCdr
 from sim_bridge.sensors import SensorSample
 from thor_wbc.nodes.queues import PeriodGate, period_gate, take_queued
 from thor_wbc.params import PARAMS_DIR
-from thor_wbc.ros.convert import stamp_to_ns
-from thor_wbc.ros.interfaces import SIM_BRIDGE
+from thor_wbc.ros.convert import sec_to_stamp, stamp_to_ns
+from thor_wbc.ros.interfaces import PUSH_ARROW_M_PER_N, SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 
@@ -86,6 +86,7 @@ class SimBridgeNode(Node):
                              ("ground_truth_period", ("/ground_truth/odom", "/ground_truth/com"))):
             self._decimated.append((period_gate(name, params[name]), topics))
         self._commands = 0
+        self._push_count = 0
         self._bad_commands = 0
         self._last_publish_wall = time.monotonic()
         self._latest_cmd = None
@@ -283,8 +284,30 @@ class SimBridgeNode(Node):
             resp.accepted = True
             resp.reason = (f"push on {req.body} from t={self.core.time:.4f} s for {push.steps_left} physics "
                            f"steps, impulse {np.round(push.impulse, 3).tolist()} N s")
+            self._pubs["/sim/pushes"].publish(self._push_marker(req.body, push, resp.reason))
         self.get_logger().info(f"/sim/push: {resp.reason}")
         return resp
+
+    def _push_marker(self, body: str, push, text: str):
+        """The accepted push as an arrow ending at its application point (``/sim/pushes``)."""
+        from builtin_interfaces.msg import Duration
+        from geometry_msgs.msg import Point
+        from visualization_msgs.msg import Marker
+
+        self._push_count += 1
+        d, b = self.core.physics.data, push.body_id
+        head = d.xpos[b] + d.xmat[b].reshape(3, 3) @ push.point
+        tail = head - PUSH_ARROW_M_PER_N * push.force
+        m = Marker(ns=body, id=self._push_count, type=Marker.ARROW, action=Marker.ADD, text=text,
+                   points=[Point(x=float(v[0]), y=float(v[1]), z=float(v[2])) for v in (tail, head)])
+        m.header.frame_id = "world"
+        m.header.stamp = sec_to_stamp(self.core.time)
+        ns = int(round(push.steps_left * self.core.physics.dt * 1e9))
+        m.lifetime = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        m.pose.orientation.w = 1.0
+        m.scale.x, m.scale.y, m.scale.z = 0.02, 0.04, 0.06   # shaft and head diameter, head length [m]
+        m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.2, 0.1, 1.0
+        return m
 
     def _on_terrain(self, req, resp):
         try:

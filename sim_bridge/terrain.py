@@ -10,6 +10,7 @@ flat           ignored                      nothing (MuJoCo plane ``floor``)
 slope          angle [deg], + = uphill      a ramp starting at ``slope.start_x``, then a plateau
 compliant      vertical stiffness [N/m]     floor contact softness (``solref`` time constant)
 debris         max box height [m]           seeded random static boxes ahead of the robot
+block          height [m]                   one box at ``block.center`` (a step up under a foothold)
 low_friction   Coulomb friction mu [-]      floor friction
 =============  ===========================  =================================================
 
@@ -30,7 +31,7 @@ import numpy as np
 
 from sim_bridge.errors import SimConfigError, SimRequestError
 
-TERRAINS: tuple[str, ...] = ("flat", "slope", "compliant", "debris", "low_friction")
+TERRAINS: tuple[str, ...] = ("flat", "slope", "compliant", "debris", "block", "low_friction")
 FLOOR_GEOM = "floor"
 
 
@@ -40,7 +41,7 @@ class TerrainRequest:
 
     Attributes:
         name: one of :data:`TERRAINS`.
-        parameter: slope angle [deg], stiffness [N/m], debris height [m] or friction [-].
+        parameter: slope angle [deg], stiffness [N/m], debris or block height [m] or friction [-].
     """
 
     name: str = "flat"
@@ -160,6 +161,12 @@ def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, A
             box = _add_box(world, floor, f"terrain_debris_{i}", center, half)
             yaw = rng.uniform(-math.pi, math.pi)
             box.quat = [math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)]
+    elif request.name == "block":
+        b = cfg["block"]
+        cx, cy = (float(v) for v in b["center"])
+        hx, hy = (float(v) for v in b["half_size"])
+        _add_box(world, floor, "terrain_block", np.array([cx, cy, 0.5 * request.parameter]),
+                 np.array([hx, hy, 0.5 * request.parameter]))
     elif request.name == "low_friction":
         friction = list(floor.friction)
         friction[0] = request.parameter

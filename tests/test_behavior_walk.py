@@ -186,6 +186,8 @@ def test_toe_off_when_the_trailing_knee_reaches_its_soft_limit():
     assert robot.run_until(f"swing_{first.side}", 5.0) and robot.run_until("double_support", 5.0)
     robot.q[JOINT_NAMES.index(f"{second.side[0]}_knee_pitch")] = 0.02              # trailing knee straight
     robot.run(0.01)
+    assert robot.sup.state == "double_support", "no toe-off while the trailing heel carries the weight"
+    robot.run(0.5 * second.double_support_duration)                          # toe_off_min_fraction 0.5
     refs = robot.sup.refs
     assert robot.sup.state == f"toe_off_{second.side}" and refs.toe_off_side == second.side
     assert {c for c in refs.contacts if c in CONTACT_SITES[second.side]} == \

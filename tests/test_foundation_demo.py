@@ -71,16 +71,19 @@ def test_every_scenario_step_is_one_the_operator_can_play(monkeypatch):
     import importlib.util
 
     from thor_wbc.behavior.stand import SETTLED_STATES
+    from thor_wbc.behavior.walk import WalkPhase
     from thor_wbc.ros.interfaces import NODES
 
     spec = importlib.util.spec_from_file_location("demo", DEMO)
     demo = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "demo", demo)        # its dataclasses look their module up there
     spec.loader.exec_module(demo)
-    states = {*SETTLED_STATES, "safe"}
+    stand = {*SETTLED_STATES, "safe"}
+    walk = {phase.label(side) for phase in WalkPhase for side in ("left", "right")}
+    states = stand | {f"stand/{s}" for s in stand} | {f"walk/{s}" for s in walk}
     for name, scenario in demo.SCENARIOS.items():
         assert set(scenario["nodes"]) <= set(NODES), name
         for step in scenario["steps"]:
-            assert not step.action or step.action[0] in ("behavior", "push", "reset"), (name, step)
+            assert not step.action or step.action[0] in ("behavior", "push", "reset", "goal"), (name, step)
             assert step.until is None or step.until in states, (name, step)
     assert any(s.action == ("reset",) for s in demo.SCENARIOS["fall_reset"]["steps"])

@@ -58,8 +58,10 @@ def test_lockstep_hanging_robot_with_gravity_comp(probe, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from thor_msgs.srv import Push, SetTerrain
+    from visualization_msgs.msg import Marker
 
     states = probe.collect("/joint_states", JointState)
+    pushes = probe.collect("/sim/pushes", Marker, "latched")
     diags = probe.collect("/drives/diagnostics", DiagnosticArray, "status")
     procs = []
     try:
@@ -92,6 +94,10 @@ def test_lockstep_hanging_robot_with_gravity_comp(probe, tmp_path):
         good = Push.Request(body="torso", duration=0.05)
         good.force.y = 20.0
         assert call(probe, Push, "/sim/push", good).accepted
+        assert probe.spin_until(lambda: len(pushes) == 1, 5), "one arrow per accepted push, none for the rejected"
+        tail, head = (np.array([p.x, p.y, p.z]) for p in pushes[0].points)
+        np.testing.assert_allclose(head - tail, [0.0, 0.04, 0.0], atol=1e-12)   # 2 mm/N along the force
+        assert pushes[0].ns == "torso" and pushes[0].lifetime.nanosec == 50_000_000
         resp = call(probe, SetTerrain, "/sim/set_terrain", SetTerrain.Request(terrain="lava"))
         assert not resp.accepted and "unknown terrain" in resp.reason
 

@@ -55,8 +55,10 @@ def _push(probe, force_x: float, duration: float, force_y: float = 0.0) -> None:
 
 @pytest.mark.parametrize("drive_mode", ["ideal", "sea"])
 def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe, capsys, drive_mode):
+    from thor_msgs.msg import ControllerDiagnostics
     stack(NODES, f"--set=sim_bridge:drive_mode={drive_mode}")
     ev = StackEvaluator(probe)
+    diag = probe.collect("/wbc/diagnostics", ControllerDiagnostics, depth=5000)
     assert probe.spin_until(lambda: ev.behavior_state == "double_support", 60)
     ev.window()
     rows = []
@@ -69,9 +71,13 @@ def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe
     _request(probe, "stand_left")
     assert probe.spin_until(lambda: ev.behavior_state == "single_support_left", 120), ev.behavior_state
     ev.window()
+    del diag[:]
     w = _run(probe, ev, 30.0, 400)
-    rows.append(w.line("single support 30 s"))
+    fallbacks = [d.status_text for d in diag if d.status != ControllerDiagnostics.STATUS_OK]
+    counted = diag[-1].fallback_count - diag[0].fallback_count       # the controller's own count: no sample missed
+    rows.append(w.line("single support 30 s") + f"  QP fallbacks {counted} in 30 s")
     assert w.min_pelvis_height > FALLEN and ev.behavior_state == "single_support_left", w.line("single support")
+    assert counted == 0 and not fallbacks, f"{counted} QP fallback ticks on one foot: {fallbacks[:3]}"
 
     _push(probe, 250.0, 0.1)                       # 25 N s at the back of the pelvis (paper Sec. 6.1)
     w = _run(probe, ev, 4.0, 120)

@@ -26,12 +26,15 @@ class WalkConfig:
             single support; it then comes down over its target.
         adjust_dcm_error: |ξ − ξ_r| during single support above which the landing point is moved [m].
         adjust_gain: share of the predicted DCM offset at touchdown added to the landing point.
+        adjust_cop_forward, adjust_cop_lateral: the part of the DCM error (stance-sole frame) that
+            the stance foot's CoP can take back (eq. 19) and that therefore moves no landing point [m].
         adjust_min_time_left: no adjustment when the swing lands in less than this [s].
         max_adjustment: largest move of a landing point from its plan [m].
         adjust_forward, adjust_backward: the moved landing point stays at most this far ahead of /
             behind the stance sole [m]; adjust_min_width, adjust_max_width: between these beside it [m]
             (the region the planner can continue a walk from).
         toe_off: the reactive toe-off of Sec. 4.2 is enabled.
+        toe_off_min_fraction: toe-off only after this fraction of the double support.
         knee_soft_limit, ankle_soft_limit: the trailing leg's knee pitch below / ankle pitch below
             these in double support starts toe-off [rad].
         toe_pitch_limit: the pivoting foot is kept from pitching further than this [rad].
@@ -42,6 +45,8 @@ class WalkConfig:
     swing_horizontal_fraction: float
     adjust_dcm_error: float
     adjust_gain: float
+    adjust_cop_forward: float
+    adjust_cop_lateral: float
     adjust_min_time_left: float
     max_adjustment: float
     adjust_forward: float
@@ -49,6 +54,7 @@ class WalkConfig:
     adjust_min_width: float
     adjust_max_width: float
     toe_off: bool
+    toe_off_min_fraction: float
     knee_soft_limit: float
     ankle_soft_limit: float
     toe_pitch_limit: float
@@ -167,13 +173,13 @@ class BehaviorConfig:
         if not 0.0 < w.swing_horizontal_fraction <= 1.0:
             raise BehaviorConfigError(f"behavior.walk.swing_horizontal_fraction must be in (0, 1], got "
                                       f"{w.swing_horizontal_fraction}")
-        for name in ("touchdown_min_fraction", "adjust_gain"):
+        for name in ("touchdown_min_fraction", "adjust_gain", "toe_off_min_fraction"):
             if not 0.0 <= getattr(w, name) <= 1.0:
                 raise BehaviorConfigError(f"behavior.walk.{name} must be in [0, 1], got {getattr(w, name)}")
         if not 0.0 < w.adjust_min_width <= w.adjust_max_width:
             raise BehaviorConfigError("behavior.walk: need 0 < adjust_min_width <= adjust_max_width")
         for name in ("adjust_dcm_error", "adjust_min_time_left", "max_adjustment", "toe_pitch_limit",
-                     "adjust_forward", "adjust_backward"):
+                     "adjust_forward", "adjust_backward", "adjust_cop_forward", "adjust_cop_lateral"):
             if getattr(w, name) < 0.0:
                 raise BehaviorConfigError(f"behavior.walk.{name} must be >= 0, got {getattr(w, name)}")
         if self.late_touchdown_depth / self.late_touchdown_speed * 1.875 > self.touchdown_timeout:

@@ -19,12 +19,13 @@ actual foothold (:class:`~thor_wbc.planning.session.ReplanRequest`); until it ar
 is followed (in lockstep the behaviour node waits for it, so which plan a tick uses is exact).
 
 Reactive toe-off (Sec. 4.2): when the trailing leg's knee or ankle pitch passes its soft limit in
-double support, its contacts become the two toe points (the CoP is bounded there and the foot may
+double support (once ``toe_off_min_fraction`` of it has passed: the weight has left the trailing heel), its contacts become the two toe points (the CoP is bounded there and the foot may
 pivot about them; ``toe_off_side``), and the controller keeps the foot from pitching beyond
 ``toe_pitch_limit``. Step adjustment: when a push leaves the DCM more than ``adjust_dcm_error``
-off its plan in single support, the landing point moves by the DCM offset predicted at touchdown,
-ξ − ξ_r grown by e^{ω T_left} (Eq. 6 about the planned VRP), within the reach of the stance leg,
-and the planner re-plans from the moved foothold to the goal. ``stop`` ends the walk with the next
+off its plan in single support, the part of the error the stance sole's CoP cannot take back
+(``adjust_cop_*`` per sole axis; the DCM law, Eq. 19, handles the rest) is grown by e^{ω T_left}
+(Eq. 6) to touchdown and moves the landing point by that much, within the reach of the stance
+leg, and the planner re-plans from the moved foothold to the goal. ``stop`` ends the walk with the next
 landing: a square-up step, then the final transfer.
 """
 from __future__ import annotations
@@ -107,6 +108,8 @@ class WalkBehavior(Behavior):
         self._swing: SwingStep | None = None
         self._target: FootPose | None = None
         self._ds_end = self._final_end = math.inf
+        self._toe_off_from = math.inf
+        self._landed = ""
         self._stop = False
         self._abort = ""
         self._adjust_refused = False
@@ -184,21 +187,28 @@ class WalkBehavior(Behavior):
         if steps:
             step = steps[0]
             self._ds_end = plan.start_time + step.double_support_duration
+            self._toe_off_from = plan.start_time + self.config.walk.toe_off_min_fraction * step.double_support_duration
             stance = plan.footsteps.right_start if step.side == "left" else plan.footsteps.left_start
             yaw, duration = mean_yaw(stance.yaw, step.yaw), step.duration
             if self.phase is not WalkPhase.TOE_OFF:
-                self._enter_phase(WalkPhase.DOUBLE_SUPPORT, "", f"step {plan.steps_done + 1} of "
-                                  f"{plan.steps_done + len(steps)}: double support (plan {plan.plan_id})")
+                self._enter_phase(WalkPhase.DOUBLE_SUPPORT, "", f"{self._landed_prefix()}step {plan.steps_done + 1} "
+                                  f"of {plan.steps_done + len(steps)}: double support (plan {plan.plan_id})")
         else:
             left, right = plan.footsteps.left_start, plan.footsteps.right_start
             yaw, duration = mean_yaw(left.yaw, right.yaw), plan.footsteps.final_double_support_duration
             self._final_end = plan.start_time + duration + 0.5
-            self._enter_phase(WalkPhase.FINAL_TRANSFER, "", f"last step landed: final transfer (plan {plan.plan_id})")
+            self._enter_phase(WalkPhase.FINAL_TRANSFER, "", f"{self._landed_prefix()}last step landed: final "
+                                                            f"transfer (plan {plan.plan_id})")
         R, _, _ = self.refs.pelvis_orientation.sample(t)
         self.board.publish(pelvis_orientation=MinJerkOrientation.move(matrix_to_quat(R), yaw_quat(yaw), t,
                                                                       max(duration, 0.1)))
 
     # ------------------------------------------------------------------ start and requests
+    def _landed_prefix(self) -> str:
+        """The last heel strike's report, once, ahead of the message of the plan that answers it."""
+        text, self._landed = (f"{self._landed}; " if self._landed else ""), ""
+        return text
+
     def start(self, inp: BehaviorInput) -> None:
         """Begin the goal plan given by :meth:`set_plan`: ask for it again from the state now."""
         if self._goal_plan is None:
@@ -242,14 +252,17 @@ class WalkBehavior(Behavior):
         phase = self.phase
         if phase in (WalkPhase.DOUBLE_SUPPORT, WalkPhase.TOE_OFF):
             step = self.plan.footsteps.steps[0]
-            if phase is WalkPhase.DOUBLE_SUPPORT and self.config.walk.toe_off and self._at_soft_limit(inp, step.side):
+            if (phase is WalkPhase.DOUBLE_SUPPORT and self.config.walk.toe_off and self.t >= self._toe_off_from
+                    and self._at_soft_limit(inp, step.side)):
                 self._toe_off(step.side)
             if self.t >= self._ds_end:
                 self._lift(inp, step)
         elif phase is WalkPhase.SWING:
             return self._step_swing(inp)
         elif phase is WalkPhase.FINAL_TRANSFER and self.t >= self._final_end:
-            self.message = f"walk done: {len(self.landings)} steps"
+            pr = self.progress
+            self.message = (f"walk done: {len(self.landings)} steps, stance centre {pr.distance_left * 100:.1f} cm "
+                            f"and {math.degrees(pr.yaw_left):+.1f} deg from the goal")
             return Outcome.SUCCEEDED
         return Outcome.RUNNING
 
@@ -302,8 +315,10 @@ class WalkBehavior(Behavior):
         self.landings.append((self._target, landed))
         self._swing.land()
         self._swing = None
-        self._enter_phase(WalkPhase.DOUBLE_SUPPORT, "", f"heel strike of the {side} foot: replanning from the "
-                                                        "actual foothold")
+        error = math.hypot(landed.x - self._target.x, landed.y - self._target.y)
+        self._landed = (f"heel strike of the {side} foot at ({landed.x:.3f}, {landed.y:.3f}), {error * 100:.1f} cm "
+                        "from its target")
+        self._enter_phase(WalkPhase.DOUBLE_SUPPORT, "", f"{self._landed}: replanning from the actual foothold")
         self._request(inp, self.plan.plan_id, 1)
 
     def _adjust(self, inp: BehaviorInput) -> None:
@@ -316,12 +331,14 @@ class WalkBehavior(Behavior):
         error = np.asarray(inp.dcm[:2]) - ref.xi[:2]
         if float(np.linalg.norm(error)) <= w.adjust_dcm_error:
             return
-        grow = math.exp(ref.omega * time_left)
-        move = w.adjust_gain * error * grow
+        side = self._swing.side
+        excess = self._beyond_cop_reach(inp, OTHER[side], error)
+        if not excess.any():
+            return
+        move = w.adjust_gain * excess * math.exp(ref.omega * time_left)
         norm = float(np.linalg.norm(move))
         if norm > w.max_adjustment:
             move *= w.max_adjustment / norm
-        side = self._swing.side
         planned = self._target
         landing = self._reachable(inp, side, planned.x + move[0], planned.y + move[1])
         delta = np.array([landing[0] - planned.x, landing[1] - planned.y, 0.0])
@@ -333,6 +350,17 @@ class WalkBehavior(Behavior):
         self.message = (f"step {self.plan.steps_done + 1}: DCM {np.linalg.norm(error):.3f} m off its plan, landing "
                         f"point moved by ({delta[0]:+.3f}, {delta[1]:+.3f}) m")
         self._request(inp, self.plan.plan_id, 0, time_left, self._target)
+
+    def _beyond_cop_reach(self, inp: BehaviorInput, stance: str, error: Vector) -> Vector:
+        """The DCM error (world xy) less what the stance sole's CoP can take back, per sole axis:
+        the offset that keeps growing as exp(omega t) and only a moved foothold catches."""
+        w = self.config.walk
+        yaw = foot_pose(inp.contact_positions, stance)[1]
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = np.array([c * error[0] + s * error[1], -s * error[0] + c * error[1]])
+        reach = np.array([w.adjust_cop_forward, w.adjust_cop_lateral])
+        local = np.sign(local) * np.maximum(np.abs(local) - reach, 0.0)
+        return np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
 
     def _reachable(self, inp: BehaviorInput, side: str, x: float, y: float) -> tuple[float, float]:
         """(x, y) clamped to where the swing foot may land beside the stance sole."""

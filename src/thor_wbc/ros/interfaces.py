@@ -86,6 +86,12 @@ TRUTH_ODOM = Topic("/ground_truth/odom", "nav_msgs/msg/Odometry", "stream",
 TRUTH_COM = Topic("/ground_truth/com", "geometry_msgs/msg/PointStamped", "stream",
                   decimated("sim_bridge", "ground_truth_period", 100),
                   "true centre of mass, world frame (evaluation only)")
+PUSH_ARROW_M_PER_N = 0.002
+"""Length of a ``/sim/pushes`` arrow per newton of push force [m/N]."""
+PUSHES = Topic("/sim/pushes", "visualization_msgs/msg/Marker", "latched", "on push",
+               "every accepted /sim/push as an ARROW marker (evaluation only): stamp = sim time it starts "
+               "acting, lifetime = its duration, ns = the body, points = [tail, application point] in the world "
+               f"at the start, tail = point - {PUSH_ARROW_M_PER_N * 1000:g} mm/N x force; text = the reply")
 DRIVE_DIAG = Topic("/drives/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", "10 Hz",
                    "drive states, faults, CAN bus load and latency")
 JOINT_COMMAND = Topic("/joint_command", "thor_msgs/msg/JointCommand", "stream", CONTROL_RATE,
@@ -124,7 +130,7 @@ SIM_BRIDGE = NodeInterface(
     name="sim_bridge",
     module="sim_bridge.node",
     summary="MuJoCo physics, emulated CAN bus and SEA drives; lockstep or real-time",
-    publishes=(CLOCK, JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, TRUTH_ODOM, TRUTH_COM, DRIVE_DIAG),
+    publishes=(CLOCK, JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, TRUTH_ODOM, TRUTH_COM, DRIVE_DIAG, PUSHES),
     subscribes=(JOINT_COMMAND,),
     services=(
         Service("/sim/push", "thor_msgs/srv/Push", "apply a force for a duration at a point of a body"),

@@ -27,6 +27,18 @@ def _t(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def diag_row(msg) -> tuple[float, ...]:
+    """One ``ControllerDiagnostics`` sample: stamp [s], then x, y of ξ, ξ_r, VRP (eq. 19), CoP."""
+    return (_t(msg.header.stamp), *(v for p in (msg.dcm, msg.dcm_reference, msg.vrp_command, msg.cop_admissible)
+                                    for v in (p.x, p.y)))
+
+
+def diag_arrays(rows: list[tuple[float, ...]], t0: float) -> dict[str, np.ndarray]:
+    """:func:`diag_row` samples as arrays ``t`` (from ``t0``), ``dcm``, ``dcm_ref``, ``vrp``, ``cop`` ((n, 2))."""
+    d = np.array(rows)
+    return {"t": d[:, 0] - t0, "dcm": d[:, 1:3], "dcm_ref": d[:, 3:5], "vrp": d[:, 5:7], "cop": d[:, 7:9]}
+
+
 def load_run(bag: Path, origin: float | None = None) -> dict[str, np.ndarray]:
     """Time series of a run, as arrays; time [s] from sim time ``origin`` [s] (default: the first
     diagnostics sample's stamp)."""
@@ -36,9 +48,7 @@ def load_run(bag: Path, origin: float | None = None) -> dict[str, np.ndarray]:
     for m in contents.messages:
         msg = decode(m.data, m.type, store)
         if m.topic == "/wbc/diagnostics":
-            p = lambda v: (v.x, v.y)  # noqa: E731
-            diag.append((_t(msg.header.stamp), *p(msg.dcm), *p(msg.dcm_reference), *p(msg.vrp_command),
-                         *p(msg.cop_admissible)))
+            diag.append(diag_row(msg))
         elif m.topic == "/behavior/contacts":
             pts = np.array([[q.x, q.y] for q, a in zip(msg.positions, msg.active) if a])
             if len(pts):
@@ -48,9 +58,8 @@ def load_run(bag: Path, origin: float | None = None) -> dict[str, np.ndarray]:
             torque.append((_t(msg.header.stamp), *np.asarray(msg.effort)[index]))
     if not diag:
         raise PlotError(f"{bag}: no /wbc/diagnostics messages (is the controller running?)")
-    d = np.array(diag)
-    t0 = d[0, 0] if origin is None else origin
-    out = {"t": d[:, 0] - t0, "dcm": d[:, 1:3], "dcm_ref": d[:, 3:5], "vrp": d[:, 5:7], "cop": d[:, 7:9]}
+    t0 = diag[0][0] if origin is None else origin
+    out = diag_arrays(diag, t0)
     if support:
         s = np.array(support)
         out["support_t"], out["support_min"], out["support_max"] = s[:, 0] - t0, s[:, 1:3], s[:, 3:5]
