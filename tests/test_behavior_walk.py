@@ -114,6 +114,15 @@ def test_a_goal_is_walked_step_by_step_with_heel_strike_and_a_replan_at_every_to
     assert {"swing_left", "swing_right", "double_support", "final_transfer"} <= set(states)
     centre = 0.5 * (robot.feet["left"] + robot.feet["right"])
     assert centre[0] == pytest.approx(0.7, abs=1e-3) and centre[1] == pytest.approx(0.0, abs=1e-3)
+    assert f"walk done: {n} steps, stance centre 0.0 cm" in robot.sup.status.message
+    robot.run(1.0)
+    second = robot.walk_to(0.7, 0.3)                                       # a second walk counts its own steps
+    for _ in range(int(second.footsteps.duration / 0.05) + 200):
+        robot.run(0.05)
+        if robot.sup.active.name == "stand" and robot.sup.walks == 2:
+            break
+    assert robot.sup.walks == 2 and f"walk done: {len(walk.landings)} steps" in robot.sup.status.message
+    assert len(walk.landings) == len(second.footsteps.steps), "the second walk's landings only"
 
 
 def test_touchdown_comes_from_the_sole_load_early_on_a_block_and_late_below_the_plan():

@@ -18,8 +18,6 @@ pytestmark = pytest.mark.ros
 NODES = "--nodes=sim_bridge,state_estimator,planner,behavior,wbc_controller"
 SEA = "--set=sim_bridge:drive_mode=sea"
 PAPER_STRIDE = 0.175
-FAST = ("--set=planner:footsteps.step_duration=1.2", "--set=planner:footsteps.final_double_support_duration=0.45")
-"""A faster gait (1.2 s steps, 0.175 m) for the walks whose bounds do not name the paper's gait."""
 
 
 def _reached(r, goal_tol: float = 0.05, yaw_tol: float = 3.0, foothold_tol: float = 0.02) -> None:
@@ -44,15 +42,16 @@ def test_the_papers_gait_walks_10_steps_to_its_goal(stack, probe, capsys):
 
 
 def test_turns_90_degrees_steps_sideways_and_backwards_to_each_goal(stack, probe, capsys):
-    stack(NODES, SEA, *FAST)
+    """The paper's gait (with 1.2 s steps the turn ends 6 deg short: docs/experiments/walking.md)."""
+    stack(NODES, SEA)
     watch = WalkWatch(probe)
     watch.wait_standing()
     for name, goal in (("turn 90 deg in place", (0.0, 0.0, math.pi / 2)),
                        ("0.5 m to the side", (-0.5, 0.0, math.pi / 2)),
                        ("0.5 m backward", (-0.5, -0.5, math.pi / 2))):
-        r = watch.walk(goal, wall_timeout=400.0)
+        r = watch.walk(goal, wall_timeout=900.0)
         with capsys.disabled():
-            print(f"\n[walk] 1.2 s steps, SEA: {r.line(name)}")
+            print(f"\n[walk] paper gait, SEA: {r.line(name)}")
         _reached(r)
         watch.wait_standing()
 

@@ -115,11 +115,11 @@ class WalkBehavior(Behavior):
         self._adjust_refused = False
         self._last: BehaviorInput | None = None
         self.landings: list[tuple[FootPose, FootPose]] = []
-        """(commanded, landed) sole-centre pose of every step taken."""
+        """(commanded, landed) sole-centre pose of every step of this walk (since :meth:`start`)."""
         self.adjustments = 0
-        """Landing points moved after a push."""
+        """Landing points moved after a push in this walk."""
         self.toe_offs = 0
-        """Double supports that ended in toe-off."""
+        """Double supports of this walk that ended in toe-off."""
 
     # ------------------------------------------------------------------ status
     @property
@@ -216,7 +216,9 @@ class WalkBehavior(Behavior):
         self.t, self._last = inp.t, inp
         self.plan, self._swing, self._stop, self._abort = self._goal_plan, None, False, ""
         self._goal_plan = None
-        self._ds_end = self._final_end = math.inf
+        self._ds_end = self._final_end = self._toe_off_from = math.inf
+        self._landed = ""
+        self.landings, self.adjustments, self.toe_offs = [], 0, 0
         self._enter_phase(WalkPhase.STARTING, "", f"walking plan {self.plan.plan_id}: replanning from the "
                                                   "measured state")
         self._request(inp, self.plan.plan_id, 0)
