@@ -228,3 +228,20 @@ def test_walk_requests_without_auto_walk_and_an_unknown_stop():
     assert robot.sup.request("walk").accepted
     robot.run(0.01)
     assert robot.sup.active.name == "walk" and CONTACT_NAMES == robot.sup.refs.contacts
+
+
+def test_a_dcm_error_the_stance_sole_can_take_back_moves_no_landing_point():
+    """Only the error beyond the CoP's reach on the stance sole (adjust_cop_*) grows to touchdown:
+    6 cm ahead (reach 8 cm) moves nothing, 6 cm sideways (2 cm past the 4 cm lateral reach) does."""
+    robot = Biped(_config(toe_off=False))
+    robot.run(0.5)
+    plan = robot.walk_to(1.05, 0.0)
+    step = plan.footsteps.steps[1]
+    assert robot.run_until(f"swing_{step.side}", 10.0)
+    robot.run(0.3)
+    robot.dcm_offset = np.array([0.06, 0.0, 0.0])                               # ahead, within the sole
+    robot.run(0.2)
+    assert robot.sup.walk.adjustments == 0, robot.sup.status.message
+    robot.dcm_offset = np.array([0.0, -0.06, 0.0])                              # 2 cm past the lateral reach
+    robot.run(0.02)
+    assert robot.sup.walk.adjustments == 1 and "landing point moved" in robot.sup.status.message

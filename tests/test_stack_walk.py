@@ -93,17 +93,18 @@ def test_an_early_touchdown_on_a_3cm_block_and_pushes_in_single_support_are_surv
 
 
 def test_the_papers_gait_walks_10_steps_in_real_time(stack, probe, capsys):
-    """``run_stack.py --realtime`` (SEA drives over CAN) at 250 Hz, the rate the real-time stand
-    test keeps up with on this machine (a slower machine runs slowed by the same ratio as there):
-    plans and replans arrive while the loop runs on, not in lockstep."""
+    """``run_stack.py --realtime`` (SEA drives over CAN) at 400 Hz, the highest rate with SEA drives
+    that ``bench.py loop --sustained`` finds keeping up (a slower machine runs slowed by its QP-tick
+    ratio, as the real-time stand test does): plans and replans arrive while the loop runs on, not
+    in lockstep."""
     from thor_wbc.bench.loop import README_REFERENCE_US, machine_reference_us
 
     scale = min(1.0, README_REFERENCE_US / machine_reference_us())
-    stack(NODES, SEA, "--realtime", "--rate-hz=250", f"--time-scale={scale:.3f}")
+    stack(NODES, SEA, "--realtime", "--rate-hz=400", f"--time-scale={scale:.3f}")
     watch = WalkWatch(probe)
     watch.wait_standing()
     r = watch.walk((9 * PAPER_STRIDE, 0.0, 0.0), wall_timeout=60.0 / scale + 60.0)
     with capsys.disabled():
-        print(f"\n[walk] paper gait in real time (250 Hz, time scale {scale:.2f}), SEA: " + r.line("10 steps"))
+        print(f"\n[walk] paper gait in real time (400 Hz, time scale {scale:.2f}), SEA: " + r.line("10 steps"))
     assert r.steps == 10
     _reached(r, foothold_tol=0.03)

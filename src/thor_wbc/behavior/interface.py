@@ -27,6 +27,14 @@ if TYPE_CHECKING:
 Vector = NDArray[np.float64]
 
 
+class Phase(enum.Enum):
+    """Base of a behaviour's state enum: values are labels, ``{side}`` filled in by :meth:`label`."""
+
+    def label(self, side: str) -> str:
+        """The ``BehaviorStatus.state`` string, e.g. ``swing_left``."""
+        return self.value.format(side=side)
+
+
 class Outcome(enum.Enum):
     """Result of one :meth:`Behavior.step`."""
 

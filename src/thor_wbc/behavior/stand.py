@@ -32,7 +32,6 @@ recovery and the limit on capture steps in a row belong to the
 """
 from __future__ import annotations
 
-import enum
 import math
 from collections.abc import Sequence
 
@@ -42,7 +41,7 @@ from thor_wbc.behavior.capture import (landing_point, nearest_support_point, pre
                                        step_target, support_distance)
 from thor_wbc.behavior.config import BehaviorConfig
 from thor_wbc.behavior.geometry import OTHER, SIDES, corners, foot_pose, mean_yaw, sole_half_size, yaw_quat
-from thor_wbc.behavior.interface import Behavior, BehaviorInput, Outcome, ReferenceBoard, RequestResult
+from thor_wbc.behavior.interface import Behavior, BehaviorInput, Outcome, Phase, ReferenceBoard, RequestResult
 from thor_wbc.behavior.primitives import SwingResult, SwingStep, lift_then_move, shift_dcm
 from thor_wbc.controller.references import DCM_FREE, DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
 from thor_wbc.dynamics.dcm import GRAVITY
@@ -55,7 +54,7 @@ STAND_REQUESTS = ("stand_double", "stand_left", "stand_right")
 _UPPER = np.array([JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS])
 
 
-class StandPhase(enum.Enum):
+class StandPhase(Phase):
     """States of the stand behaviour; ``{side}`` is the swing foot, in single support the stance foot."""
 
     INIT = "init"
@@ -66,9 +65,6 @@ class StandPhase(enum.Enum):
     LOWERING = "lowering_{side}"
     CAPTURE_STEP = "capture_step_{side}"
     SHIFTING_TO_CENTER = "shifting_to_center"
-
-    def label(self, side: str) -> str:
-        return self.value.format(side=side)
 
 
 SETTLED = (StandPhase.DOUBLE_SUPPORT, StandPhase.SINGLE_SUPPORT)

@@ -30,14 +30,13 @@ landing: a square-up step, then the final transfer.
 """
 from __future__ import annotations
 
-import enum
 import math
 
 import numpy as np
 
 from thor_wbc.behavior.config import BehaviorConfig
 from thor_wbc.behavior.geometry import OTHER, corners, foot_pose, mean_yaw, wrap, yaw_quat
-from thor_wbc.behavior.interface import (Behavior, BehaviorInput, Outcome, ReferenceBoard, RequestResult,
+from thor_wbc.behavior.interface import (Behavior, BehaviorInput, Outcome, Phase, ReferenceBoard, RequestResult,
                                          WalkProgress)
 from thor_wbc.behavior.primitives import SwingResult, SwingStep, apex_swing, shifted
 from thor_wbc.controller.references import DCM_FOLLOW_PLAN
@@ -53,7 +52,7 @@ _KNEE = {s: JOINT_NAMES.index(f"{s[0]}_knee_pitch") for s in ("left", "right")}
 _ANKLE = {s: JOINT_NAMES.index(f"{s[0]}_ankle_pitch") for s in ("left", "right")}
 
 
-class WalkPhase(enum.Enum):
+class WalkPhase(Phase):
     """States of the walk behaviour; ``{side}`` is the swing (or pivoting) foot."""
 
     STARTING = "starting"
@@ -61,9 +60,6 @@ class WalkPhase(enum.Enum):
     TOE_OFF = "toe_off_{side}"
     SWING = "swing_{side}"
     FINAL_TRANSFER = "final_transfer"
-
-    def label(self, side: str) -> str:
-        return self.value.format(side=side)
 
 
 def measured_feet(contact_positions: Vector) -> dict[str, FootPose]:
