@@ -40,7 +40,8 @@ def test_record_read_back_with_both_readers_and_replay(stack, probe, tmp_path):
 
     ours = read_bag(bag).counts()
     theirs, sample = _mcap_counts(bag)
-    assert ours == theirs, "rosbags and mcap readers disagree on the counts per topic"
+    # a channel without messages (e.g. the latched /sim/pushes before any push) exists only for rosbags
+    assert {t: n for t, n in ours.items() if n} == theirs, "rosbags and mcap readers disagree on the counts per topic"
     for topic in ("/clock", "/joint_states", "/imu", "/joint_command"):
         assert ours.get(topic, 0) > 50, f"{topic}: only {ours.get(topic, 0)} messages recorded"
     assert sample is not None and len(sample.joint_names) == 30, "custom type not decoded from the embedded schema"

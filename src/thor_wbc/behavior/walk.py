@@ -320,7 +320,8 @@ class WalkBehavior(Behavior):
         self._request(inp, self.plan.plan_id, 1)
 
     def _adjust(self, inp: BehaviorInput) -> None:
-        """Step adjustment: move the landing point by the DCM offset predicted at touchdown."""
+        """Step adjustment: move the landing point by the DCM offset beyond the stance sole's CoP
+        reach, predicted at touchdown (Eq. 6)."""
         w, t = self.config.walk, self.t
         time_left = self._swing.end - t
         if self._swing.lowered_late or time_left < w.adjust_min_time_left or self._adjust_refused:
