@@ -16,6 +16,7 @@ end the demo writes a Fig. 8-style PNG and an MP4.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import subprocess
@@ -154,7 +155,6 @@ class Operator:
         from thor_wbc.ros.recovery import ResetError, reset_robot
         kind = action[0]
         if kind == "goal":
-            import math
             _, x, y, yaw = action
             msg = self.PoseStamped()
             msg.header.frame_id = "world"
