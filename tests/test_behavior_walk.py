@@ -163,13 +163,18 @@ def test_stop_squares_the_feet_up_at_the_next_landing():
     assert abs(robot.feet["left"][0] - robot.feet["right"][0]) < 1e-3
 
 
-def test_a_push_in_single_support_moves_the_landing_point_and_the_walk_still_ends_at_the_goal():
+def _in_second_swing():
+    """A walk to (1.05, 0) without toe-off, 0.3 s into the second step's swing: (robot, that step)."""
     robot = Biped(_config(toe_off=False))
     robot.run(0.5)
-    plan = robot.walk_to(1.05, 0.0)
-    step = plan.footsteps.steps[1]
+    step = robot.walk_to(1.05, 0.0).footsteps.steps[1]
     assert robot.run_until(f"swing_{step.side}", 10.0)
     robot.run(0.3)
+    return robot, step
+
+
+def test_a_push_in_single_support_moves_the_landing_point_and_the_walk_still_ends_at_the_goal():
+    robot, step = _in_second_swing()
     robot.dcm_offset = np.array([0.0, -0.05, 0.0])                             # pushed sideways
     robot.run(0.02)
     walk = robot.sup.walk
@@ -233,12 +238,7 @@ def test_walk_requests_without_auto_walk_and_an_unknown_stop():
 def test_a_dcm_error_the_stance_sole_can_take_back_moves_no_landing_point():
     """Only the error beyond the CoP's reach on the stance sole (adjust_cop_*) grows to touchdown:
     6 cm ahead (reach 8 cm) moves nothing, 6 cm sideways (2 cm past the 4 cm lateral reach) does."""
-    robot = Biped(_config(toe_off=False))
-    robot.run(0.5)
-    plan = robot.walk_to(1.05, 0.0)
-    step = plan.footsteps.steps[1]
-    assert robot.run_until(f"swing_{step.side}", 10.0)
-    robot.run(0.3)
+    robot, _ = _in_second_swing()
     robot.dcm_offset = np.array([0.06, 0.0, 0.0])                               # ahead, within the sole
     robot.run(0.2)
     assert robot.sup.walk.adjustments == 0, robot.sup.status.message
