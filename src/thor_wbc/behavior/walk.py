@@ -19,14 +19,15 @@ actual foothold (:class:`~thor_wbc.planning.session.ReplanRequest`); until it ar
 is followed (in lockstep the behaviour node waits for it, so which plan a tick uses is exact).
 
 Reactive toe-off (Sec. 4.2): when the trailing leg's knee or ankle pitch passes its soft limit in
-double support (once ``toe_off_min_fraction`` of it has passed: the weight has left the trailing heel), its contacts become the two toe points (the CoP is bounded there and the foot may
-pivot about them; ``toe_off_side``), and the controller keeps the foot from pitching beyond
+double support (once ``toe_off_min_fraction`` of it has passed: the weight has left the trailing
+heel), its contacts become the two toe points (the CoP is bounded there and the foot may pivot
+about them; ``toe_off_side``), and the controller keeps the foot from pitching beyond
 ``toe_pitch_limit``. Step adjustment: when a push leaves the DCM more than ``adjust_dcm_error``
 off its plan in single support, the part of the error the stance sole's CoP cannot take back
 (``adjust_cop_*`` per sole axis; the DCM law, Eq. 19, handles the rest) is grown by e^{ω T_left}
 (Eq. 6) to touchdown and moves the landing point by that much, within the reach of the stance
-leg, and the planner re-plans from the moved foothold to the goal. ``stop`` ends the walk with the next
-landing: a square-up step, then the final transfer.
+leg, and the planner re-plans from the moved foothold to the goal. ``stop`` ends the walk with the
+next landing: a square-up step, then the final transfer.
 """
 from __future__ import annotations
 
