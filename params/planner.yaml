@@ -18,6 +18,8 @@ planner:
       turn_then_walk_distance: 0.6       # goals farther than this: turn, walk straight, turn
       turn_in_place_min_angle: 0.2       # smaller heading errors are absorbed while walking
       first_swing_side: left             # when the motion does not prefer a side
+      side_preference_distance: 0.02     # lateral motion / turning beyond these picks the leading foot
+      side_preference_yaw: 0.05
       foot_length: 0.25                  # sole size (paper Sec. 6.1), foothold = sole centre
       foot_width: 0.125
       obstacle_margin: 0.03              # clearance between a sole and a keep-out region

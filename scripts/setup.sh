@@ -42,7 +42,7 @@ fi
 # interface build (msgs/); a message change rebuilds only msgs/.
 hash_of() { (cd "$ROOT" && cat "$@" | sha256sum | cut -d' ' -f1); }
 PY_HASH="$(hash_of requirements.lock pyproject.toml scripts/setup.sh)"
-MSG_HASH="$(hash_of msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg msgs/srv/*.srv)"
+MSG_HASH="$(hash_of msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg msgs/srv/*.srv msgs/action/*.action)"
 PY_STAMP="$VENV/.thor-python-stamp"
 MSG_STAMP="$WS/.thor-msgs-stamp"
 py_done() { [ -f "$PY_STAMP" ] && [ "$(cat "$PY_STAMP")" = "$PY_HASH" ]; }

@@ -77,6 +77,13 @@ def test_side_and_turn_open_with_the_leading_foot():
     assert fp.plan((0.0, 0.0, -0.8), LEFT, RIGHT).steps[0].side == "right"
 
 
+@pytest.mark.parametrize("drift", [-0.005, 0.005])
+def test_a_few_mm_of_drift_do_not_pick_the_leading_foot_of_a_straight_walk(drift):
+    """A goal straight ahead from a stance estimated a few mm aside still opens with the default foot."""
+    left, right = (0.0, LEFT[1] + drift, 0.002), (0.0, RIGHT[1] + drift, 0.002)
+    assert FootstepPlanner(P).plan((1.0, 0.0, 0.0), left, right).steps[0].side == P.first_swing_side
+
+
 def test_far_goal_turns_towards_it_first():
     plan = FootstepPlanner(P).plan((0.0, 2.0, 0.0), LEFT, RIGHT)
     yaws = [s.yaw for s in plan.steps]

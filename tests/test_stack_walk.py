@@ -85,11 +85,25 @@ def test_an_early_touchdown_on_a_3cm_block_and_pushes_in_single_support_are_surv
     assert sorted(done) == [4, 6], f"pushes given in steps {sorted(done)}"
     swings = [round(d, 3) for _, d in r.swings]
     with capsys.disabled():
-        print(f"[walk] swing durations (s): {swings}")
-    others = sorted(swings[:1] + swings[2:])
-    assert swings[1] < others[len(others) // 2] - 0.05, "the step onto the block touched down as early as the rest"
+        print(f"[walk] swing durations (s): {swings}; landings: {r.heel_strikes}")
+    assert r.heel_strikes and r.heel_strikes[0][0] == "left", "a straight walk opens with the default (left) foot"
+    k = _first_landing_on_block(r.heel_strikes)
+    others = sorted(swings[:k] + swings[k + 1:])
+    assert swings[k] < others[len(others) // 2] - 0.05, "the step onto the block touched down as early as the rest"
     assert r.adjustments >= 1, "no landing point was moved after the pushes"
     _reached(r, foothold_tol=0.05)
+
+
+def _first_landing_on_block(heel_strikes) -> int:
+    """Index of the first landing whose sole (0.25 x 0.125 m, params/planner.yaml) overlaps the block."""
+    from thor_wbc.params import load_params
+
+    block = load_params("sim_bridge")["terrain"]["block"]
+    (cx, cy), (hx, hy) = block["center"], block["half_size"]
+    for i, (_side, x, y, _err) in enumerate(heel_strikes):
+        if abs(x - cx) < hx + 0.125 and abs(y - cy) < hy + 0.0625:
+            return i
+    raise AssertionError(f"no landing on the block at {block}: {heel_strikes}")
 
 
 def test_the_papers_gait_walks_10_steps_in_real_time(stack, probe, capsys):

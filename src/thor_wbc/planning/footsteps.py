@@ -181,6 +181,8 @@ class FootstepParams:
     turn_then_walk_distance: float
     turn_in_place_min_angle: float
     first_swing_side: Side
+    side_preference_distance: float
+    side_preference_yaw: float
     foot_length: float
     foot_width: float
     obstacle_margin: float
@@ -366,13 +368,16 @@ class FootstepPlanner:
         return out
 
     def _first_side(self, start: Pose2D, centres: list[Pose2D]) -> Side:
-        """Open towards the motion: lateral motion first, then turning, else the default."""
+        """Open towards the motion: lateral motion first, then turning, else the default.
+
+        Only motion beyond ``side_preference_distance``/``side_preference_yaw`` counts, so that the
+        estimator's millimetres of drift do not decide which foot leads a straight walk."""
         p = self.params
         for c in centres:
             _fwd, lat, dyaw = _relative(start, c.x, c.y, c.yaw)
-            if abs(lat) > p.position_tolerance:
+            if abs(lat) > p.side_preference_distance:
                 return "left" if lat > 0 else "right"
-            if abs(dyaw) > p.yaw_tolerance:
+            if abs(dyaw) > p.side_preference_yaw:
                 return "left" if dyaw > 0 else "right"
         return p.first_swing_side
 
