@@ -25,6 +25,9 @@ planner:
       obstacle_margin: 0.03              # clearance between a sole and a keep-out region
       position_tolerance: 1.0e-4         # "already there" tolerances
       yaw_tolerance: 1.0e-3
+    overrides:                           # accepted range of a WalkTo goal's timing overrides (0 = none)
+      step_duration: [1.0, 5.0]          # [s] one step
+      stride: [0.05, 0.25]               # [m] max_step_length
     dcm:
       dt: 0.005                          # planner time step (Sec. 4.2)
       horizon: 6.0                       # nominal plan length; the DCM rests on the VRP at its end

@@ -37,6 +37,8 @@ def render() -> str:
                 out.append(f"| {kind} | `{t.name}` | `{t.type}` | {t.rate} | {t.qos} | {t.description} |")
         for s in iface.services:
             out.append(f"| service | `{s.name}` | `{s.type}` | on request | — | {s.description} |")
+        for a in iface.actions:
+            out.append(f"| action | `{a.name}` | `{a.type}` | on request | — | {a.description} |")
         out.append("")
     return "\n".join(out)
 

@@ -3,7 +3,8 @@
 Thin shell around :class:`thor_wbc.planning.session.PlannerSession`. Topics and services
 are the ``planner`` row of docs/interfaces.md. Goals arrive as ``geometry_msgs/PoseStamped``
 (frame ``world``; the heading is the quaternion's yaw); bad goals are rejected with the
-reason on ``/planner/status`` and nothing is published on the plan topics. The behaviour's
+reason on ``/planner/status`` and nothing is published on the plan topics. ``/planner/plan_goal``
+does the same for a goal with timing overrides (the operator's ``WalkTo``) and answers at once. The behaviour's
 ``/planner/replan_request`` (every heel strike, a moved landing point, a stop) is answered with
 the rest of the plan from the measured state the request carries, on the same plan topics
 (``FootstepPlan.replan``, ``request_stamp``); a request that cannot be served is answered on
@@ -15,14 +16,17 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 from thor_msgs.msg import BehaviorStatus, DCMTrajectory, FootstepPlan, ReplanRequest, RobotState
+from thor_msgs.srv import PlanGoal
 
 from thor_wbc.dynamics.model import RobotDynamics
-from thor_wbc.planning import DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanError, FootstepPlanner
+from thor_wbc.planning import CircleRegion, DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanError, FootstepPlanner
 from thor_wbc.planning.footsteps import FootPose, Pose2D
-from thor_wbc.planning.session import MeasuredState, PlannerSession, PlannerSessionError
+from thor_wbc.planning.session import GoalOverrides, MeasuredState, PlannerSession, PlannerSessionError
 from thor_wbc.robot import JOINT_NAMES, SOLE_SITES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import xyz, yaw_from_quaternion
@@ -39,8 +43,9 @@ class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__("planner")
         p = declare_node_params(self)
+        self.override_limits = p["overrides"]
         self.session = PlannerSession(FootstepPlanner(FootstepParams.from_params(p["footsteps"])),
-                                      DCMPlanner(DCMPlannerParams.from_params(p["dcm"])))
+                                      DCMPlanner(DCMPlannerParams.from_params(p["dcm"])), self._keep_out())
         self.robot = RobotDynamics.from_mjcf()
         self.state: RobotState | None = None
         self.pub_steps = self.create_publisher(FootstepPlan, itf.FOOTSTEPS.name, qos(itf.FOOTSTEPS.qos))
@@ -52,24 +57,51 @@ class PlannerNode(Node):
         self.create_subscription(ReplanRequest, itf.REPLAN_REQUEST.name, self._on_replan_request,
                                  qos(itf.REPLAN_REQUEST.qos))
         self.create_service(Trigger, "/planner/replan", self._on_replan)
+        self.create_service(PlanGoal, "/planner/plan_goal", self._on_plan_goal)
         self._status("idle", True, "waiting for a goal on /goal_pose")
+
+    def _keep_out(self) -> list[CircleRegion]:
+        """The ``keep_out_circles`` parameter: a flat list x, y, radius, ... [m] of keep-out circles."""
+        flat = self.declare_parameter("keep_out_circles", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description="keep-out circles for every goal and route, flat [x, y, radius, ...] in m (world)")).value
+        flat = list(flat or [])
+        if len(flat) % 3 or any(not math.isfinite(v) for v in flat) or any(r <= 0 for r in flat[2::3]):
+            raise ValueError(f"keep_out_circles must be finite triples x, y, radius > 0, got {flat}")
+        return [CircleRegion(*flat[i:i + 3]) for i in range(0, len(flat), 3)]
 
     # -- inputs ----------------------------------------------------------------------------------
     def _on_state(self, msg: RobotState) -> None:
         self.state = msg
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        self._plan_goal(msg, GoalOverrides())
+
+    def _on_plan_goal(self, req: PlanGoal.Request, res: PlanGoal.Response) -> PlanGoal.Response:
+        plan, res.reason = self._plan_goal(req.goal, GoalOverrides(req.step_duration, req.stride))
+        res.accepted = plan is not None
+        if plan is not None:
+            res.plan_id, res.step_count = plan.plan_id, len(plan.footsteps.steps)
+            res.duration = float(plan.footsteps.duration)
+            res.step_duration = float(plan.footsteps.steps[0].duration) if plan.footsteps.steps else 0.0
+        return res
+
+    def _plan_goal(self, msg: PoseStamped, overrides: GoalOverrides):
+        """Plan ``msg`` and publish it: (plan, summary), or (None, why) with the rejection on /planner/status."""
         try:
             goal = self._goal(msg)
-            plan = self.session.plan_goal(goal, self._measured(), self._now())
+            params = overrides.apply(self.session.footstep_planner.params, self.override_limits)
+            plan = self.session.plan_goal(goal, self._measured(), self._now(), params)
         except (FootstepPlanError, PlannerSessionError, ValueError) as exc:
             reason = getattr(exc, "reason", "invalid")
-            self.get_logger().warning(f"goal rejected ({reason}): {exc}")
-            self._status("rejected", False, f"goal rejected ({reason}): {exc}")
-            return
+            text = f"goal rejected ({reason}): {exc}"
+            self.get_logger().warning(text)
+            self._status("rejected", False, text)
+            return None, text
         self._publish(plan)
-        self._status("planned", True, f"{len(plan.footsteps.steps)} steps to ({goal.x:.3f}, {goal.y:.3f}, "
-                                      f"{goal.yaw:.3f}), {plan.footsteps.duration:.2f} s")
+        text = (f"{len(plan.footsteps.steps)} steps to ({goal.x:.3f}, {goal.y:.3f}, {goal.yaw:.3f}), "
+                f"{plan.footsteps.duration:.2f} s")
+        self._status("planned", True, text)
+        return plan, text
 
     def _on_replan_request(self, msg: ReplanRequest) -> None:
         try:

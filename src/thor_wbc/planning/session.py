@@ -13,13 +13,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import OrderedDict
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from thor_wbc.planning.dcm_planner import DCMPlanner, DCMTrajectory
-from thor_wbc.planning.footsteps import (Footstep, FootPose, FootstepPlan, FootstepPlanError, FootstepPlanner,
-                                         Pose2D, square_up_step)
+from thor_wbc.planning.regions import Region
+from thor_wbc.planning.footsteps import (Footstep, FootPose, FootstepParams, FootstepPlan, FootstepPlanError,
+                                         FootstepPlanner, Pose2D, square_up_step)
 
 KEPT_PLANS = 8
 """Plans a session remembers (a request may name any of them)."""
@@ -31,6 +33,32 @@ class PlannerSessionError(ValueError):
     def __init__(self, reason: str, message: str) -> None:
         super().__init__(message)
         self.reason = reason
+
+
+@dataclass(frozen=True)
+class GoalOverrides:
+    """One goal's timing overrides (the ``WalkTo`` action's ``step_duration`` and ``stride``; 0 = the
+    planner's parameter), checked against the ``overrides`` limits of params/planner.yaml."""
+
+    step_duration: float = 0.0
+    stride: float = 0.0
+
+    def apply(self, params: FootstepParams, limits: Mapping[str, Sequence[float]]) -> FootstepParams:
+        """``params`` with the overrides in.
+
+        Raises:
+            FootstepPlanError: ``bad_override`` (not finite, or outside its limits).
+        """
+        changes = {}
+        for name, field, value in (("step_duration", "step_duration", self.step_duration),
+                                   ("stride", "max_step_length", self.stride)):
+            if value == 0.0:
+                continue
+            lo, hi = limits[name]
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise FootstepPlanError("bad_override", f"{name} {value} is outside [{lo}, {hi}]")
+            changes[field] = float(value)
+        return dataclasses.replace(params, **changes) if changes else params
 
 
 @dataclass(frozen=True)
@@ -94,24 +122,34 @@ class Plan:
 class PlannerSession:
     """Holds the recent plans; see the module docstring."""
 
-    def __init__(self, footstep_planner: FootstepPlanner, dcm_planner: DCMPlanner) -> None:
+    def __init__(self, footstep_planner: FootstepPlanner, dcm_planner: DCMPlanner,
+                 obstacles: Sequence[Region] = ()) -> None:
         self.footstep_planner = footstep_planner
         self.dcm_planner = dcm_planner
+        self.obstacles = tuple(obstacles)
+        """Keep-out regions every goal and every re-planned route to it avoids."""
         self.active: Plan | None = None
         self._plans: OrderedDict[int, Plan] = OrderedDict()
         self._next_plan_id = 1
         self._goals = 0
+        self._planners: OrderedDict[int, FootstepPlanner] = OrderedDict()   # goal_id -> its planner
 
-    def plan_goal(self, goal: Pose2D, state: MeasuredState, now: float) -> Plan:
-        """Footsteps from the measured feet to ``goal`` and their DCM plan, starting at ``now``.
+    def plan_goal(self, goal: Pose2D, state: MeasuredState, now: float,
+                  overrides: FootstepParams | None = None) -> Plan:
+        """Footsteps from the measured feet to ``goal`` and their DCM plan, starting at ``now``;
+        with ``overrides`` (e.g. :meth:`GoalOverrides.apply`) this goal and its replans use them.
 
         Raises:
             FootstepPlanError: the goal is invalid or unreachable (its ``reason`` says why).
             DCMPlanError / DCMFrequencyError: the DCM plan is infeasible.
         """
-        footsteps = self.footstep_planner.plan(goal, state.left_foot, state.right_foot)
+        planner = self.footstep_planner if overrides is None else FootstepPlanner(overrides)
+        footsteps = planner.plan(goal, state.left_foot, state.right_foot, obstacles=self.obstacles)
         plan = self._activate(footsteps, state, now, goal_id=self._goals + 1, steps_done=0)
         self._goals += 1
+        self._planners[plan.goal_id] = planner
+        while len(self._planners) > KEPT_PLANS:
+            self._planners.popitem(last=False)
         return plan
 
     def plan(self, plan_id: int) -> Plan:
@@ -155,11 +193,11 @@ class PlannerSession:
                                           single_support_duration=request.swing_time_left)
             landed = dict(feet, **{swing.side: swing.pose})
             if request.stop:
-                rest = rest[:1] + self._square_up(landed, swing.side)
+                rest = rest[:1] + self._square_up(landed, swing.side, base.goal_id)
             elif request.target is not None:
-                rest = rest[:1] + self._to_goal(base.footsteps.goal, landed, swing.side)
+                rest = rest[:1] + self._to_goal(base.footsteps.goal, landed, swing.side, base.goal_id)
         elif request.stop:
-            rest = self._square_up(feet, None)
+            rest = self._square_up(feet, None, base.goal_id)
         footsteps = dataclasses.replace(base.footsteps, left_start=feet["left"], right_start=feet["right"],
                                         steps=tuple(rest))
         cop = base.dcm.sample(request.stamp).cop
@@ -189,9 +227,13 @@ class PlannerSession:
         return self.handle(ReplanRequest(now, self.active.plan_id, taken, state))
 
     # ------------------------------------------------------------------ internals
-    def _square_up(self, feet: dict[str, FootPose], last_side: str | None) -> list[Footstep]:
+    def _planner(self, goal_id: int) -> FootstepPlanner:
+        """The footstep planner of goal ``goal_id`` (its overrides), else the session's."""
+        return self._planners.get(goal_id, self.footstep_planner)
+
+    def _square_up(self, feet: dict[str, FootPose], last_side: str | None, goal_id: int) -> list[Footstep]:
         """One step of the trailing foot beside the leading one (none when the feet are square)."""
-        p = self.footstep_planner.params
+        p = self._planner(goal_id).params
         left, right = feet["left"], feet["right"]
         if last_side is None:   # standing: the foot further behind (in the mean heading) steps
             yaw = math.atan2(math.sin(left.yaw) + math.sin(right.yaw), math.cos(left.yaw) + math.cos(right.yaw))
@@ -203,9 +245,9 @@ class PlannerSession:
             return []
         return [step]
 
-    def _to_goal(self, goal: Pose2D, feet: dict[str, FootPose], landed_side: str) -> list[Footstep]:
+    def _to_goal(self, goal: Pose2D, feet: dict[str, FootPose], landed_side: str, goal_id: int) -> list[Footstep]:
         """Steps from the feet (one just landed) to ``goal``, starting with the other foot."""
-        plan = self.footstep_planner.plan(goal, feet["left"], feet["right"],
+        plan = self._planner(goal_id).plan(goal, feet["left"], feet["right"], obstacles=self.obstacles,
                                           first_side="right" if landed_side == "left" else "left", check_start=False)
         return list(plan.steps)
 
@@ -221,4 +263,4 @@ class PlannerSession:
         return plan
 
 
-__all__ = ["FootstepPlanError", "MeasuredState", "Plan", "PlannerSession", "PlannerSessionError", "ReplanRequest"]
+__all__ = ["FootstepPlanError", "GoalOverrides", "MeasuredState", "Plan", "PlannerSession", "PlannerSessionError", "ReplanRequest"]

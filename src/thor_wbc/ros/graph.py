@@ -34,8 +34,9 @@ class ContractViolation:
 def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[ContractViolation]:
     """Compare what node ``iface.name`` advertises on the graph with its row of the contract.
 
-    Every topic it must publish has to be published by it with the contract's type, and
-    every topic it must subscribe to has to be subscribed by it with that type.
+    Every topic it must publish has to be published by it with the contract's type, every
+    topic it must subscribe to has to be subscribed by it with that type, and every service
+    and action server of its row has to be offered by it with that type.
     """
     found = dict((n, ns) for n, ns in probe.get_node_names_and_namespaces())
     if iface.name not in found:
@@ -52,6 +53,18 @@ def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[Contr
             elif topic.type not in types:
                 problems.append(ContractViolation(
                     iface.name, f"{kind}s {topic.name} as {types}, contract says {topic.type}"))
+    from rclpy.action import get_action_server_names_and_types_by_node
+
+    offered = (("service", dict(probe.get_service_names_and_types_by_node(iface.name, ns)), iface.services),
+               ("action", dict(get_action_server_names_and_types_by_node(probe, iface.name, ns)), iface.actions))
+    for kind, table, entries in offered:
+        for entry in entries:
+            types = table.get(entry.name)
+            if types is None:
+                problems.append(ContractViolation(iface.name, f"does not offer the {kind} {entry.name} ({entry.type})"))
+            elif entry.type not in types:
+                problems.append(ContractViolation(
+                    iface.name, f"offers the {kind} {entry.name} as {types}, contract says {entry.type}"))
     return problems
 
 

@@ -48,7 +48,8 @@ class NodeInterface:
     Attributes:
         name: ROS node name (also its section in the params files).
         module: Python module started with ``python -m``.
-        publishes / subscribes / services: its part of the contract.
+        publishes / subscribes / services / actions: its part of the contract (an action's ``type``
+            is its action type, e.g. ``"thor_msgs/action/WalkTo"``).
         ready_topic: a published topic whose first message means the node is up.
     """
 
@@ -59,6 +60,7 @@ class NodeInterface:
     subscribes: tuple[Topic, ...] = ()
     services: tuple[Service, ...] = ()
     ready_topic: str | None = None
+    actions: tuple[Service, ...] = ()
 
 
 CONTROL_RATE = "500 Hz (sim_bridge control_rate_hz)"
@@ -167,7 +169,9 @@ PLANNER = NodeInterface(
     publishes=(FOOTSTEPS, DCM_TRAJECTORY, PLANNER_STATUS),
     subscribes=(GOAL_POSE, ROBOT_STATE, REPLAN_REQUEST),
     services=(Service("/planner/replan", "std_srvs/srv/Trigger",
-                      "replan the DCM from the measured state (start of each double support)"),),
+                      "replan the DCM from the measured state (start of each double support)"),
+              Service("/planner/plan_goal", "thor_msgs/srv/PlanGoal",
+                      "plan a goal with timing overrides and answer at once (accepted, or why not)")),
     ready_topic="/planner/status",
 )
 
@@ -193,6 +197,20 @@ WBC_CONTROLLER = NodeInterface(
     ready_topic="/joint_command",
 )
 
+OPERATOR = NodeInterface(
+    name="operator",
+    module="thor_wbc.nodes.operator",
+    summary="operator goals as ROS 2 actions (nav2's NavigateToPose / FollowWaypoints pattern): checked, planned "
+            "by /planner/plan_goal, followed through the behaviour's status; cancel and preemption stop at the "
+            "next landing",
+    subscribes=(BEHAVIOR_STATUS,),
+    actions=(Service("/walk_to", "thor_msgs/action/WalkTo",
+                     "walk to a stance pose; feedback per step (state, step i of n, distance/yaw left, ETA); "
+                     "result: outcome (reached, missed, rejected, canceled, preempted, failed), reason, pose error"),
+             Service("/follow_waypoints", "thor_msgs/action/FollowWaypoints",
+                     "walk through stance poses in order; result: which were reached and why not")),
+)
+
 NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP, STATE_ESTIMATOR, PLANNER,
-                                                       BEHAVIOR, WBC_CONTROLLER)}
+                                                       BEHAVIOR, WBC_CONTROLLER, OPERATOR)}
 """Every node of the stack by name (the runner's ``--nodes`` choices)."""

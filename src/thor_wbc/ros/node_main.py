@@ -19,7 +19,8 @@ if TYPE_CHECKING:
     import rclpy.node
 
 
-def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> None:
+def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = None,
+             executor: Callable[["rclpy.node.Node"], object] | None = None) -> None:
     """Create the node from ``factory`` and spin it until shutdown.
 
     rclpy's own signal handlers turn SIGINT and SIGTERM into a shutdown of the context,
@@ -27,7 +28,9 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = 
     source died). The node is then destroyed and the process exits 0. Exceptions
     propagate (non-zero exit, traceback in the node's log) so the runner reports them.
     Callbacks are dispatched by :class:`thor_wbc.nodes.executor.LeanExecutor` (rclpy's
-    executor costs ~150-200 us of Python per callback; see ``scripts/bench.py loop``).
+    executor costs ~150-200 us of Python per callback; see ``scripts/bench.py loop``), or by
+    ``executor(node)`` (a node with action servers or blocking callbacks: rclpy's
+    ``MultiThreadedExecutor``).
     """
     apply_local_ros_defaults()
     import rclpy
@@ -39,7 +42,7 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = 
     node = None
     try:
         node = factory()
-        rclpy.spin(node, LeanExecutor(context=node.context))
+        rclpy.spin(node, executor(node) if executor is not None else LeanExecutor(context=node.context))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
