@@ -80,11 +80,14 @@ wbc_controller:
       # stiction left the swing sole ~2 cm short of its foothold with 100 (docs/controller.md)
       ki_linear: [400.0, 400.0, 100.0]
       kd_linear: [20.0, 20.0, 20.0]
-      kp_angular: [100.0, 100.0, 100.0]
-      ki_angular: [100.0, 100.0, 100.0]
-      kd_angular: [10.0, 10.0, 20.0]
+      # yaw stiffer than Table 2 (300 / 30, integral 400): with 100 / 20 / 100 the SEA legs landed
+      # each sole 1-2 deg toed out and a turn 2-3.5 deg short, so a 1.2 s-step walk with a 45 deg
+      # turn ended 4.5 deg off its heading (1.1 deg now; docs/experiments/walking.md)
+      kp_angular: [100.0, 100.0, 300.0]
+      ki_angular: [100.0, 100.0, 400.0]
+      kd_angular: [10.0, 10.0, 30.0]
       integral_limit_linear: 0.02       # [m s]
-      integral_limit_angular: 0.02      # [rad s]
+      integral_limit_angular: 0.05      # [rad s]
     joints:                             # Eq. (21) joint PD per task group, Table 2
       waist: {kp: 40.0, kd: 20.0}
       arms: {kp: 15.0, kd: 10.0}

@@ -10,6 +10,7 @@ and terrain in simulation, and the status.
     scripts/operator.py push 0 -150 0 --duration 0.1 --body pelvis
     scripts/operator.py terrain block 0.03
     scripts/operator.py status
+    scripts/operator.py serve [--port 8765]           # the live operator page: http://127.0.0.1:8765/
 
 Exit codes: 0 done (a walk: the target reached), 1 refused, not reached or no stack, 2 usage error.
 Uses the same ROS environment defaults as every entry point (localhost only; ``ROS_DOMAIN_ID``
@@ -51,6 +52,10 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("name")
     t.add_argument("parameter", type=float, nargs="?", default=0.0)
     sub.add_parser("status", help="print the behaviour's and the planner's status")
+    sv = sub.add_parser("serve", help="serve the live operator page on localhost")
+    sv.add_argument("--port", type=int, default=8765, help="0: any free port (printed)")
+    sv.add_argument("--host", default="127.0.0.1")
+    sv.add_argument("--rate-hz", type=float, default=20.0, help="snapshots per second to each browser")
     return p
 
 
@@ -121,6 +126,33 @@ def run(args, client, say) -> int:
     return 0
 
 
+def serve_page(node, args, say) -> int:
+    """The operator page until Ctrl-C: rclpy spun in a thread, the web server in asyncio."""
+    import asyncio
+    import threading
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    from thor_wbc.ros.operator_page import PageNode, serve
+
+    if not (args.rate_hz > 0 and 0 <= args.port < 65536):
+        say("--rate-hz must be > 0 and --port in [0, 65535]")
+        return 2
+    page = PageNode(node)
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    try:
+        asyncio.run(serve(page, args.host, args.port, args.rate_hz,
+                          ready=lambda port: say(f"operator page at http://{args.host}:{port}/ (Ctrl-C stops)")))
+    except OSError as exc:
+        say(f"cannot serve on {args.host}:{args.port}: {exc}")
+        return 1
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.command == "waypoints":
@@ -142,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)     # Ctrl-C: KeyboardInterrupt, to cancel
     node = rclpy.create_node("operator_cli", start_parameter_services=False)
     try:
+        if args.command == "serve":
+            return serve_page(node, args, say)
         return run(args, OperatorClient(node, say), say)
     except OperatorError as exc:
         print(f"[operator] {exc}", file=sys.stderr, flush=True)

@@ -5,6 +5,15 @@
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/setup.sh" || exit 1
+# the operator page's browser test drives Debian's chromium (tests/test_operator_page.py)
+if ! command -v chromium >/dev/null 2>&1; then
+  echo "[test] installing Debian's chromium for the operator page's browser test (apt-get)" >&2
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo -n"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get install -y -q --no-install-recommends chromium >/dev/null \
+    || { $SUDO apt-get update -q >/dev/null && $SUDO apt-get install -y -q --no-install-recommends chromium >/dev/null; } \
+    || { echo "[test] cannot install chromium (apt-get install chromium as root, then run again)" >&2; exit 1; }
+fi
 # shellcheck disable=SC1091
 . "$ROOT/scripts/env.sh"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 NODES = "--nodes=sim_bridge,state_estimator,planner,behavior,wbc_controller,operator"
 SEA = "--set=sim_bridge:drive_mode=sea"
 KEEP_OUT = "--set=planner:keep_out_circles=[3.0, 3.0, 0.4]"
-STEP = 2.0        # s per step (WalkTo override); with 1.2 s steps a 45 deg turn ends ~4.5 deg off (SEA)
+STEP = 1.2        # s per step (WalkTo override), as in scripts/run.sh
 
 
 class Goals:
@@ -128,27 +128,27 @@ def test_walk_to_rejects_bad_goals_walks_cancels_and_preempts(stack, probe, caps
     assert r.outcome == "rejected" and "safe" in r.reason, (r.outcome, r.reason)
 
 
-def test_follow_waypoints_and_the_operator_cli(stack, probe, domain_id, tmp_path, capsys):
+def test_the_operator_cli_and_follow_waypoints(stack, probe, domain_id, capsys):
     stack(NODES, SEA)
     WalkWatch(probe).wait_standing()
-    goals = Goals(probe)
-    h = goals.waypoints([(0.5, 0.0, 0.0), (0.5, 0.0, 90.0), (0.5, 0.5, 90.0)])
-    r = goals.result(h)
-    seen = sorted({f.current_waypoint for f in h.feedback})
-    with capsys.disabled():
-        print(f"\n[operator] waypoints: {r.outcome}, reached {list(r.reached)} {list(r.reasons)}; feedback on {seen}")
-    assert r.outcome == "reached" and list(r.reached) == [True] * 3, list(r.reasons)
-    assert seen == [0, 1, 2]
-
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     t = time.monotonic()
     cli = subprocess.run([sys.executable, str(ROOT / "scripts" / "operator.py"), "walk-to", "1.0", "0.0", "0",
                           "--step-duration", str(STEP)], env=env, capture_output=True, text=True, timeout=600)
     with capsys.disabled():
-        print(f"[operator] CLI walk-to 1.0 0.0 0: exit {cli.returncode} after {time.monotonic() - t:.0f} s; "
+        print(f"\n[operator] CLI walk-to 1.0 0.0 0: exit {cli.returncode} after {time.monotonic() - t:.0f} s; "
               f"{cli.stdout.strip().splitlines()[-1] if cli.stdout.strip() else cli.stderr[-300:]}")
     assert cli.returncode == 0, cli.stdout + cli.stderr
     assert "step 1/" in cli.stdout and "reached" in cli.stdout
+
+    goals = Goals(probe)
+    h = goals.waypoints([(1.5, 0.0, 0.0), (1.5, 0.0, 90.0), (1.5, 0.5, 90.0)])
+    r = goals.result(h)
+    seen = sorted({f.current_waypoint for f in h.feedback})
+    with capsys.disabled():
+        print(f"[operator] waypoints: {r.outcome}, reached {list(r.reached)} {list(r.reasons)}; feedback on {seen}")
+    assert r.outcome == "reached" and list(r.reached) == [True] * 3, list(r.reasons)
+    assert seen == [0, 1, 2]
 
 
 def test_the_cli_says_when_no_stack_runs(domain_id):

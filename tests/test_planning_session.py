@@ -71,6 +71,23 @@ def test_stop_leaves_the_step_in_the_air_and_one_square_up_step(session):
     assert standing.footsteps.steps == ()                                 # feet already square: none
 
 
+def test_a_stop_ends_after_its_square_up_steps_even_when_they_land_off_square(session):
+    """Each landing of a stopping walk asks again with ``stop``: the stop plan's steps are kept, not
+    squared up again (a foot lands 1-2 cm off, which would otherwise ask for one more step, forever)."""
+    plan = session.plan_goal(Pose2D(1.4, 0.0, 0.0), _state(), 0.0)
+    step = plan.footsteps.steps[0]
+    stop = session.handle(ReplanRequest(2.0, plan.plan_id, 0, _state(), swing_time_left=0.5, stop=True))
+    assert stop.stopping and len(stop.footsteps.steps) == 2
+    off = FootPose(step.x - 0.016, step.y + 0.01, step.yaw + 0.03)
+    feet = {"left": LEFT, "right": RIGHT, step.side: off}
+    landed = session.handle(ReplanRequest(2.5, stop.plan_id, 1, _state(feet["left"], feet["right"]), stop=True))
+    assert landed.footsteps.steps == stop.footsteps.steps[1:]             # only the square-up step is left
+    square = landed.footsteps.steps[0]
+    feet[square.side] = FootPose(square.x + 0.016, square.y - 0.01, square.yaw - 0.03)
+    done = session.handle(ReplanRequest(4.0, landed.plan_id, 1, _state(feet["left"], feet["right"]), stop=True))
+    assert done.footsteps.steps == () and done.stopping                   # done: the final transfer
+
+
 @pytest.mark.parametrize("change, reason", [({"plan_id": 99}, "unknown_plan"), ({"next_step": 50}, "bad_step"),
                                             ({"stamp": -1.0}, "bad_time"), ({"stamp": float("nan")}, "bad_time")])
 def test_bad_requests_are_refused_with_a_reason(session, change, reason):

@@ -108,6 +108,8 @@ class Plan:
         goal_id: the goal it walks to (a replan keeps its base plan's).
         steps_done: steps of that goal's walk landed before ``footsteps.steps[0]``.
         request_stamp: the :class:`ReplanRequest` it answers (None: planned from a new goal).
+        stopping: it answers a ``stop``: its steps square the feet up, and a replan of it with
+            ``stop`` keeps them instead of squaring up again (a landing is never exactly square).
     """
 
     footsteps: FootstepPlan
@@ -117,6 +119,7 @@ class Plan:
     goal_id: int = 1
     steps_done: int = 0
     request_stamp: float | None = None
+    stopping: bool = False
 
 
 class PlannerSession:
@@ -192,18 +195,18 @@ class PlannerSession:
             rest[0] = dataclasses.replace(swing, double_support_duration=0.0,
                                           single_support_duration=request.swing_time_left)
             landed = dict(feet, **{swing.side: swing.pose})
-            if request.stop:
+            if request.stop and not base.stopping:
                 rest = rest[:1] + self._square_up(landed, swing.side, base.goal_id)
-            elif request.target is not None:
+            elif request.target is not None and not base.stopping:
                 rest = rest[:1] + self._to_goal(base.footsteps.goal, landed, swing.side, base.goal_id)
-        elif request.stop:
+        elif request.stop and not base.stopping:
             rest = self._square_up(feet, None, base.goal_id)
         footsteps = dataclasses.replace(base.footsteps, left_start=feet["left"], right_start=feet["right"],
                                         steps=tuple(rest))
         cop = base.dcm.sample(request.stamp).cop
         return self._activate(footsteps, request.state, request.stamp, goal_id=base.goal_id,
                               steps_done=base.steps_done + request.next_step, request_stamp=request.stamp,
-                              initial_cop=cop)
+                              initial_cop=cop, stopping=request.stop or base.stopping)
 
     def replan(self, state: MeasuredState, now: float) -> Plan:
         """Re-plan the rest of the active plan from the measured state at ``now`` (operator use).
@@ -252,9 +255,10 @@ class PlannerSession:
         return list(plan.steps)
 
     def _activate(self, footsteps: FootstepPlan, state: MeasuredState, now: float, goal_id: int,
-                  steps_done: int, request_stamp: float | None = None, initial_cop=None) -> Plan:
+                  steps_done: int, request_stamp: float | None = None, initial_cop=None,
+                  stopping: bool = False) -> Plan:
         dcm = self.dcm_planner.plan(footsteps, state.dcm, state.com, t0=now, initial_cop=initial_cop)
-        plan = Plan(footsteps, dcm, now, self._next_plan_id, goal_id, steps_done, request_stamp)
+        plan = Plan(footsteps, dcm, now, self._next_plan_id, goal_id, steps_done, request_stamp, stopping)
         self._next_plan_id += 1
         self._plans[plan.plan_id] = plan
         while len(self._plans) > KEPT_PLANS:

@@ -42,29 +42,24 @@ def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[Contr
     if iface.name not in found:
         return [ContractViolation(iface.name, "node not on the ROS graph")]
     ns = found[iface.name]
-    pubs = dict(probe.get_publisher_names_and_types_by_node(iface.name, ns))
-    subs = dict(probe.get_subscriber_names_and_types_by_node(iface.name, ns))
-    problems: list[ContractViolation] = []
-    for kind, table, topics in (("publish", pubs, iface.publishes), ("subscribe to", subs, iface.subscribes)):
-        for topic in topics:
-            types = table.get(topic.name)
-            if types is None:
-                problems.append(ContractViolation(iface.name, f"does not {kind} {topic.name} ({topic.type})"))
-            elif topic.type not in types:
-                problems.append(ContractViolation(
-                    iface.name, f"{kind}s {topic.name} as {types}, contract says {topic.type}"))
     from rclpy.action import get_action_server_names_and_types_by_node
 
-    offered = (("service", dict(probe.get_service_names_and_types_by_node(iface.name, ns)), iface.services),
-               ("action", dict(get_action_server_names_and_types_by_node(probe, iface.name, ns)), iface.actions))
-    for kind, table, entries in offered:
+    n = iface.name
+    tables = (("publish", "publishes", probe.get_publisher_names_and_types_by_node(n, ns), iface.publishes),
+              ("subscribe to", "subscribes to", probe.get_subscriber_names_and_types_by_node(n, ns), iface.subscribes),
+              ("offer the service", "offers the service", probe.get_service_names_and_types_by_node(n, ns),
+               iface.services),
+              ("offer the action", "offers the action", get_action_server_names_and_types_by_node(probe, n, ns),
+               iface.actions))
+    problems: list[ContractViolation] = []
+    for verb, verbs, found_types, entries in tables:
+        table = dict(found_types)
         for entry in entries:
             types = table.get(entry.name)
             if types is None:
-                problems.append(ContractViolation(iface.name, f"does not offer the {kind} {entry.name} ({entry.type})"))
+                problems.append(ContractViolation(n, f"does not {verb} {entry.name} ({entry.type})"))
             elif entry.type not in types:
-                problems.append(ContractViolation(
-                    iface.name, f"offers the {kind} {entry.name} as {types}, contract says {entry.type}"))
+                problems.append(ContractViolation(n, f"{verbs} {entry.name} as {types}, contract says {entry.type}"))
     return problems
 
 
