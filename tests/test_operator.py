@@ -124,6 +124,7 @@ def test_walk_to_rejects_bad_goals_walks_cancels_and_preempts(stack, probe, caps
 
     from thor_msgs.srv import SetBehavior
     goals.client.call(SetBehavior, "/behavior/set", SetBehavior.Request(behavior="safe"))
+    assert probe.spin_until(lambda: watch.state.endswith("/safe"), 30.0), watch.state
     r = goals.result(goals.walk_to(1.5, 0.6, 90.0))
     assert r.outcome == "rejected" and "safe" in r.reason, (r.outcome, r.reason)
 

@@ -83,6 +83,9 @@ def test_a_stop_asked_for_counts_as_its_reason():
 
 def test_a_plan_the_behaviour_refuses_or_never_walks():
     tr = WalkTracker(7, 3, 1.0, 3.5)
+    tr.update(Status(0.0, "stand", "safe", False, "safe requested"))
+    assert tr.result.outcome is Outcome.REJECTED and "safe mode" in tr.result.reason
+    tr = WalkTracker(7, 3, 1.0, 3.5)
     tr.update(Status(0.0, "stand", "double_support", True, "rejected walk to (1, 0, 0) (plan 7): DCM error"))
     assert tr.result.outcome is Outcome.REJECTED
     tr = WalkTracker(7, 3, 1.0, 3.5, start_timeout=2.0)

@@ -57,10 +57,13 @@ def test_the_page_shows_the_robot_and_a_click_walks_it_there(stack, probe, page_
         page.on("pageerror", lambda e: errors.append(str(e)))
         t = time.monotonic()
         page.goto(page_server)
-        page.wait_for_function("() => { const s = window.__thor && window.__thor.snapshot;"
-                               " return s && s.feet && s.feet.left.length && s.dcm && window.__thor.frames > 0; }",
-                               timeout=10000)
-        shown = time.monotonic() - t
+        page.wait_for_function("window.__thor && window.__thor.timing.drawn", timeout=10000)
+        timing = page.evaluate("window.__thor.timing")
+        shown = timing["drawn"] / 1000.0              # navigation start -> feet and DCM drawn
+        with capsys.disabled():
+            print(f"\n[page] feet and DCM drawn {shown:.2f} s after the page was opened (script "
+                  f"{timing['script']:.0f} ms, socket open {timing['open']:.0f} ms, first snapshot "
+                  f"{timing['first']:.0f} ms; {time.monotonic() - t:.2f} s as Playwright saw it)")
         assert "stand/double_support" in page.inner_text("#state")
 
         page.fill("#step", "1.2")
@@ -80,8 +83,8 @@ def test_the_page_shows_the_robot_and_a_click_walks_it_there(stack, probe, page_
         browser.close()
     goal = plans[-1].goal.position
     with capsys.disabled():
-        print(f"\n[page] feet and DCM shown {shown:.2f} s after opening the page; click -> goal "
-              f"({goal.x:.3f}, {goal.y:.3f}); {feedback}; console errors {errors}; screenshot {shot}")
+        print(f"[page] click -> goal ({goal.x:.3f}, {goal.y:.3f}); {feedback}; console errors {errors}; "
+              f"screenshot {shot}")
     assert not errors, errors
     assert shown <= 2.0, f"{shown:.2f} s to show the robot"
     assert abs(goal.x - 0.5) < 0.02 and abs(goal.y) < 0.02, (goal.x, goal.y)

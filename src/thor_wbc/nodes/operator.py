@@ -19,6 +19,7 @@ import time
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
 from thor_msgs.action import FollowWaypoints, WalkTo
 from thor_msgs.msg import BehaviorStatus
@@ -46,9 +47,12 @@ class OperatorNode(Node):
         self.cond = threading.Condition()
         self.status: Status | None = None
         self.status_wall = 0.0
+        self.status_stamp = None                  # header stamp of the last status (sim time)
         self.tracker: WalkTracker | None = None
         self.owner: object | None = None          # the goal that has (or is next to get) the robot
         self.busy = False                         # a goal's walk is running
+        self.pub_targets = self.create_publisher(PoseArray, itf.OPERATOR_TARGETS.name, qos(itf.OPERATOR_TARGETS.qos))
+        self._targets([])
         self.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, self._on_status,
                                  qos(itf.BEHAVIOR_STATUS.qos), callback_group=self.group)
         self.plan_client = self.create_client(PlanGoal, "/planner/plan_goal", callback_group=self.group)
@@ -59,9 +63,17 @@ class OperatorNode(Node):
                          goal_callback=lambda _g: GoalResponse.ACCEPT,
                          cancel_callback=lambda _g: CancelResponse.ACCEPT)
 
+    def _targets(self, poses) -> None:
+        """The stance poses still to walk to, for viewers (``/operator/targets``)."""
+        msg = PoseArray(poses=[p.pose for p in poses])
+        msg.header.frame_id = "world"
+        msg.header.stamp = self.status_stamp if self.status is not None else msg.header.stamp
+        self.pub_targets.publish(msg)
+
     # -- inputs ----------------------------------------------------------------------------------
     def _on_status(self, msg: BehaviorStatus) -> None:
         s = status_from_msg(msg)
+        self.status_stamp = msg.header.stamp
         with self.cond:
             self.status, self.status_wall = s, time.monotonic()
             if self.tracker is not None:
@@ -77,6 +89,7 @@ class OperatorNode(Node):
             fb.distance_left, fb.yaw_left, fb.eta = f.distance_left, f.yaw_left, f.eta
             handle.publish_feedback(fb)
 
+        self._targets([g.target])
         r = self._walk(handle, g.target, g.step_duration, g.stride, feedback)
         self._finish(handle, r)
         out = WalkTo.Result(reached=r.reached, outcome=r.outcome.value, reason=r.reason, steps=r.steps)
@@ -93,6 +106,7 @@ class OperatorNode(Node):
                 fb.distance_left, fb.yaw_left = f.distance_left, f.yaw_left
                 handle.publish_feedback(fb)
 
+            self._targets(g.waypoints[i:])
             last = self._walk(handle, pose, g.step_duration, g.stride, feedback)
             self.get_logger().info(f"waypoint {i + 1} of {len(g.waypoints)}: {last.outcome.value} {last.reason}")
             reached.append(last.reached)
@@ -111,6 +125,10 @@ class OperatorNode(Node):
         return FollowWaypoints.Result(reached=reached, reasons=reasons, outcome=outcome.outcome.value)
 
     def _finish(self, handle, r: WalkResult) -> None:
+        with self.cond:
+            idle = self.owner is handle                  # not preempted: nothing left to walk to
+        if idle:
+            self._targets([])
         self.get_logger().info(f"goal {bytes(handle.goal_id.uuid).hex()[:8]}: {r.outcome.value}"
                                + (f" ({r.reason})" if r.reason else ""))
         if r.outcome is Outcome.CANCELED and handle.is_cancel_requested:
@@ -129,8 +147,9 @@ class OperatorNode(Node):
                          step_duration, stride)
         except GoalError as exc:
             return WalkResult(Outcome.REJECTED, str(exc))
-        if not self._take_robot(handle):
-            return WalkResult(Outcome.PREEMPTED, "preempted by a newer goal before it started")
+        why = self._take_robot(handle)
+        if why:
+            return WalkResult(Outcome.PREEMPTED if "newer goal" in why else Outcome.FAILED, why)
         try:
             return self._plan_and_follow(handle, pose, step_duration, stride, feedback)
         finally:
@@ -138,19 +157,22 @@ class OperatorNode(Node):
                 self.busy, self.tracker = False, None
                 self.cond.notify_all()
 
-    def _take_robot(self, handle) -> bool:
-        """Become the owner; a walking owner is stopped (preempted) and waited for."""
+    def _take_robot(self, handle) -> str:
+        """Become the owner; a walking owner is stopped (preempted) and waited for while the stack
+        answers. Returns "" once this goal may walk, else why not."""
         with self.cond:
             self.owner = handle
             if self.tracker is not None and self.tracker.stop_reason is None:
                 self.tracker.stop(Outcome.PREEMPTED)
             deadline = time.monotonic() + float(self.p["settle_timeout"])
-            while self.busy and self.owner is handle and time.monotonic() < deadline:
+            while self.busy and self.owner is handle:
+                if time.monotonic() > deadline or time.monotonic() - self.status_wall > float(self.p["status_timeout"]):
+                    return f"the walk it preempts did not stop within {self.p['settle_timeout']} s"
                 self.cond.wait(0.05)
-            if self.owner is not handle or self.busy:
-                return False
+            if self.owner is not handle:
+                return "preempted by a newer goal before it started"
             self.busy = True
-            return True
+            return ""
 
     def _plan_and_follow(self, handle, pose, step_duration, stride, feedback) -> WalkResult:
         try:

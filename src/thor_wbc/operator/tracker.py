@@ -83,8 +83,8 @@ class WalkTracker:
             self._walking(s)
         elif self._walk is not None:
             self._ended(s)
-        elif s.safe:
-            self.result = WalkResult(Outcome.FAILED, f"safe mode before the walk began: {s.message}")
+        elif s.safe:                                      # nothing moved: the behaviour walks no plan in safe
+            self.result = WalkResult(Outcome.REJECTED, f"the robot is in safe mode ({s.message}): reset it first")
         elif s.message.startswith("rejected walk to") and f"(plan {self.plan_id})" in s.message:
             self.result = WalkResult(Outcome.REJECTED, s.message)
         elif s.t - self._t0 > self.start_timeout:

@@ -197,13 +197,19 @@ WBC_CONTROLLER = NodeInterface(
     ready_topic="/joint_command",
 )
 
+OPERATOR_TARGETS = Topic("/operator/targets", "geometry_msgs/msg/PoseArray", "latched", "on goal",
+                         "the stance poses the active goal still walks to (WalkTo: one; FollowWaypoints: the rest); "
+                         "empty when idle")
+
 OPERATOR = NodeInterface(
     name="operator",
     module="thor_wbc.nodes.operator",
     summary="operator goals as ROS 2 actions (nav2's NavigateToPose / FollowWaypoints pattern): checked, planned "
             "by /planner/plan_goal, followed through the behaviour's status; cancel and preemption stop at the "
             "next landing",
+    publishes=(OPERATOR_TARGETS,),
     subscribes=(BEHAVIOR_STATUS,),
+    ready_topic="/operator/targets",
     actions=(Service("/walk_to", "thor_msgs/action/WalkTo",
                      "walk to a stance pose; feedback per step (state, step i of n, distance/yaw left, ETA); "
                      "result: outcome (reached, missed, rejected, canceled, preempted, failed), reason, pose error"),

@@ -3,8 +3,9 @@ the footstep plan, the waypoints, CoM, DCM, VRP and CoP with the support polygon
 plots, click-to-walk, and buttons for stand/stop/push.
 
 One process: an rclpy node spun in a thread reads the same topics as every other client
-(``/state/robot``, ``/wbc/diagnostics``, ``/behavior/status``, ``/planner/footsteps``) and keeps
-the newest of each; a ``websockets`` server serves the page (``operator_page/``: plain HTML and
+(``/state/robot``, ``/wbc/diagnostics``, ``/behavior/status``, ``/planner/footsteps``,
+``/operator/targets``) and keeps the newest of each (raw bytes, read only when a snapshot is
+made); a ``websockets`` server serves the page (``operator_page/``: plain HTML and
 JS, no download) and pushes one JSON snapshot to every browser at ``rate_hz``. What the browser
 asks for goes through the same interfaces as the CLI: ``/walk_to`` (action), ``/behavior/set``,
 ``/sim/push``.
@@ -35,6 +36,7 @@ class PageNode:
     def __init__(self, node) -> None:
         from rclpy.action import ActionClient
         from thor_msgs.action import WalkTo
+        from geometry_msgs.msg import PoseArray
         from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, FootstepPlan, RobotState
         from thor_msgs.srv import Push, SetBehavior
 
@@ -44,12 +46,18 @@ class PageNode:
         self.node, self.lock = node, threading.Lock()
         self.snapshot: dict = {"t": None, "state": "", "message": "waiting for /behavior/status", "ok": True}
         self.feedback: str = ""
+        self._finished: set[bytes] = set()     # goals whose result is in
         self.commands = 0
-        node.create_subscription(RobotState, itf.ROBOT_STATE.name, self._on_state, qos(itf.ROBOT_STATE.qos))
-        node.create_subscription(ControllerDiagnostics, itf.WBC_DIAG.name, self._on_diag, qos(itf.WBC_DIAG.qos))
-        node.create_subscription(BehaviorStatus, itf.BEHAVIOR_STATUS.name, self._on_status,
-                                 qos(itf.BEHAVIOR_STATUS.qos))
-        node.create_subscription(FootstepPlan, itf.FOOTSTEPS.name, self._on_plan, qos(itf.FOOTSTEPS.qos))
+        # raw subscriptions: the newest bytes of each topic, read only when a snapshot is made
+        self._raw: dict[str, bytes] = {}
+        self._readers = {}
+        for topic, msg_type, reader in ((itf.ROBOT_STATE, RobotState, self._on_state),
+                                        (itf.WBC_DIAG, ControllerDiagnostics, self._on_diag),
+                                        (itf.BEHAVIOR_STATUS, BehaviorStatus, self._on_status),
+                                        (itf.FOOTSTEPS, FootstepPlan, self._on_plan),
+                                        (itf.OPERATOR_TARGETS, PoseArray, self._on_targets)):
+            self._readers[topic.name] = (msg_type, reader)
+            node.create_subscription(msg_type, topic.name, self._keeper(topic.name), qos(topic.qos), raw=True)
         self.walk_client = ActionClient(node, WalkTo, "/walk_to")
         self.set_client = node.create_client(SetBehavior, "/behavior/set")
         self.push_client = node.create_client(Push, "/sim/push")
@@ -57,6 +65,22 @@ class PageNode:
         self._goal = None
 
     # -- topics ----------------------------------------------------------------------------------
+    def _keeper(self, name: str):
+        def keep(data: bytes) -> None:
+            with self.lock:
+                self._raw[name] = data
+        return keep
+
+    def _read_new(self) -> None:
+        """Deserialise the newest message of each topic that changed since the last snapshot."""
+        from rclpy.serialization import deserialize_message
+
+        with self.lock:
+            raw, self._raw = self._raw, {}
+        for name, data in raw.items():
+            msg_type, reader = self._readers[name]
+            reader(deserialize_message(data, msg_type))
+
     def _on_state(self, m) -> None:
         feet = {"left": [], "right": []}
         for name, p, active in zip(m.contacts.names, m.contacts.positions,
@@ -83,7 +107,13 @@ class PageNode:
         with self.lock:
             self.snapshot.update(plan=steps, goal=goal, plan_id=int(m.plan_id))
 
+    def _on_targets(self, m) -> None:
+        targets = [_xy(p.position) + [yaw_from_quaternion(p.orientation)] for p in m.poses]
+        with self.lock:
+            self.snapshot.update(targets=targets)
+
     def frame(self) -> str:
+        self._read_new()
         with self.lock:
             return json.dumps(dict(self.snapshot, feedback=self.feedback, commands=self.commands))
 
@@ -124,17 +154,21 @@ class PageNode:
     def _on_feedback(self, msg) -> None:
         f = msg.feedback
         with self.lock:
+            if bytes(msg.goal_id.uuid) in self._finished:
+                return                       # feedback that arrived after its goal's result
             self.feedback = (f"{f.state}: step {f.step_index}/{f.step_count}, {f.distance_left:.2f} m and "
                              f"{math.degrees(f.yaw_left):+.0f} deg left, ETA {f.eta:.1f} s")
 
     def _on_accepted(self, future) -> None:
         handle = future.result()
         if handle is not None and handle.accepted:
-            handle.get_result_async().add_done_callback(self._on_result)
+            goal_id = bytes(handle.goal_id.uuid)
+            handle.get_result_async().add_done_callback(lambda f: self._on_result(goal_id, f))
 
-    def _on_result(self, future) -> None:
+    def _on_result(self, goal_id: bytes, future) -> None:
         r = future.result().result
         with self.lock:
+            self._finished.add(goal_id)
             self.feedback = f"{r.outcome}" + (f": {r.reason}" if r.reason else "")
 
 

@@ -2,7 +2,7 @@
 // sends the operator's commands back. Plain JS, no library: it must work with no internet.
 "use strict";
 
-const SCALE = 200;          // px per m in the floor view
+const SCALE = 320;          // px per m in the floor view
 const HISTORY = 10.0;       // s of DCM/VRP history in the plots
 const floor = document.getElementById("floor");
 const ctx = floor.getContext("2d");
@@ -12,8 +12,9 @@ let last = null;
 let ws = null;
 let drag = null;
 
-// exposed for tests and the console: frames drawn, the last snapshot, world <-> canvas mapping
-window.__thor = { frames: 0, snapshot: null, toCanvas, toWorld };
+// exposed for tests and the console: frames drawn, the last snapshot, world <-> canvas mapping, and
+// timing [ms from navigation start]: script run, socket open, first snapshot, robot first drawn
+window.__thor = { frames: 0, snapshot: null, toCanvas, toWorld, timing: { script: performance.now() } };
 
 function toCanvas(x, y) {                   // world x forward = canvas up, world y left = canvas left
   return [floor.width / 2 - (y - view.cy) * SCALE, floor.height / 2 - (x - view.cx) * SCALE];
@@ -77,11 +78,16 @@ function drawFloor(s) {
   ctx.clearRect(0, 0, floor.width, floor.height);
   grid();
   // the view jumps to the robot when it comes near the edge (a still view: a click lands where it points)
-  if (s.pelvis && (!view.set || Math.abs(s.pelvis[0] - view.cx) > 0.9 || Math.abs(s.pelvis[1] - view.cy) > 1.1)) {
-    view.cx = s.pelvis[0] + 0.5; view.cy = s.pelvis[1]; view.set = true;
+  if (s.pelvis && (!view.set || Math.abs(s.pelvis[0] - view.cx) > 0.55 || Math.abs(s.pelvis[1] - view.cy) > 0.65)) {
+    view.cx = s.pelvis[0] + 0.3; view.cy = s.pelvis[1]; view.set = true;
   }
   for (const [side, x, y, yaw] of s.plan || []) polygon(sole(x, y, yaw), side === "left" ? "#69c" : "#c96", null, true);
   if (s.goal) arrow(s.goal[0], s.goal[1], s.goal[2], "#93c");
+  (s.targets || []).forEach(([x, y, yaw], i) => {            // the active goal's waypoints, numbered
+    arrow(x, y, yaw, "#c6c");
+    const [u, v] = toCanvas(x, y);
+    ctx.fillStyle = "#939"; ctx.fillText(String(i + 1), u + 6, v - 6);
+  });
   const active = [];
   for (const side of ["left", "right"]) {
     const pts = (s.feet || {})[side] || [];
@@ -125,11 +131,13 @@ function render() {
     drawPlot(document.getElementById("plot_x"), 1, "x: DCM (red), VRP (blue)");
     drawPlot(document.getElementById("plot_y"), 2, "y: DCM (red), VRP (blue)");
     window.__thor.frames += 1;
+    if (!window.__thor.timing.drawn && s.feet && s.dcm) window.__thor.timing.drawn = performance.now();
   }
   requestAnimationFrame(render);
 }
 
 function onSnapshot(s) {
+  if (!last) window.__thor.timing.first = performance.now();
   last = s; window.__thor.snapshot = s;
   const state = document.getElementById("state");
   state.textContent = s.state || "no status";
@@ -150,6 +158,7 @@ function send(msg) {
 
 function connect() {
   ws = new WebSocket(`ws://${location.host}/ws`);
+  ws.onopen = () => { window.__thor.timing.open = window.__thor.timing.open || performance.now(); };
   ws.onmessage = (e) => {
     const m = JSON.parse(e.data);
     if (m.answer !== undefined) document.getElementById("answer").textContent = m.answer;
