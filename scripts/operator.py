@@ -133,7 +133,7 @@ def serve_page(node, args, say) -> int:
 
     from rclpy.executors import SingleThreadedExecutor
 
-    from thor_wbc.ros.operator_page import PageNode, serve
+    from thor_wbc.ros.operator_page import PageNode, serve, spin_throttled
 
     if not (args.rate_hz > 0 and 0 <= args.port < 65536):
         say("--rate-hz must be > 0 and --port in [0, 65535]")
@@ -141,7 +141,7 @@ def serve_page(node, args, say) -> int:
     page = PageNode(node)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
+    threading.Thread(target=spin_throttled, args=(executor,), daemon=True).start()
     try:
         asyncio.run(serve(page, args.host, args.port, args.rate_hz,
                           ready=lambda port: say(f"operator page at http://{args.host}:{port}/ (Ctrl-C stops)")))

@@ -35,6 +35,8 @@ class StackProcess:
         self.ready_timeout = ready_timeout
         self.proc: subprocess.Popen | None = None
         self.output: list[str] = []
+        self.up_at: float | None = None
+        """Unix time [s] at which the runner said every node is up and publishing."""
 
     def start(self) -> None:
         cmd = [sys.executable, "-u", str(RUN_STACK), "--domain-id", str(self.domain_id),
@@ -47,6 +49,8 @@ class StackProcess:
             if not line and self.proc.poll() is not None:
                 break
             self.output.append(line)
+            if "nodes up and publishing" in line:
+                self.up_at = time.time()
             if "[runner] running" in line:
                 return
         raise AssertionError("stack did not come up:\n" + self.text() + self.node_logs())

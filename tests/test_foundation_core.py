@@ -134,7 +134,7 @@ def test_contract_types_and_modules_exist(name):
     importlib.import_module(iface.module)
     for topic in iface.publishes + iface.subscribes:
         message_class(topic.type)
-    for srv in iface.services:
+    for srv in iface.services + iface.actions:
         message_class(srv.type)
     if iface.ready_topic:
         assert iface.ready_topic in {t.name for t in iface.publishes}

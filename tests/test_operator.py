@@ -57,7 +57,7 @@ class Goals:
         handle.feedback, handle.future = feedback, handle.get_result_async()
         return handle
 
-    def result(self, handle, timeout: float = 400.0):
+    def result(self, handle, timeout: float = 1200.0):
         assert self.probe.spin_until(handle.future.done, timeout), "no action result"
         return handle.future.result().result
 

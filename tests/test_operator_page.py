@@ -45,26 +45,27 @@ def test_the_page_shows_the_robot_and_a_click_walks_it_there(stack, probe, page_
 
     chromium = shutil.which("chromium")
     assert chromium, "Debian's chromium is missing: scripts/test.sh installs it (apt-get install chromium)"
-    stack(NODES)
     watch = WalkWatch(probe)
     plans = probe.collect("/planner/footsteps", FootstepPlan, "plans")
-    watch.wait_standing()
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
         page = browser.new_page(viewport={"width": 1280, "height": 760})
         errors: list[str] = []
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
-        t = time.monotonic()
-        page.goto(page_server)
-        page.wait_for_function("window.__thor && window.__thor.timing.drawn", timeout=10000)
+        page.goto(page_server)                          # open before the stack runs: it waits for data
+        page.wait_for_function("window.__thor && window.__thor.timing.open", timeout=10000)
+        run = stack(NODES)
+        page.wait_for_function("window.__thor.timing.drawn", timeout=10000)
         timing = page.evaluate("window.__thor.timing")
-        shown = timing["drawn"] / 1000.0              # navigation start -> feet and DCM drawn
+        shown = timing["drawn_epoch_ms"] / 1000.0 - run.up_at   # every node up -> feet and DCM drawn
         with capsys.disabled():
-            print(f"\n[page] feet and DCM drawn {shown:.2f} s after the page was opened (script "
-                  f"{timing['script']:.0f} ms, socket open {timing['open']:.0f} ms, first snapshot "
-                  f"{timing['first']:.0f} ms; {time.monotonic() - t:.2f} s as Playwright saw it)")
-        assert "stand/double_support" in page.inner_text("#state")
+            print(f"\n[page] feet and DCM drawn {shown:+.2f} s after the runner said every node is up (page opened "
+                  f"before the stack: "
+                  f"script {timing['script']:.0f} ms, socket open {timing['open']:.0f} ms after navigation)")
+        watch.wait_standing()
+        page.wait_for_function("document.getElementById('state').textContent === 'stand/double_support'",
+                               timeout=10000)
 
         page.fill("#step", "1.2")
         u, v = page.evaluate("window.__thor.toCanvas(0.5, 0.0)")
@@ -86,6 +87,6 @@ def test_the_page_shows_the_robot_and_a_click_walks_it_there(stack, probe, page_
         print(f"[page] click -> goal ({goal.x:.3f}, {goal.y:.3f}); {feedback}; console errors {errors}; "
               f"screenshot {shot}")
     assert not errors, errors
-    assert shown <= 2.0, f"{shown:.2f} s to show the robot"
+    assert shown <= 2.0, f"{shown:.2f} s after the stack was up to show the robot"
     assert abs(goal.x - 0.5) < 0.02 and abs(goal.y) < 0.02, (goal.x, goal.y)
     assert shot.stat().st_size > 10000

@@ -13,10 +13,12 @@ asks for goes through the same interfaces as the CLI: ``/walk_to`` (action), ``/
 from __future__ import annotations
 
 import asyncio
+import copy
 import http
 import json
 import math
 import threading
+import time
 from pathlib import Path
 
 from thor_wbc.ros.convert import stamp_to_sec, yaw_from_quaternion
@@ -57,7 +59,9 @@ class PageNode:
                                         (itf.FOOTSTEPS, FootstepPlan, self._on_plan),
                                         (itf.OPERATOR_TARGETS, PoseArray, self._on_targets)):
             self._readers[topic.name] = (msg_type, reader)
-            node.create_subscription(msg_type, topic.name, self._keeper(topic.name), qos(topic.qos), raw=True)
+            newest = copy.copy(qos(topic.qos))
+            newest.depth = 1                      # only the newest is drawn (see spin_throttled)
+            node.create_subscription(msg_type, topic.name, self._keeper(topic.name), newest, raw=True)
         self.walk_client = ActionClient(node, WalkTo, "/walk_to")
         self.set_client = node.create_client(SetBehavior, "/behavior/set")
         self.push_client = node.create_client(Push, "/sim/push")
@@ -170,6 +174,18 @@ class PageNode:
         with self.lock:
             self._finished.add(goal_id)
             self.feedback = f"{r.outcome}" + (f": {r.reason}" if r.reason else "")
+
+
+def spin_throttled(executor, period: float = 0.02) -> None:
+    """Spin ``executor`` until its context shuts down, waking every ``period`` s for what is ready.
+
+    With depth-1 subscriptions this takes one message per topic per wake-up instead of every
+    message of the 500 Hz streams: a fraction of a core and of the GIL the web server needs."""
+    context = executor.context
+    while context.ok():
+        for _ in range(50):
+            executor.spin_once(timeout_sec=0.0)
+        time.sleep(period)
 
 
 async def serve(page: PageNode, host: str, port: int, rate_hz: float, ready=None) -> None:

@@ -14,6 +14,7 @@ let drag = null;
 
 // exposed for tests and the console: frames drawn, the last snapshot, world <-> canvas mapping, and
 // timing [ms from navigation start]: script run, socket open, first snapshot, robot first drawn
+// (and that moment as a Unix time in ms)
 window.__thor = { frames: 0, snapshot: null, toCanvas, toWorld, timing: { script: performance.now() } };
 
 function toCanvas(x, y) {                   // world x forward = canvas up, world y left = canvas left
@@ -131,7 +132,10 @@ function render() {
     drawPlot(document.getElementById("plot_x"), 1, "x: DCM (red), VRP (blue)");
     drawPlot(document.getElementById("plot_y"), 2, "y: DCM (red), VRP (blue)");
     window.__thor.frames += 1;
-    if (!window.__thor.timing.drawn && s.feet && s.dcm) window.__thor.timing.drawn = performance.now();
+    if (!window.__thor.timing.drawn && s.feet && s.dcm) {
+      window.__thor.timing.drawn = performance.now();
+      window.__thor.timing.drawn_epoch_ms = Date.now();
+    }
   }
   requestAnimationFrame(render);
 }
