@@ -40,7 +40,6 @@ class OperatorClient:
         self.node, self.say = node, say
         self.walk_client = ActionClient(node, WalkTo, "/walk_to")
         self.waypoints_client = ActionClient(node, FollowWaypoints, "/follow_waypoints")
-        self.goal_handle = None
         self._spin = spin
 
     def spin(self) -> None:
@@ -62,11 +61,10 @@ class OperatorClient:
         """Send ``goal`` to ``client`` (the server must be up); the accepted goal handle."""
         if not self._server_up(client):
             raise OperatorError(f"no {name} action server: is the stack running with the operator node "
-                                "(scripts/run.sh, or run_stack.py --nodes=...,operator)?")
+                                "(run_stack.py --nodes=...,operator)?")
         handle = self._until(client.send_goal_async(goal, feedback_callback=feedback), SERVER_TIMEOUT, name)
         if not handle.accepted:
             raise OperatorError(f"{name} refused the goal")
-        self.goal_handle = handle
         return handle
 
     def _server_up(self, client) -> bool:
@@ -86,7 +84,6 @@ class OperatorClient:
             self.say("cancelling: the walk stops at the next landing with the feet squared")
             self._until(handle.cancel_goal_async(), SERVER_TIMEOUT, "the cancel request")
             result = self._until(future, timeout, "the action's result")
-        self.goal_handle = None
         return result.result
 
     def walk_to(self, x: float, y: float, yaw: float, step_duration: float = 0.0, stride: float = 0.0,
