@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.parameter import Parameter
 
-    from thor_wbc.nodes.executor import LeanExecutor
+    from thor_wbc.ros.executor import LeanExecutor
     from thor_wbc.ros.bag import BagRecorder, loss_report
 
     rclpy.init(args=[])

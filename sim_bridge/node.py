@@ -36,7 +36,7 @@ from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
 from sim_bridge.sensor_cdr import SensorCdr
 from sim_bridge.sensors import SensorSample
-from thor_wbc.nodes.queues import PeriodGate, period_gate, take_queued
+from thor_wbc.ros.queues import PeriodGate, period_gate, take_queued
 from thor_wbc.params import PARAMS_DIR
 from thor_wbc.ros.convert import sec_to_stamp, stamp_to_ns
 from thor_wbc.ros.interfaces import PUSH_ARROW_M_PER_N, SIM_BRIDGE

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from thor_wbc.controller.closed_loop import PELVIS_BACK, ClosedLoop
+from sim_bridge.closed_loop import PELVIS_BACK, ClosedLoop
 
 
 def test_double_support_stands_still_and_the_estimate_tracks_the_truth():

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from sim_bridge.core import default_params
-from thor_wbc.controller.closed_loop import PELVIS_BACK, ClosedLoop
+from sim_bridge.closed_loop import PELVIS_BACK, ClosedLoop
 
 pytestmark = pytest.mark.skipif(default_params()["sea_transport"] != "can",
                                 reason="these tests exercise the CAN transport of the SEA drive path")

@@ -11,9 +11,9 @@ import pytest
 from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor, foot_pose
 from thor_wbc.behavior.capture import (CaptureConfig, nearest_support_point, predicted_dcm, stance_vrp,
                                        step_target, support_distance)
-from thor_wbc.controller.closed_loop import ClosedLoop
+from sim_bridge.closed_loop import ClosedLoop
 from thor_wbc.controller.controller import WholeBodyController
-from thor_wbc.controller.references import DCM_FREE, DCM_HOLD, TaskReferences
+from thor_wbc.references import DCM_FREE, DCM_HOLD, TaskReferences
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation import CONTACT_NAMES
 from thor_wbc.params import load_params

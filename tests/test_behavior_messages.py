@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from thor_wbc.controller.references import DCM_FREE, DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.references import DCM_FREE, DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
 from thor_wbc.robot import CONTACT_SITES
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from thor_wbc.behavior import BehaviorConfig, BehaviorConfigError, BehaviorInput, Supervisor, foot_pose
-from thor_wbc.controller.references import DCM_HOLD
+from thor_wbc.references import DCM_HOLD
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation import CONTACT_NAMES
-from thor_wbc.estimation.contacts import PHASE_DOUBLE_SUPPORT, PHASE_LEFT_SUPPORT
+from thor_wbc.robot import PHASE_DOUBLE_SUPPORT, PHASE_LEFT_SUPPORT
 from thor_wbc.params import load_params
 from thor_wbc.robot import CONTACT_SITES
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor
-from thor_wbc.controller.references import DCM_FOLLOW_PLAN
+from thor_wbc.references import DCM_FOLLOW_PLAN
 from thor_wbc.estimation import CONTACT_NAMES
 from thor_wbc.params import load_params
 from thor_wbc.planning import DCMPlanner, FootstepPlanner, Pose2D

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 from thor_wbc.bench.loop import _CORE, _STATS, in_process_stages_us
-from thor_wbc.controller.closed_loop import ClosedLoop
-from thor_wbc.nodes.queues import LoopStats
+from sim_bridge.closed_loop import ClosedLoop
+from thor_wbc.ros.queues import LoopStats
 
 
 def test_bench_parses_the_nodes_shutdown_summary():

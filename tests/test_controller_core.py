@@ -10,7 +10,7 @@ import pytest
 from thor_wbc.controller import (MODE_DAMPING, MODE_IMPEDANCE, STATUS_FAILED, ControllerConfig,
                                  ControllerConfigError, ControllerError, ReferenceError, TaskReferences,
                                  UPPER_BODY_JOINTS, WholeBodyController)
-from thor_wbc.controller.references import DCM_HOLD
+from thor_wbc.references import DCM_HOLD
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation import CONTACT_NAMES, StateEstimate
 from thor_wbc.params import load_params

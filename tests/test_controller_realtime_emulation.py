@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from thor_wbc.controller.closed_loop import ClosedLoop
+from sim_bridge.closed_loop import ClosedLoop
 
 
 def test_double_support_stands_when_every_2nd_sample_is_answered_6_ms_late():

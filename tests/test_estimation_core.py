@@ -11,7 +11,7 @@ from thor_wbc.dynamics.conventions import mujoco_to_pinocchio
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
                                  SensorInput, StateEstimator, joint_index)
-from thor_wbc.estimation.contacts import CONTACT_NAMES, PHASE_DOUBLE_SUPPORT, PHASE_FLIGHT, PHASE_LEFT_SUPPORT
+from thor_wbc.robot import CONTACT_NAMES, PHASE_DOUBLE_SUPPORT, PHASE_FLIGHT, PHASE_LEFT_SUPPORT
 from thor_wbc.params import load_params
 from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES, MODEL_PATH, STAND_KEYFRAME
 

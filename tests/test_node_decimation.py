@@ -14,7 +14,7 @@ import re
 import numpy as np
 import pytest
 
-from thor_wbc.nodes.queues import PeriodGate
+from thor_wbc.ros.queues import PeriodGate
 from thor_wbc.params import load_params
 from thor_wbc.ros.convert import stamp_to_ns
 
@@ -36,7 +36,7 @@ def test_period_gate_lets_through_one_sample_per_period():
 
 
 def test_period_gate_refuses_a_negative_or_non_finite_period():
-    from thor_wbc.nodes.queues import period_gate
+    from thor_wbc.ros.queues import period_gate
 
     assert period_gate("clock_period", 0.01).period_ns == 10_000_000
     for bad in (-0.01, float("nan"), float("inf")):

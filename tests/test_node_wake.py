@@ -1,7 +1,7 @@
 """CompletingTopicWake: a node waits only on the topic that completes its samples, and loses none."""
 from __future__ import annotations
 
-from thor_wbc.nodes.queues import CompletingTopicWake, is_polled
+from thor_wbc.ros.queues import CompletingTopicWake, is_polled
 
 N_TOPICS = 4
 

@@ -162,8 +162,8 @@ def test_lean_executor_dispatches_subscriptions_timers_services_and_queued_takes
     from std_msgs.msg import Int32
     from std_srvs.srv import Trigger
 
-    from thor_wbc.nodes.executor import ExecutorError, LeanExecutor
-    from thor_wbc.nodes.queues import set_polled, take_queued
+    from thor_wbc.ros.executor import ExecutorError, LeanExecutor
+    from thor_wbc.ros.queues import set_polled, take_queued
     from thor_wbc.ros.qos import qos
 
     context = rclpy.Context()
@@ -235,7 +235,7 @@ def test_lean_executor_follows_entities_created_and_destroyed_in_callbacks():
     import rclpy
     from std_msgs.msg import Int32
 
-    from thor_wbc.nodes.executor import LeanExecutor
+    from thor_wbc.ros.executor import LeanExecutor
     from thor_wbc.ros.qos import qos
 
     context = rclpy.Context()

@@ -6,13 +6,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from thor_wbc.estimation.contacts import CONTACT_NAMES
-from thor_wbc.robot import CONTACT_SITES
+from thor_wbc.robot import CONTACT_NAMES, CONTACT_SITES, SIDES
 from thor_wbc.trajectories import matrix_to_quat, quat_to_matrix, yaw_rotation
 
 Vector = NDArray[np.float64]
-SIDES = ("left", "right")
-OTHER = {"left": "right", "right": "left"}
 _INDEX = {side: [CONTACT_NAMES.index(c) for c in CONTACT_SITES[side]] for side in SIDES}
 
 

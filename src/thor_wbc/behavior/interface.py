@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from thor_wbc.controller.references import TaskReferences
+from thor_wbc.references import TaskReferences
 
 if TYPE_CHECKING:
     from thor_wbc.behavior.config import BehaviorConfig

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from thor_wbc.behavior.config import BehaviorConfig
 from thor_wbc.behavior.interface import BehaviorInput, ReferenceBoard
-from thor_wbc.estimation.contacts import CONTACT_NAMES
+from thor_wbc.robot import CONTACT_NAMES
 from thor_wbc.robot import CONTACT_SITES
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, min_jerk_scaling
 

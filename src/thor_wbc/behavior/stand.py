@@ -40,13 +40,12 @@ import numpy as np
 from thor_wbc.behavior.capture import (landing_point, nearest_support_point, predicted_dcm, stance_vrp,
                                        step_target, support_distance)
 from thor_wbc.behavior.config import BehaviorConfig
-from thor_wbc.behavior.geometry import OTHER, SIDES, corners, foot_pose, mean_yaw, sole_half_size, yaw_quat
+from thor_wbc.behavior.geometry import corners, foot_pose, mean_yaw, sole_half_size, yaw_quat
 from thor_wbc.behavior.interface import Behavior, BehaviorInput, Outcome, Phase, ReferenceBoard, RequestResult
 from thor_wbc.behavior.primitives import SwingResult, SwingStep, lift_then_move, shift_dcm
-from thor_wbc.controller.references import DCM_FREE, DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.references import DCM_FREE, DCM_HOLD, UPPER_BODY_JOINTS, TaskReferences
 from thor_wbc.dynamics.dcm import GRAVITY
-from thor_wbc.estimation.contacts import CONTACT_NAMES
-from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.robot import CONTACT_NAMES, JOINT_NAMES, OTHER, SIDES
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, matrix_to_quat, yaw_rotation
 
 Vector = np.ndarray

@@ -27,7 +27,7 @@ from thor_wbc.behavior.interface import (Behavior, BehaviorInput, BehaviorStatus
                                          RequestResult)
 from thor_wbc.behavior.stand import STAND_REQUESTS, StandBehavior, StandPhase
 from thor_wbc.behavior.walk import WALK_REQUESTS, WalkBehavior
-from thor_wbc.controller.references import TaskReferences
+from thor_wbc.references import TaskReferences
 from thor_wbc.trajectories import quat_to_matrix
 
 BEHAVIORS: dict[str, type[Behavior]] = {"stand": StandBehavior, "walk": WalkBehavior}

@@ -36,15 +36,14 @@ import math
 import numpy as np
 
 from thor_wbc.behavior.config import BehaviorConfig
-from thor_wbc.behavior.geometry import OTHER, corners, foot_pose, mean_yaw, wrap, yaw_quat
+from thor_wbc.behavior.geometry import corners, foot_pose, mean_yaw, wrap, yaw_quat
 from thor_wbc.behavior.interface import (Behavior, BehaviorInput, Outcome, Phase, ReferenceBoard, RequestResult,
                                          WalkProgress)
 from thor_wbc.behavior.primitives import SwingResult, SwingStep, apex_swing, shifted
-from thor_wbc.controller.references import DCM_FOLLOW_PLAN
-from thor_wbc.estimation.contacts import CONTACT_NAMES
+from thor_wbc.references import DCM_FOLLOW_PLAN
 from thor_wbc.planning.footsteps import FootPose
 from thor_wbc.planning.session import MeasuredState, ReplanRequest
-from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES
+from thor_wbc.robot import CONTACT_NAMES, CONTACT_SITES, JOINT_NAMES, OTHER
 from thor_wbc.trajectories import MinJerkOrientation, matrix_to_quat
 
 Vector = np.ndarray

@@ -145,7 +145,7 @@ def _measure(mode: str, seconds: float, domain: int, rate_hz: float | None = Non
     from sensor_msgs.msg import JointState
     from thor_msgs.msg import BehaviorStatus, JointCommand, RobotState
 
-    from thor_wbc.nodes.queues import take_queued
+    from thor_wbc.ros.queues import take_queued
     from thor_wbc.ros.convert import cdr_stamp_ns
     from thor_wbc.ros.qos import qos
     from thor_wbc.ros.runner import ProcessSpec, StackRunner, cpu_layout, default_command, timing_overrides
@@ -381,7 +381,7 @@ def in_process_stages_us(seconds: float = IN_PROCESS_SECONDS) -> dict[str, float
     ``seconds`` of sim time at the params' rate; every tick runs all four stages. What a node
     adds to its stage in the ROS graph is messaging and waiting for a CPU.
     """
-    from thor_wbc.controller.closed_loop import ClosedLoop
+    from sim_bridge.closed_loop import ClosedLoop
 
     loop = ClosedLoop("ideal")
     loop.run(0.5)

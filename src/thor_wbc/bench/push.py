@@ -1,14 +1,12 @@
 """Push recovery: the largest impulse the standing robot survives, per direction and support.
 
-Each trial is a fresh in-process closed loop (:class:`thor_wbc.controller.closed_loop.ClosedLoop`:
+Each trial is a fresh in-process closed loop (:class:`sim_bridge.closed_loop.ClosedLoop`:
 SimCore → StateEstimator → StandBehavior → WholeBodyController at 500 Hz): settle (and, in
 single support, shift the weight and lift the other foot), push the pelvis horizontally with
 a constant force for ``--push-duration`` at the side facing the push (0.1 m from the pelvis
 origin), then watch ``--observe`` seconds. A trial is survived when no fall is detected
-(:data:`~thor_wbc.controller.closed_loop.FALL_PELVIS_HEIGHT`,
-:data:`~thor_wbc.controller.closed_loop.FALL_TILT`), the behaviour is still ok *and* the robot
-has recovered at the end: |ξ − ξ_r| ≤ :data:`RECOVERED_DCM_ERROR` and pelvis tilt ≤
-:data:`RECOVERED_TILT` (a robot frozen in a deep bow has not recovered).
+(:func:`thor_wbc.evaluation.has_fallen`), the behaviour is still ok *and* the robot
+has recovered at the end: :func:`thor_wbc.evaluation.is_recovered` (a robot frozen in a deep bow has not recovered).
 
 Search per direction (survival is assumed monotonic in the impulse): ``coarse`` steps the
 impulse up by ``--step`` until the first fall; ``fine`` then bisects between the last survived
@@ -24,7 +22,8 @@ import time
 import numpy as np
 
 from thor_wbc.bench import BenchResult
-from thor_wbc.controller.closed_loop import ClosedLoop
+from sim_bridge.closed_loop import ClosedLoop
+from thor_wbc.evaluation import is_recovered
 from thor_wbc.params import load_params
 
 DESCRIPTION = "push recovery: largest survived pelvis impulse per direction, double/single support"
@@ -34,10 +33,6 @@ DIRECTIONS = {"+x": (1, 0), "-x": (-1, 0), "+y": (0, 1), "-y": (0, -1),
 GOALS = {"double": 50.0, "single": 30.0}
 PUSH_OFFSET = 0.1
 """Distance of the push point from the pelvis origin, on the side the push comes from [m]."""
-RECOVERED_DCM_ERROR = 0.05
-"""|ξ − ξ_r| at the end of the observation [m] below which the push counts as recovered."""
-RECOVERED_TILT = 0.35
-"""Pelvis tilt at the end of the observation [rad] below which the robot is upright again."""
 
 
 def add_arguments(parser) -> None:
@@ -73,7 +68,7 @@ def trial(args, support: str, direction: np.ndarray, impulse: float) -> tuple[bo
         force = np.r_[direction * impulse / args.push_duration, 0.0]
         loop.push(force, args.push_duration, point=np.r_[-PUSH_OFFSET * direction, 0.0])
         st = loop.run(args.push_duration + args.observe)
-        recovered = loop.behavior.dcm_error() <= RECOVERED_DCM_ERROR and st.pelvis_tilt <= RECOVERED_TILT
+        recovered = is_recovered(loop.behavior.dcm_error(), st.pelvis_tilt)
         ok = not st.fell and loop.behavior.status.ok and recovered
         return ok, {"fell": st.fell, "fall_time": st.fall_time, "dcm_err_max": st.dcm_err_max,
                     "recovered": recovered, "max_pelvis_tilt": st.max_pelvis_tilt,

@@ -1,6 +1,6 @@
 """Walking: a gait sweep (step duration × stride × drive model) of the in-process closed loop.
 
-Each run is a fresh :class:`~thor_wbc.controller.closed_loop.ClosedLoop` (SimCore → StateEstimator →
+Each run is a fresh :class:`~sim_bridge.closed_loop.ClosedLoop` (SimCore → StateEstimator →
 Supervisor ↔ PlannerSession → WholeBodyController at 500 Hz) whose gait is set in the planner
 parameters: ``step_duration`` T, ``max_step_length`` = the stride (foot to foot) and a final
 transfer as long as a double support (``double_support_fraction`` · T). After :data:`SETTLE` s of
@@ -41,7 +41,7 @@ from thor_wbc.bench import BenchResult
 from thor_wbc.behavior.geometry import mean_yaw, wrap
 from thor_wbc.behavior.stand import StandPhase
 from thor_wbc.behavior.walk import measured_feet
-from thor_wbc.controller.closed_loop import ClosedLoop
+from sim_bridge.closed_loop import ClosedLoop
 from thor_wbc.drives.bank import DriveBank
 from thor_wbc.params import load_params
 from thor_wbc.robot import JOINT_NAMES

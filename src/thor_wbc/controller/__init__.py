@@ -19,7 +19,7 @@ from thor_wbc.controller.controller import ControllerError, WholeBodyController
 from thor_wbc.controller.outputs import (MODE_DAMPING, MODE_DISABLED, MODE_IMPEDANCE, STATUS_FAILED,
                                          STATUS_INACCURATE, STATUS_INFEASIBLE, STATUS_OK, ControllerDiagnostics,
                                          JointCommand)
-from thor_wbc.controller.references import (DCM_FOLLOW_PLAN, DCM_HOLD, UPPER_BODY_JOINTS, ReferenceError,
+from thor_wbc.references import (DCM_FOLLOW_PLAN, DCM_HOLD, UPPER_BODY_JOINTS, ReferenceError,
                                             TaskReferences, phase_of)
 
 __all__ = [

@@ -35,7 +35,7 @@ from thor_wbc.controller.config import ControllerConfig, ControllerConfigError
 from thor_wbc.controller.laws import OrientationPID, PositionPID
 from thor_wbc.controller.outputs import (MODE_DAMPING, MODE_IMPEDANCE, STATUS_FAILED, STATUS_INACCURATE,
                                          STATUS_INFEASIBLE, STATUS_OK, ControllerDiagnostics, JointCommand)
-from thor_wbc.controller.references import DCM_FOLLOW_PLAN, DCM_FREE, SIDES, UPPER_BODY_JOINTS, TaskReferences
+from thor_wbc.references import DCM_FOLLOW_PLAN, DCM_FREE, SIDES, UPPER_BODY_JOINTS, TaskReferences
 from thor_wbc.drives.filters import LeakyIntegrator, NotchFilter
 from thor_wbc.dynamics.dcm import DCMFrequencyError, DCMInputError, DCMTracker, DCMTrackerGains
 from thor_wbc.dynamics.model import RobotDynamics

@@ -3,7 +3,8 @@ AHRS orientation, steady-state kinematic Kalman filters (Eqs. 29-30), CoM, DCM (
 centroidal momentum (Eq. 3). ROS-free; the node is :mod:`thor_wbc.nodes.state_estimator`.
 """
 from thor_wbc.estimation.config import KALMAN_GROUPS, EstimatorConfig, KalmanNoise
-from thor_wbc.estimation.contacts import CONTACT_NAMES, ContactLatch, requested_mask, support_phase
+from thor_wbc.estimation.contacts import ContactLatch, requested_mask
+from thor_wbc.robot import CONTACT_NAMES, support_phase
 from thor_wbc.estimation.errors import ContactNameError, EstimatorConfigError, JointNameError
 from thor_wbc.estimation.estimator import (AccelerationInputError, SensorInput, StateEstimate, StateEstimator,
                                            joint_index)

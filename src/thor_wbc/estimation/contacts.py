@@ -12,16 +12,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from thor_wbc.estimation.errors import ContactNameError
-from thor_wbc.robot import CONTACT_SITES
-
-CONTACT_NAMES: tuple[str, ...] = CONTACT_SITES["left"] + CONTACT_SITES["right"]
-"""The eight contact points, left foot first (order of ``CONTACT_SITES``)."""
+from thor_wbc.robot import CONTACT_NAMES
 
 FOOT_OF_CONTACT: NDArray[np.int_] = np.array([0] * 4 + [1] * 4)
 """Foot index (0 left, 1 right) of each point of :data:`CONTACT_NAMES`."""
-
-# ContactState.PHASE_* (thor_msgs), repeated here so the core does not import ROS messages.
-PHASE_DOUBLE_SUPPORT, PHASE_LEFT_SUPPORT, PHASE_RIGHT_SUPPORT, PHASE_FLIGHT = 0, 1, 2, 3
 
 
 def requested_mask(names: Sequence[str], active: Sequence[bool]) -> NDArray[np.bool_]:
@@ -39,19 +33,6 @@ def requested_mask(names: Sequence[str], active: Sequence[bool]) -> NDArray[np.b
     for name, on in zip(names, active):
         mask[CONTACT_NAMES.index(name)] = bool(on)
     return mask
-
-
-def support_phase(active: NDArray[np.bool_]) -> int:
-    """ContactState phase from which feet have an active point."""
-    flags = active.tolist()                   # plain bools: cheaper than two numpy reductions
-    left, right = any(flags[:4]), any(flags[4:])
-    if left and right:
-        return PHASE_DOUBLE_SUPPORT
-    if left:
-        return PHASE_LEFT_SUPPORT
-    if right:
-        return PHASE_RIGHT_SUPPORT
-    return PHASE_FLIGHT
 
 
 class ContactLatch:

@@ -35,7 +35,8 @@ from thor_wbc.dynamics.conventions import QUAT_NORM_TOLERANCE
 from thor_wbc.dynamics.dcm import dcm_from_com
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.estimation.config import EstimatorConfig
-from thor_wbc.estimation.contacts import CONTACT_NAMES, FOOT_OF_CONTACT, ContactLatch, requested_mask, support_phase
+from thor_wbc.estimation.contacts import FOOT_OF_CONTACT, ContactLatch, requested_mask
+from thor_wbc.robot import CONTACT_NAMES, support_phase
 from thor_wbc.estimation.errors import JointNameError
 from thor_wbc.estimation.kalman import KinematicKalmanBank
 from thor_wbc.finite import is_finite, why_not_finite

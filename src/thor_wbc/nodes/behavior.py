@@ -20,7 +20,7 @@ answer the walk stops as if rejected. Operator requests arrive on ``/behavior/se
 
 State samples already queued are taken at once and stepped in order, or, with ``skip_stale``
 (real time, the loop slower than the sensor rate), only the newest, the skipped ones counted
-(:mod:`thor_wbc.nodes.queues`). ``step_period`` (real time; 0 = every sample): a sample less
+(:mod:`thor_wbc.ros.queues`). ``step_period`` (real time; 0 = every sample): a sample less
 than that much sim time after the last stepped one is neither stepped nor answered, and counted
 as decimated; a controller that waits for every answer (``wait_for_behavior``, lockstep) must
 not be paired with it. State samples are read straight from the CDR bytes
@@ -38,15 +38,15 @@ from thor_msgs.msg import (BehaviorStatus, ContactState, DCMTrajectory, Footstep
 from thor_msgs.srv import SetBehavior
 
 from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor
-from thor_wbc.controller.references import UPPER_BODY_JOINTS, TaskReferences as TaskReferencesCore
+from thor_wbc.references import UPPER_BODY_JOINTS, TaskReferences as TaskReferencesCore
 from thor_wbc.dynamics.model import RobotDynamics
-from thor_wbc.estimation.contacts import CONTACT_NAMES
+from thor_wbc.robot import CONTACT_NAMES
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import cdr_stamp_ns, ns_to_stamp, stamp_to_ns, stamp_to_sec
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, references_to_msg
 from thor_wbc.ros.plan_messages import plan_from_msgs, replan_request_to_msg
-from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, take_queued
+from thor_wbc.ros.queues import LoopStats, declare_period, declare_skip_stale, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos

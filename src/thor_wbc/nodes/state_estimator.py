@@ -10,13 +10,13 @@ input (NaN, wrong joint names) is logged and not answered. A sample where the ro
 CoM too low above the support for a DCM) is answered with the DCM and ω NaN, which every reader
 takes as an invalid estimate (controller fallback, behaviour to safe), so the loop runs on: in
 lockstep an unanswered sample would stop it. Each sensor callback also takes what
-is already queued on the four sensor topics (:mod:`thor_wbc.nodes.queues`). When that completes
+is already queued on the four sensor topics (:mod:`thor_wbc.ros.queues`). When that completes
 several samples at once they are all answered in stamp order, or, with ``skip_stale`` (real
 time: the loop slower than the sensors), only the newest, the older complete ones skipped and
 counted. Only the topic whose message completes the samples (sim_bridge's last, ``/ft/right``)
 wakes the node; the other three are polled in its callback, and every topic wakes it again
 whenever a sample's messages come in another order
-(:class:`thor_wbc.nodes.queues.CompletingTopicWake`). Sensor messages are taken serialised and
+(:class:`thor_wbc.ros.queues.CompletingTopicWake`). Sensor messages are taken serialised and
 read straight from their CDR bytes (:class:`thor_wbc.ros.convert.CdrReader`) when their sample
 is answered: ~20 us per sample instead of ~0.1 ms for rclpy's decoding into Python objects, and
 none for a skipped one; ``/state/robot`` is likewise written as CDR bytes
@@ -40,7 +40,7 @@ from rclpy.node import Node
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
                                  SensorInput, StateEstimate, StateEstimator, joint_index)
 from thor_wbc.robot import JOINT_NAMES
-from thor_wbc.nodes.queues import (CompletingTopicWake, LoopStats, declare_period, declare_skip_stale,
+from thor_wbc.ros.queues import (CompletingTopicWake, LoopStats, declare_period, declare_skip_stale,
                                    take_queued)
 from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp, stamp_to_ns
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR

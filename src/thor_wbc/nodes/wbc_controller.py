@@ -9,10 +9,10 @@ integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample'
 they follow) have arrived, so
 results do not depend on process timing; without it (real time) the node does not even wake for
 ``/behavior/status`` (the subscription is polled and never read,
-:func:`~thor_wbc.nodes.queues.set_polled`). A failed tick never stalls the loop: the core's
+:func:`~thor_wbc.ros.queues.set_polled`). A failed tick never stalls the loop: the core's
 fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples are ticked
 in stamp order, or, with ``skip_stale`` (real time), only the newest ready one, the older ones
-still waiting skipped and counted (:mod:`thor_wbc.nodes.queues`). State samples are taken
+still waiting skipped and counted (:mod:`thor_wbc.ros.queues`). State samples are taken
 serialised and read straight from their CDR bytes when ticked (``EstimateFromMsg.from_cdr``,
 ~0.1 ms less per tick than rclpy's decoding); a skipped one is never read. The command is
 written as CDR bytes too (``JointCommandWriter``).
@@ -34,13 +34,13 @@ from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
 from thor_wbc.controller.config import ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
-from thor_wbc.controller.references import DCM_FOLLOW_PLAN
+from thor_wbc.references import DCM_FOLLOW_PLAN
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import FloatArray, cdr_stamp_ns, ns_to_stamp, set_vectors, stamp_to_ns
 from thor_wbc.ros.messages import (EstimateFromMsg, JointCommandWriter, MessageError, dcm_trajectory_from_msg,
                                    references_from_msg)
-from thor_wbc.nodes.queues import LoopStats, declare_period, declare_skip_stale, set_polled, take_queued
+from thor_wbc.ros.queues import LoopStats, declare_period, declare_skip_stale, set_polled, take_queued
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos

@@ -36,6 +36,34 @@ CONTACT_SITES: dict[str, tuple[str, str, str, str]] = {
 }
 """The four bottom corners of each sole (order toe_outer, toe_inner, heel_outer, heel_inner)."""
 
+SIDES: tuple[str, str] = ("left", "right")
+"""The two feet (and hands), in the order every per-side vector uses."""
+
+OTHER: dict[str, str] = {"left": "right", "right": "left"}
+"""The opposite side."""
+
+CONTACT_NAMES: tuple[str, ...] = CONTACT_SITES["left"] + CONTACT_SITES["right"]
+"""The eight contact points of the 4-point foot model (Fig. 2), left foot first."""
+
+UPPER_BODY_JOINTS: tuple[str, ...] = JOINT_NAMES[12:]
+"""The 18 stiff upper-body joints (waist, arms, neck) whose references the behaviour sets."""
+
+# ContactState.PHASE_* (thor_msgs), repeated here so the cores do not import ROS messages.
+PHASE_DOUBLE_SUPPORT, PHASE_LEFT_SUPPORT, PHASE_RIGHT_SUPPORT, PHASE_FLIGHT = 0, 1, 2, 3
+
+
+def support_phase(active) -> int:
+    """``PHASE_*`` from an (8,) active mask over :data:`CONTACT_NAMES` (which feet touch)."""
+    flags = active.tolist() if hasattr(active, "tolist") else list(active)  # plain bools: cheap
+    left, right = any(flags[:4]), any(flags[4:])
+    if left and right:
+        return PHASE_DOUBLE_SUPPORT
+    if left:
+        return PHASE_LEFT_SUPPORT
+    if right:
+        return PHASE_RIGHT_SUPPORT
+    return PHASE_FLIGHT
+
 SOLE_SITES: dict[str, str] = {"left": "l_sole_center", "right": "r_sole_center"}
 """Centre of each sole's bottom face (on the floor when the foot is flat)."""
 

@@ -7,7 +7,7 @@
   serialised ``thor_msgs/RobotState`` (what ``from_cdr`` reads); :class:`JointCommandWriter`:
   the controller's command → serialised ``thor_msgs/JointCommand``.
 * :func:`references_to_msg` / :func:`references_from_msg`: the behaviour's
-  :class:`~thor_wbc.controller.references.TaskReferences` ↔ ``thor_msgs/TaskReferences``.
+  :class:`~thor_wbc.references.TaskReferences` ↔ ``thor_msgs/TaskReferences``.
 * :func:`dcm_trajectory_from_msg`: ``thor_msgs/DCMTrajectory`` → a sampled
   :class:`~thor_wbc.planning.DCMTrajectory`.
 """
@@ -22,9 +22,9 @@ from geometry_msgs.msg import Point, Quaternion, Vector3
 from thor_msgs.msg import RobotState
 from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
-from thor_wbc.controller.references import TaskReferences
+from thor_wbc.references import TaskReferences
 from thor_wbc.estimation import StateEstimate
-from thor_wbc.estimation.contacts import CONTACT_NAMES
+from thor_wbc.robot import CONTACT_NAMES
 from thor_wbc.finite import is_finite
 from thor_wbc.planning import DCMTrajectory
 from thor_wbc.robot import JOINT_NAMES
@@ -241,7 +241,7 @@ def _quats(a) -> list[Quaternion]:
 
 def references_to_msg(refs: TaskReferences, msg: TaskReferencesMsg | None = None) -> TaskReferencesMsg:
     """Encode ``refs`` (the caller sets ``header.stamp``)."""
-    from thor_wbc.controller.references import UPPER_BODY_JOINTS
+    from thor_wbc.references import UPPER_BODY_JOINTS
 
     m = msg or TaskReferencesMsg()
     m.header.frame_id = "world"
@@ -278,7 +278,7 @@ def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
     Raises:
         MessageError: sizes or names do not fit (the core's own checks raise ``ReferenceError``).
     """
-    from thor_wbc.controller.references import UPPER_BODY_JOINTS
+    from thor_wbc.references import UPPER_BODY_JOINTS
 
     if list(m.contacts.names) != list(CONTACT_NAMES) or len(m.contacts.active) != len(CONTACT_NAMES):
         raise MessageError(f"contacts must name {CONTACT_NAMES} in order")

@@ -27,7 +27,7 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = 
     which wakes the executor even when no callback is due (a sim-time node whose clock
     source died). The node is then destroyed and the process exits 0. Exceptions
     propagate (non-zero exit, traceback in the node's log) so the runner reports them.
-    Callbacks are dispatched by :class:`thor_wbc.nodes.executor.LeanExecutor` (rclpy's
+    Callbacks are dispatched by :class:`thor_wbc.ros.executor.LeanExecutor` (rclpy's
     executor costs ~150-200 us of Python per callback; see ``scripts/bench.py loop``), or by
     ``executor(node)`` (a node with action servers or blocking callbacks: rclpy's
     ``MultiThreadedExecutor``).
@@ -36,7 +36,7 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args: list[str] | None = 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from thor_wbc.nodes.executor import LeanExecutor
+    from thor_wbc.ros.executor import LeanExecutor
 
     rclpy.init(args=sys.argv if args is None else args)
     node = None

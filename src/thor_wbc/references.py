@@ -12,14 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from thor_wbc.estimation.contacts import CONTACT_NAMES, support_phase
-from thor_wbc.robot import CONTACT_SITES, JOINT_NAMES
+from thor_wbc.robot import CONTACT_NAMES, CONTACT_SITES, SIDES, UPPER_BODY_JOINTS, support_phase
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
 
-UPPER_BODY_JOINTS: tuple[str, ...] = JOINT_NAMES[12:]
-"""The 18 stiff upper-body joints (waist, arms, neck) whose references the behaviour sets."""
-
-SIDES = ("left", "right")
+__all__ = ["DCM_FOLLOW_PLAN", "DCM_FREE", "DCM_HOLD", "DCM_MODES", "ReferenceError", "SIDES", "TaskReferences",
+           "UPPER_BODY_JOINTS", "phase_of"]
 
 DCM_HOLD = "hold"
 """DCM reference = :attr:`TaskReferences.dcm` (minimum-jerk transitions between held targets)."""

@@ -1,6 +1,6 @@
-"""A lean single-threaded executor for the stack's nodes (issue 6: a 500 Hz loop on 2 cores).
+"""A lean single-threaded executor for the stack's nodes, so a 500 Hz loop fits on 2 cores.
 
-rclpy's ``SingleThreadedExecutor`` costs ~150-200 us of Python per callback on this machine
+rclpy's ``SingleThreadedExecutor`` spends a large share of a callback in Python bookkeeping
 (it rebuilds the wait set through an ``ExitStack`` per entity, filters callback groups, adds
 the QoS event waitables of every publisher and subscription and wraps each callback in a
 ``Task``); the estimator alone has 4 sensor callbacks per 2 ms sample. :class:`LeanExecutor`
@@ -9,7 +9,7 @@ conditions, SIGINT/SIGTERM shutdown — with one reused entity list and direct c
 
 Not handled (:class:`ExecutorError` when a node has them): service clients, and callbacks
 that are coroutines. QoS event callbacks (incompatible QoS etc.) are not dispatched.
-Subscriptions marked polled (:func:`thor_wbc.nodes.queues.set_polled`) stay out of the wait
+Subscriptions marked polled (:func:`thor_wbc.ros.queues.set_polled`) stay out of the wait
 set: their node takes their messages itself.
 Use as ``rclpy.spin(node, LeanExecutor())``.
 """
@@ -22,7 +22,7 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.timer import Timer
 
-from thor_wbc.nodes.queues import is_polled
+from thor_wbc.ros.queues import is_polled
 
 
 class ExecutorError(RuntimeError):

@@ -30,8 +30,9 @@ from thor_wbc.behavior import BehaviorConfig, BehaviorInput, RequestResult, Supe
 from thor_wbc.behavior.walk import measured_feet
 from thor_wbc.controller.controller import WholeBodyController
 from thor_wbc.controller.outputs import STATUS_OK
-from thor_wbc.controller.references import UPPER_BODY_JOINTS
+from thor_wbc.references import UPPER_BODY_JOINTS
 from thor_wbc.dynamics.model import RobotDynamics
+from thor_wbc.evaluation import has_fallen, pelvis_tilt
 from thor_wbc.estimation import CONTACT_NAMES, EstimatorConfig, SensorInput, StateEstimate, StateEstimator
 from thor_wbc.params import load_params
 from thor_wbc.planning import DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanner, Pose2D
@@ -39,14 +40,6 @@ from thor_wbc.planning.session import MeasuredState, Plan, PlannerSession
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.trajectories import quat_to_matrix
 
-FALL_PELVIS_HEIGHT = 0.75
-"""Pelvis below this height [m] (nominal 1.0 m) counts as a fall."""
-FALL_TILT = 1.4
-"""Pelvis tilt from upright above this [rad] (80°, trunk nearly horizontal) counts as a fall.
-
-Not lower: the hip strategy of Sec. 6.1 bows the pelvis forward by up to ~1.1 rad in pushes the
-robot then recovers from completely (upright again, DCM back on its reference); a 1.0 rad limit
-called those falls. Whether a push was *recovered* is judged separately by the push bench."""
 PELVIS_BACK = (-0.1, 0.0, 0.0)
 """Back of the pelvis in the pelvis frame [m] (push point of the paper's Sec. 6.1 experiment)."""
 
@@ -57,7 +50,7 @@ class LoopStats:
 
     Attributes:
         ticks: control ticks run; sim_time: simulated time [s]; wall_time [s].
-        fell: a fall was detected (pelvis height < :data:`FALL_PELVIS_HEIGHT` or tilt > :data:`FALL_TILT`).
+        fell: a fall was detected (:func:`thor_wbc.evaluation.has_fallen`).
         fall_time: sim time of the fall [s] (nan if none).
         com_start, com_end: true CoM at start / end [m]; com_drift_xy: max horizontal distance of
             the true CoM from its start [m].
@@ -232,9 +225,9 @@ class ClosedLoop:
         st.com_drift_xy = max(st.com_drift_xy, float(np.linalg.norm(s.com[:2] - st.com_start[:2])))
         st.com_end = s.com.copy()
         st.min_pelvis_height = min(st.min_pelvis_height, float(s.base_pos[2]))
-        tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (s.base_quat[1] ** 2 + s.base_quat[2] ** 2))))
+        tilt = pelvis_tilt(s.base_quat)
         st.pelvis_tilt, st.max_pelvis_tilt = tilt, max(st.max_pelvis_tilt, tilt)
-        if not st.fell and (s.base_pos[2] < FALL_PELVIS_HEIGHT or tilt > FALL_TILT):
+        if not st.fell and has_fallen(s.base_pos[2], tilt):
             st.fell, st.fall_time = True, self.sim.time
         if self._qp_times:
             st.qp_time_median = float(np.median(self._qp_times[-2000:]))

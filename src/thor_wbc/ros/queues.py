@@ -1,4 +1,4 @@
-"""Queue policy and glue accounting shared by the stack's nodes (issue 6: a 500 Hz loop).
+"""Queue policy and glue accounting shared by the stack's nodes (a 500 Hz loop on 2 cores).
 
 * :func:`take_queued`: inside a subscription callback, take every further message already
   queued on that subscription (or another one of the node), saving one executor round trip
@@ -13,8 +13,8 @@
 * :func:`set_polled` / :class:`CompletingTopicWake`: of the topics that make up one sample
   (the estimator's four sensor topics), wake the node only for the one whose message completes
   a sample; the others are polled (taken with :func:`take_queued` in that callback). Each wake
-  costs the node's thread ~0.1 ms of CPU (wait-set build, wait, context switches); up to three
-  per sample are saved (fewer in real time, where a busy node found several queued already).
+  costs the node's thread a wait-set build, a wait and context switches; up to three per
+  sample are saved (fewer in real time, where a busy node finds several queued already).
 * :class:`LoopStats`: samples answered, skipped and decimated, and wall time spent per callback
   section (``time.perf_counter_ns``), logged once when the node shuts down.
 """
@@ -97,12 +97,12 @@ def take_queued(subscription: Subscription, with_info: bool = False) -> list:
 
 
 POLLED = "thor_polled"
-"""Attribute of a subscription that :class:`thor_wbc.nodes.executor.LeanExecutor` leaves out of its wait set."""
+"""Attribute of a subscription that :class:`thor_wbc.ros.executor.LeanExecutor` leaves out of its wait set."""
 
 
 def set_polled(subscription: Subscription, polled: bool) -> None:
     """Mark ``subscription`` as polled: the node takes its messages itself (:func:`take_queued`
-    from another callback), so :class:`~thor_wbc.nodes.executor.LeanExecutor` does not wake for
+    from another callback), so :class:`~thor_wbc.ros.executor.LeanExecutor` does not wake for
     them. rclpy's own executors ignore the mark and call the callback for every message as usual."""
     setattr(subscription, POLLED, polled)
 
