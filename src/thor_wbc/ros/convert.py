@@ -136,7 +136,7 @@ class CdrWriter:
     """Builds one serialised message field by field, as rclpy would serialise it (little-endian classic CDR).
 
     The counterpart of :class:`CdrReader` for the stack's hot publishers: rclpy's conversion of
-    a Python message (30 joint-name strings and all) costs 20-70 us per publish on this machine;
+    a Python message (30 joint-name strings and all) costs 20-70 us per publish;
     publishing :meth:`data` costs only the DDS write. Constant parts (a list of names) are
     written once with :meth:`block` and then appended as bytes with :meth:`raw`.
     """

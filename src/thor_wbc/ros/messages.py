@@ -174,7 +174,7 @@ class RobotStateWriter:
     """Serialises a :class:`StateEstimate` as the estimator's ``RobotState``, straight to CDR bytes.
 
     Joints in stack order, both frames ``frame_id``, both stamps the estimate's. rclpy's own
-    conversion of the message costs ~70 us per publish on this machine, this ~15 us.
+    conversion of the message costs ~70 us per publish, this ~15 us.
     """
 
     def __init__(self, frame_id: str, contact_names: Sequence[str]) -> None:

@@ -4,7 +4,9 @@ This is the stack's replacement for ``ros2 launch`` (not available from pip). On
 :class:`StackRunner` owns the child processes of one run:
 
 * each child runs in its own session (process group), with one log file, on the run's
-  ``ROS_DOMAIN_ID`` with localhost-only discovery and sim time;
+  ``ROS_DOMAIN_ID`` with localhost-only discovery and sim time; a node that keeps loop
+  statistics writes their record next to its log at shutdown (``<node>.stats.json``,
+  :mod:`thor_wbc.ros.node_stats`);
 * :meth:`StackRunner.wait_ready` waits until every node is on the graph, has sent one
   message on its ``ready_topic`` and advertises its row of the topic contract;
 * :meth:`StackRunner.supervise` returns as soon as a node dies (naming it, with the tail
@@ -26,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from thor_wbc.ros.interfaces import NODES, NodeInterface
+from thor_wbc.ros.node_stats import STATS_DIR_ENV, stats_record_path
 
 EXIT_OK = 0
 EXIT_STARTUP_FAILED = 1
@@ -86,7 +89,7 @@ REALTIME_OVERRIDES: dict[str, dict[str, str]] = {
 }
 """Real time as one switch: the sim runs on the wall clock, and every node answers only the
 newest sample. Without ``skip_stale`` a node slower than the sensor rate works through a
-backlog: its latency grows without bound (0.17 s after 0.3 s, measured) and the robot falls.
+backlog: its latency grows without bound and the robot falls.
 
 The rest saves CPU for the 500 Hz loop on 2 cores (``scripts/bench.py loop``); none of it changes
 what a node computes from a sample, except that the estimator's Kalman input may be older:
@@ -97,22 +100,18 @@ what a node computes from a sample, except that the estimator's Kalman input may
   a replan has arrived (``hold_for_plan`` false): the new plan is taken when it comes.
 * ``diagnostics_period`` 0.01 s: ``/wbc/diagnostics`` at 100 Hz (``/joint_command`` every tick).
   The estimator holds the last q̈_a as its Kalman input, so its ``input_timeout`` is raised from
-  0.01 s to 0.03 s: measured at 500 Hz, the input's age (sample stamp minus the stamp the QP
-  answered) was 10 ms median, 20 ms p99, 30 ms at most (without the decimation 4 / 14 / 24 ms);
-  with 0.01 s the filter would have dropped it for 31 % of the samples.
+  0.01 s to 0.03 s: the input's age (sample stamp minus the stamp the QP answered) is then up to
+  ~30 ms at 500 Hz, and 0.01 s would drop the input for about a third of the samples.
 * ``odometry_period`` 0.01 s: ``/state/odom`` at 100 Hz (``/state/robot`` every sample).
 * ``clock_period`` 0.01 s: ``/clock`` at 100 Hz. Every node on sim time subscribes to it, and a
-  received message costs a Python node ~0.2 ms of CPU here (a bare rclpy subscriber of a 500 Hz
-  stream: 170-230 µs per message): at 500 Hz that was ~10 % of a CPU per node. The stack's nodes
+  received message costs a Python node ~0.2 ms of CPU, ~10 % of a CPU per node at 500 Hz. The stack's nodes
   compute from the samples' stamps; a node's own clock (log stamps, the planner's plan stamps)
   then lags sim time by up to 10 ms.
 * ``ground_truth_period`` 0.01 s: ``/ground_truth/*`` (evaluation only: a bench's or a bag's
   reader) at 100 Hz; each costs the simulator a publish per sample.
 
-Measured with all of it and the nodes' CDR fast paths (bench.py loop, three 10 s runs each on
-the idle machine): 51-57 % of the samples answered at 500 Hz (32-39 % before), 86-88 % at 250 Hz
-(76-81 %); loop latency 4.3-4.7 ms median, 12-13 ms p99 at 500 Hz (5.5-7.2 / 19-22 ms before).
-The rates are in the topic contract (``interfaces.decimated``)."""
+The rates are in the topic contract (``interfaces.decimated``); the measurements behind each
+choice are in docs/experiments/realtime.md."""
 
 
 def check_time_scale(value: float) -> float:
@@ -164,19 +163,13 @@ with three or more CPUs the estimator gets the one before, with two it shares th
 every other node (the simulator, the behaviour, a bench probe) (:func:`cpu_layout`), as on a
 control computer whose real-time loop runs on isolated cores.
 
-Why, on this 2-core machine at 500 Hz (``scripts/bench.py loop``, 2026-12-18, session 6, QP
-tick 406-473 µs, runs alternating with the layout of sessions 1-5, which had the estimator beside
-the controller and is now ``--cpus state_estimator=1``): the two of them loaded CPU 1 to ~95 %
-(controller 59 %, estimator 36 %, from /proc) while CPU 0 ran at ~56 %; with the estimator on
-CPU 0 that CPU is at ~91 % and the controller's tick is no longer preempted (core 0.73-0.84 ms
-per tick against 0.88-0.98 ms). Ideal drives: 98.8-99.9 % of the samples answered in nine runs
-(493-500 commands/s, all keeping up) against 88.6-99.6 % in seven (443-498, three keeping up).
-SEA drives over the CAN bus add to the simulator's CPU: at 500 Hz it then falls behind the wall
-clock (420-500 samples/s; the old layout answered 92-96 %, 462-478 commands/s); at 400 Hz 99.4
-and 99.5 % against 99.3 and 96.1 %. Unpinned, the processes preempt each other mid-tick: on a
-slower machine the QP tick took 3.2-4.1 ms instead of ~2 ms and 60 % of the samples were
-answered at 250 Hz (``--no-pin``), and with the behaviour on the controller's CPU 38-59 % at
-250-500 Hz (93.5 and 99.1 % at 500 Hz this session)."""
+Why: on two CPUs the estimator and the controller together load one CPU beyond what it can
+carry at 500 Hz, and the controller's tick is preempted mid-tick; with the estimator beside the
+simulator and the behaviour, the controller's CPU carries the controller alone. Unpinned, the
+processes preempt each other and the controller's tick up to doubles. With SEA drives over the CAN
+bus the simulator's CPU is the limit instead. The runs: ``scripts/bench.py loop --modes realtime``
+against ``--cpus state_estimator=1`` (the other layout) and ``--no-pin``, in
+docs/experiments/realtime.md."""
 
 
 def parse_cpu_list(text: str) -> frozenset[int]:
@@ -283,6 +276,7 @@ class StackRunner:
         self.env = dict(os.environ)
         self.env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=self.env.get(
             "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"), PYTHONUNBUFFERED="1")
+        self.env[STATS_DIR_ENV] = str(self.log_dir.absolute())     # the nodes' stats records, next to their logs
         self._stopping = False
         self.dead: set[str] = set()
 
@@ -293,6 +287,7 @@ class StackRunner:
             argv = spec.argv + ros_args(spec.name, self.params_files, use_sim_time=spec.name != "sim_bridge",
                                         overrides=spec.overrides)
             spec.log_path = self.log_dir / f"{spec.name}.log"
+            stats_record_path(self.log_dir, spec.name).unlink(missing_ok=True)    # none of an earlier run
             log = open(spec.log_path, "wb")
             try:
                 spec.process = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,

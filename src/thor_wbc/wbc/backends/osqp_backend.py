@@ -93,7 +93,7 @@ class OsqpBackend:
         self._solver = osqp.OSQP()
         self._solver.setup(P_csc, problem.q, G_csc, problem.l, problem.u, **self._settings)
         # The Python wrapper's update()/solve() clip bounds, fill a derivative cache and build
-        # a namespace every call (~40 us here); call the compiled solver object directly when
+        # a namespace every call (~40 us); call the compiled solver object directly when
         # this osqp version has it. Bounds are already within ±OSQP_INFTY (= INFINITY).
         ext = getattr(self._solver, "_solver", None)
         self._ext = ext if all(hasattr(ext, a) for a in ("update_data_vec", "update_data_mat",
