@@ -26,6 +26,8 @@ from pathlib import Path
 from thor_wbc.ros.env import apply_local_ros_defaults
 
 REQUESTS = {"stand": "stand_double", "stand-left": "stand_left", "stand-right": "stand_right", "stop": "stop"}
+STATUS_WAIT = 2.0
+"""Seconds `status` waits for the behaviour's streamed status before it says no stack runs."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -113,7 +115,8 @@ def run(args, client, say) -> int:
                                                                              parameter=args.parameter))
         say(("accepted: " if res.accepted else "rejected: ") + res.reason)
         return 0 if res.accepted else 1
-    b = client.latest(BehaviorStatus, "/behavior/status", "stream")
+    # a running stack streams its status at the control rate: discovery plus one sample take well under 2 s
+    b = client.latest(BehaviorStatus, "/behavior/status", "stream", timeout=STATUS_WAIT)
     say(f"behaviour: {b.behavior}/{b.state} ({'ok' if b.ok else 'FAULT'}, {b.time_in_state:.1f} s): {b.message}")
     if b.step_index:
         say(f"walking: step {b.step_index}/{b.step_count}, {b.distance_left:.2f} m and "

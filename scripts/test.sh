@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
 # The stack's test command: installs whatever is missing (scripts/setup.sh), then runs pytest.
-# Extra arguments go to pytest, e.g.  scripts/test.sh -k bag -x
+#   scripts/test.sh            every tier: tests/unit, tests/sim (in-process simulation), tests/ros (spawned nodes)
+#   scripts/test.sh --fast     the unit tier only (no processes, no simulation; well under a minute)
+# Extra arguments go to pytest, e.g.  scripts/test.sh -k bag -x   or   scripts/test.sh tests/sim
 # pytest's exit 5 ("no tests ran") is turned into a failure.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+FAST=0
+if [ "${1:-}" = "--fast" ]; then FAST=1; shift; fi
 bash "$ROOT/scripts/setup.sh" || exit 1
 # the operator page's browser test drives Debian's chromium (tests/test_operator_page.py)
-if ! command -v chromium >/dev/null 2>&1; then
+if [ "$FAST" -eq 0 ] && ! command -v chromium >/dev/null 2>&1; then
   echo "[test] installing Debian's chromium for the operator page's browser test (apt-get)" >&2
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo -n"
   export DEBIAN_FRONTEND=noninteractive
@@ -20,7 +24,11 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((RANDOM % 100 + 1))}"
 export MPLBACKEND=Agg
 cd "$ROOT"
-python -m pytest "$@"
+if [ "$FAST" -eq 1 ]; then
+  python -m pytest tests/unit "$@"
+else
+  python -m pytest "$@"
+fi
 rc=$?
 if [ "$rc" -eq 5 ]; then
   echo "[test] pytest collected no tests: treated as a failure" >&2

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from thor_wbc.evaluation import has_fallen, pelvis_tilt
 from thor_wbc.ros.convert import stamp_to_ns
 
 
@@ -18,6 +19,7 @@ class Window:
 
     samples: int = 0
     min_pelvis_height: float = math.inf
+    max_pelvis_tilt: float = 0.0
     com_start: np.ndarray | None = None
     com_drift_xy: float = 0.0
     pelvis_pos_err_max: float = 0.0
@@ -27,6 +29,11 @@ class Window:
     @property
     def pelvis_vel_rms(self) -> float:
         return float(np.sqrt(np.mean(self.pelvis_vel_sq))) if self.pelvis_vel_sq else math.nan
+
+    @property
+    def fell(self) -> bool:
+        """Down at some sample of the window (:func:`thor_wbc.evaluation.has_fallen`)."""
+        return has_fallen(self.min_pelvis_height, self.max_pelvis_tilt)
 
     @property
     def dcm_rms(self) -> float:
@@ -71,6 +78,7 @@ class StackEvaluator:
             R = _rot(o.x, o.y, o.z, o.w)
             self._truth.setdefault(t, {}).update(pos=np.array([p.x, p.y, p.z]), vel=R @ np.array([v.x, v.y, v.z]))
             w.min_pelvis_height = min(w.min_pelvis_height, p.z)
+            w.max_pelvis_tilt = max(w.max_pelvis_tilt, pelvis_tilt((o.w, o.x, o.y, o.z)))
         for m in self.com:
             t = stamp_to_ns(m.header.stamp)
             c = np.array([m.point.x, m.point.y, m.point.z])

@@ -14,7 +14,6 @@ from stack_eval import StackEvaluator
 
 pytestmark = pytest.mark.ros
 NODES = "--nodes=sim_bridge,state_estimator,behavior,wbc_controller"
-FALLEN = 0.8  # pelvis height [m] below which the robot is down (nominal 1.0 m)
 
 
 def _run(probe, ev: StackEvaluator, seconds: float, wall_timeout: float):
@@ -65,7 +64,7 @@ def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe
 
     w = _run(probe, ev, 30.0, 400)
     rows.append(w.line("double support 30 s"))
-    assert w.min_pelvis_height > FALLEN, w.line("fell in double support")
+    assert not w.fell, w.line("fell in double support")
     assert w.com_drift_xy < 0.02 and w.pelvis_pos_err_max < 0.02, w.line("double support")
 
     _request(probe, "stand_left")
@@ -76,13 +75,13 @@ def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe
     fallbacks = [d.status_text for d in diag if d.status != ControllerDiagnostics.STATUS_OK]
     counted = diag[-1].fallback_count - diag[0].fallback_count       # the controller's own count: no sample missed
     rows.append(w.line("single support 30 s") + f"  QP fallbacks {counted} in 30 s")
-    assert w.min_pelvis_height > FALLEN and ev.behavior_state == "single_support_left", w.line("single support")
+    assert not w.fell and ev.behavior_state == "single_support_left", w.line("single support")
     assert counted == 0 and not fallbacks, f"{counted} QP fallback ticks on one foot: {fallbacks[:3]}"
 
     _push(probe, 250.0, 0.1)                       # 25 N s at the back of the pelvis (paper Sec. 6.1)
     w = _run(probe, ev, 4.0, 120)
     rows.append(w.line("25 N s push, 4 s after"))
-    assert w.min_pelvis_height > FALLEN and ev.behavior_state == "single_support_left", w.line("push")
+    assert not w.fell and ev.behavior_state == "single_support_left", w.line("push")
     with capsys.disabled():
         print(f"\n[{drive_mode} drives, lockstep, 4 processes]\n  " + "\n  ".join(rows))
 
@@ -100,7 +99,7 @@ def test_a_sideways_push_on_one_foot_is_caught_by_a_capture_step(stack, probe, c
     _push(probe, 0.0, 0.1, force_y=-300.0)
     w = _run(probe, ev, 3.0, 120)
     states = [m.state for m in ev.status]
-    assert w.min_pelvis_height > FALLEN, w.line("fell after the sideways push")
+    assert not w.fell, w.line("fell after the sideways push")
     assert "capture_step_right" in states, sorted(set(states))
     assert ev.behavior_state in ("shifting_to_center", "double_support") and ev.status[-1].ok, ev.status[-1]
     with capsys.disabled():
@@ -144,7 +143,7 @@ def test_after_safe_mode_reset_robot_gets_the_robot_standing_again(stack, probe,
     assert probe.spin_until(lambda: ev.sim_time >= t_reset + 0.5, 60), ev.sim_time
     ev.window()
     w = _run(probe, ev, 5.0, 120)
-    assert w.min_pelvis_height > FALLEN and ev.behavior_state == "double_support", w.line("after the reset")
+    assert not w.fell and ev.behavior_state == "double_support", w.line("after the reset")
     assert w.com_drift_xy < 0.02, w.line("after the reset")
     assert w.pelvis_vel_rms < 0.01 and w.dcm_rms < 0.01, w.line("the estimate did not start afresh")
     with capsys.disabled():

@@ -1,15 +1,10 @@
-"""Operator node: the ``/walk_to`` (``thor_msgs/action/WalkTo``) and ``/follow_waypoints``
-(``thor_msgs/action/FollowWaypoints``) actions, in the pattern of nav2's ``NavigateToPose`` and
-``FollowWaypoints``.
+"""Operator node: the ``/walk_to`` and ``/follow_waypoints`` actions (``thor_msgs/action/WalkTo``,
+``FollowWaypoints``), in the pattern of nav2's ``NavigateToPose`` and ``FollowWaypoints``.
 
-Thin shell around :mod:`thor_wbc.operator`. A goal is checked (:func:`check_target`, then the
-robot standing: :func:`check_standing`), planned by ``/planner/plan_goal`` (reachability, the
-overrides' limits) and then followed through ``/behavior/status`` (:class:`WalkTracker`). A goal
-that fails a check is accepted and aborted at once with outcome ``rejected`` and the reason (an
-action's rejection carries no reason); nothing moves. Cancel sends ``stop`` to ``/behavior/set``:
-the walk ends at the next landing with the feet squared. A new goal while one walks preempts
-it the same way, then waits for the robot to stand and walks the new one. The node is not in
-the lockstep chain: it only reads the status and calls services.
+Thin shell around :mod:`thor_wbc.operator`: checks a goal, plans it with ``/planner/plan_goal``
+and follows the walk on ``/behavior/status``; cancel and preemption send ``stop``. Not in the
+lockstep chain. Topics: the ``operator`` rows of docs/interfaces.md; what happens to a goal:
+docs/operator.md.
 """
 from __future__ import annotations
 
@@ -89,8 +84,7 @@ class OperatorNode(Node):
             fb.distance_left, fb.yaw_left, fb.eta = f.distance_left, f.yaw_left, f.eta
             handle.publish_feedback(fb)
 
-        self._targets([g.target])
-        r = self._walk(handle, g.target, g.step_duration, g.stride, feedback)
+        r = self._walk(handle, g.target, g.step_duration, g.stride, feedback, [g.target])
         self._finish(handle, r)
         out = WalkTo.Result(reached=r.reached, outcome=r.outcome.value, reason=r.reason, steps=r.steps)
         out.distance_error, out.yaw_error = r.distance_error, r.yaw_error
@@ -106,8 +100,7 @@ class OperatorNode(Node):
                 fb.distance_left, fb.yaw_left = f.distance_left, f.yaw_left
                 handle.publish_feedback(fb)
 
-            self._targets(g.waypoints[i:])
-            last = self._walk(handle, pose, g.step_duration, g.stride, feedback)
+            last = self._walk(handle, pose, g.step_duration, g.stride, feedback, g.waypoints[i:])
             self.get_logger().info(f"waypoint {i + 1} of {len(g.waypoints)}: {last.outcome.value} {last.reason}")
             reached.append(last.reached)
             reasons.append("" if last.reached else f"{last.outcome.value}: {last.reason}")
@@ -139,8 +132,11 @@ class OperatorNode(Node):
             handle.abort()
 
     # -- one walk --------------------------------------------------------------------------------
-    def _walk(self, handle, pose, step_duration: float, stride: float, feedback) -> WalkResult:
-        """Check, plan and follow one target pose for ``handle``; preempt whatever walks now."""
+    def _walk(self, handle, pose, step_duration: float, stride: float, feedback, targets) -> WalkResult:
+        """Check, plan and follow one target pose for ``handle``; preempt whatever walks now.
+
+        ``targets`` (this pose and any after it) go to ``/operator/targets`` once the goal owns
+        the robot, so a refused goal never replaces the targets of the walk under way."""
         q = pose.pose.orientation
         try:
             check_target(pose.header.frame_id, pose.pose.position.x, pose.pose.position.y, (q.x, q.y, q.z, q.w),
@@ -150,6 +146,7 @@ class OperatorNode(Node):
         why = self._take_robot(handle)
         if why:
             return WalkResult(Outcome.PREEMPTED if "newer goal" in why else Outcome.FAILED, why)
+        self._targets(targets)
         try:
             return self._plan_and_follow(handle, pose, step_duration, stride, feedback)
         finally:
