@@ -37,7 +37,7 @@ behavior:
       replan_window: 0.04           # the re-plan at the end of the lift averages the targets planned over this long before it [s]
       landing_offset: 0.05          # the swing sole lands this far beyond the predicted DCM, along its travel [m]
       max_steps: 6                  # capture steps in a row without standing settled: then safe mode (falling)
-    walk:                           # the walk behaviour (Fig. 4; thor_wbc.behavior.walk, docs/controller.md)
+    walk:                           # the walk behaviour (Fig. 4; thor_wbc.behavior.walk, docs/walking.md)
       walk_on_plan: true            # a plan for a new goal (/goal_pose -> planner) starts the walk from standing
       touchdown_min_fraction: 0.5   # heel strike accepted only after this fraction of the single support
       swing_horizontal_fraction: 0.85  # the swing foot's horizontal move ends here; then it comes down over its target

@@ -6,7 +6,7 @@ wbc_controller:
     gravity: 9.81                       # m/s^2, w_g of Eq. (2)
     qp:
       # daqp (exact dense dual active set, warm-started: 1 iteration a tick) | osqp (ADMM). On one
-      # foot OSQP needed ~135 iterations and ended ~4 ticks/s "inaccurate" or at max_iter (docs/wbc.md)
+      # foot OSQP needed ~135 iterations and ended ~4 ticks/s "inaccurate" or at max_iter (docs/experiments/wbc.md)
       backend: daqp
       fallback: osqp                    # re-solves a tick whose answer fails the accuracy check ("" = none)
       weights:
@@ -33,7 +33,7 @@ wbc_controller:
         friction_coefficient: 0.6       # mu of the friction pyramid, Eq. (11)
         normal: [0.0, 0.0, 1.0]         # world contact normal (flat ground)
       joint_limit_horizon: 0.15         # T of Eq. (14), s (paper: T ~ 0.15 s)
-      osqp:                             # OSQP 1.x settings (see docs/wbc.md for how they were chosen)
+      osqp:                             # OSQP 1.x settings (docs/experiments/wbc.md: how they were chosen)
         eps_abs: 1.0e-5
         eps_rel: 1.0e-5
         polishing: true
@@ -63,7 +63,7 @@ wbc_controller:
     dcm_tracker:                        # Eq. (19)-(20), gains of Sec. 6
       # proportional k_xi [1/s] (horizontal, vertical). Paper: 2.5, 2.5, 7.5. Horizontal 6 here: when
       # the CoP saturates after a push, the larger VRP demand makes the QP trade more angular momentum
-      # (hip/arm strategy, Sec. 6.1) for linear momentum; +5 N s single support (docs/controller.md)
+      # (hip/arm strategy, Sec. 6.1) for linear momentum; +5 N s single support (docs/experiments/controller.md)
       k_xi: [6.0, 6.0, 7.5]
       k_Xi: [0.75, 0.75, 0.75]          # integral k_Xi [1/s^2]
       integral_limit: [0.05, 0.05, 0.05]  # anti-windup |int(xi_r - xi) dt| [m s]
@@ -77,7 +77,7 @@ wbc_controller:
       frames: {left: l_sole_center, right: r_sole_center}
       kp_linear: [150.0, 150.0, 200.0]
       # integral [1/s^3]: Table 2 has 100; horizontally 400 (|int| up to 0.02 m s): the SEA legs'
-      # stiction left the swing sole ~2 cm short of its foothold with 100 (docs/controller.md)
+      # stiction left the swing sole ~2 cm short of its foothold with 100 (docs/experiments/walking.md)
       ki_linear: [400.0, 400.0, 100.0]
       kd_linear: [20.0, 20.0, 20.0]
       # yaw stiffer than Table 2 (300 / 30, integral 400): with 100 / 20 / 100 the SEA legs landed

@@ -34,7 +34,7 @@ def test_single_support_recovers_from_27_5_Ns_with_the_hip_strategy():
     """27.5 N s at the back on one foot is beyond what CoP shifting alone catches (~25 N s: DCM offset up
     to the toe, m ω d): the robot must pitch its trunk (angular momentum, Sec. 6.1) and come back upright,
     without a step. (30 N s it also survives, since the lifted foot's hover weights with a step:
-    docs/controller.md, "The free leg as a reaction mass".)"""
+    docs/experiments/controller.md, "The free leg as a reaction mass".)"""
     loop = ClosedLoop("ideal")
     assert loop.reach_single_support("left"), loop.behavior.status
     loop.run(0.3)
