@@ -10,36 +10,41 @@ import argparse
 import importlib
 import sys
 
-from thor_wbc.bench import BENCHMARKS
+from benchmarks import BENCHMARKS
 from thor_wbc.ros.env import apply_local_ros_defaults
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    # -h is handled here, not by argparse: with a benchmark named it shows that benchmark's options
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], add_help=False)
+    parser.add_argument("-h", "--help", action="store_true", help="show this help (with NAME: the benchmark's)")
     parser.add_argument("name", nargs="?", choices=BENCHMARKS, help="benchmark to run")
     parser.add_argument("--json", action="store_true", help="end with one JSON line")
     parser.add_argument("--list", action="store_true", help="list benchmarks and exit")
     known, rest = parser.parse_known_args(argv)
+    if known.help and known.name is None:
+        parser.print_help()
+        return 0
     if known.list or known.name is None:
         for name in BENCHMARKS:
             try:
-                mod = importlib.import_module(f"thor_wbc.bench.{name}")
+                mod = importlib.import_module(f"benchmarks.{name}")
                 print(f"{name:8s} {mod.DESCRIPTION}")
             except ModuleNotFoundError:
                 print(f"{name:8s} (not built yet)")
         return 0 if known.list else 2
     apply_local_ros_defaults()
     try:
-        module = importlib.import_module(f"thor_wbc.bench.{known.name}")
+        module = importlib.import_module(f"benchmarks.{known.name}")
     except ModuleNotFoundError as exc:
-        if exc.name == f"thor_wbc.bench.{known.name}":
+        if exc.name == f"benchmarks.{known.name}":
             print(f"benchmark '{known.name}' is not built yet", file=sys.stderr)
             return 2
         raise
     sub = argparse.ArgumentParser(prog=f"bench.py {known.name}", description=module.DESCRIPTION)
     if hasattr(module, "add_arguments"):
         module.add_arguments(sub)
-    args = sub.parse_args(rest)
+    args = sub.parse_args(rest + (["--help"] if known.help else []))
     result = module.run(args)
     print(result.table())
     if known.json:

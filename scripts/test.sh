@@ -9,7 +9,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 FAST=0
 if [ "${1:-}" = "--fast" ]; then FAST=1; shift; fi
 bash "$ROOT/scripts/setup.sh" || exit 1
-# the operator page's browser test drives Debian's chromium (tests/test_operator_page.py)
+# the operator page's browser test drives Debian's chromium (tests/ros/test_operator_page.py)
 if [ "$FAST" -eq 0 ] && ! command -v chromium >/dev/null 2>&1; then
   echo "[test] installing Debian's chromium for the operator page's browser test (apt-get)" >&2
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo -n"

@@ -13,6 +13,9 @@ tick it is made, as the lockstep graph does.
 A real-time stack that cannot keep up is emulated with ``decimation`` (the chain answers only
 every n-th sensor sample) and ``latency_periods`` (a command reaches the simulator that many
 periods after its sample); in between the simulator keeps applying the previous command.
+
+:meth:`ClosedLoop.time_stages` records the wall time of every call of each stage (what
+``scripts/bench.py loop`` reports as the stages' cost with no ROS in between).
 """
 from __future__ import annotations
 
@@ -39,6 +42,10 @@ from thor_wbc.planning import DCMPlanner, DCMPlannerParams, FootstepParams, Foot
 from thor_wbc.planning.session import MeasuredState, Plan, PlannerSession
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.trajectories import quat_to_matrix
+
+STAGES = ("sim", "estimator", "behavior", "controller")
+"""The stages :meth:`ClosedLoop.time_stages` times: simulator step, estimator step, behaviour step
+(not its start), controller tick."""
 
 PELVIS_BACK = (-0.1, 0.0, 0.0)
 """Back of the pelvis in the pelvis frame [m] (push point of the paper's Sec. 6.1 experiment)."""
@@ -131,6 +138,23 @@ class ClosedLoop:
         self._estimates = 0
         self._started = False
         self._pending: deque[tuple[int, JointCommandData]] = deque()
+        self.stage_ns: dict[str, list[int]] | None = None
+        """Wall time [ns] of every call per stage of :data:`STAGES` since :meth:`time_stages`; None: not timed."""
+
+    def time_stages(self) -> dict[str, list[int]]:
+        """From now on record the wall time [ns] of every call of each stage (:data:`STAGES`) in
+        :attr:`stage_ns`, emptied here; returns it (filled as the loop runs)."""
+        self.stage_ns = {stage: [] for stage in STAGES}
+        return self.stage_ns
+
+    def _timed(self, stage: str, call: Callable[[Any], Any], arg: Any) -> Any:
+        """``call(arg)``, its wall time added to ``stage`` when the stages are timed."""
+        if self.stage_ns is None:
+            return call(arg)
+        t0 = time.perf_counter_ns()
+        out = call(arg)
+        self.stage_ns[stage].append(time.perf_counter_ns() - t0)
+        return out
 
     # ------------------------------------------------------------------ one tick
     def _sensor_input(self) -> SensorInput:
@@ -150,12 +174,12 @@ class ClosedLoop:
         the previous one), advance the simulator and evaluate."""
         n, est = self.sim.tick, None
         if n % self.decimation == 0:
-            est = self.estimator.step(self._sensor_input())
+            est = self._timed("estimator", self.estimator.step, self._sensor_input())
             self._pending.append((n + self.latency_periods, self._control(est)))
         cmd = None
         while self._pending and self._pending[0][0] <= n:
             cmd = self._pending.popleft()[1]
-        self.sim.step(cmd)
+        self._timed("sim", self.sim.step, cmd)
         self._evaluate(est)
 
     def _control(self, est: StateEstimate) -> JointCommandData:
@@ -166,7 +190,7 @@ class ClosedLoop:
             self._started = True
             self.stats.com_start = self.sim.sample.com.copy()
         else:
-            self.behavior.step(inp)
+            self._timed("behavior", self.behavior.step, inp)
             for request in self.behavior.take_replan_requests():
                 try:
                     self._deliver(self.planner.handle(request))
@@ -177,7 +201,7 @@ class ClosedLoop:
             self.controller.set_references(refs)
             self.estimator.set_contacts(CONTACT_NAMES, refs.contact_mask())
             self._revision = refs.revision
-        cmd, diag = self.controller.tick(est)
+        cmd, diag = self._timed("controller", self.controller.tick, est)
         if diag.status != STATUS_OK:
             self.stats.qp_fallback_ticks += 1
         if diag.qp_ok:

@@ -19,11 +19,37 @@ from sim_bridge.lockstep import CommandWatchdog, LockstepGate
 from sim_bridge.model import ModelOptions, build_model, validate_hand_load
 from sim_bridge.physics import SimPhysics
 from sim_bridge.sensors import SensorConfig, SensorModel, SensorSample
-from sim_bridge.terrain import TerrainRequest, validate_terrain
-from thor_wbc.params import PARAMS_DIR, load_params
+from sim_bridge.terrain import PARAM_DOCS as TERRAIN_DOCS, TerrainRequest, validate_terrain
+from thor_wbc.params import PARAMS_DIR, ParamDoc, field_docs, load_params, prefixed
 from thor_wbc.robot import JOINT_NAMES
 
 DRIVE_MODES = ("ideal", "sea")
+
+PARAM_DOCS: dict[str, ParamDoc] = {
+    "control_rate_hz": ParamDoc("control rate: one sensor sample and one command per period, a whole number of "
+                                "0.5 ms physics steps (500 Hz: 4)", "Hz", gt=0),
+    "drive_mode": ParamDoc("ideal: ideal torque sources with Eq. (26) at the physics rate; sea: SEA drive models "
+                           "(params/drives.yaml) at the physics rate", "enum: " + "|".join(DRIVE_MODES)),
+    "sea_transport": ParamDoc("sea only: can = host → virtual CAN bus → drive endpoint; direct = setpoints "
+                              "straight into the drive models", "enum: can|direct"),
+    "can_feedback_timeout": ParamDoc("sea over CAN: a drive whose state feedback the host has not had for this "
+                                     "long latches every drive in safe damping until /sim/reset", "s", ge=0),
+    "seed": ParamDoc("seed of the sensor-noise generator (a run is reproducible bit for bit)", "-"),
+    "fixed_base": ParamDoc("pelvis welded to the world (hanging robot; the free joint removed)", "bool"),
+    "fixed_base_height": ParamDoc("pelvis height when fixed_base (1.3 m: feet ~0.3 m above the floor)", "m"),
+    "safe_damping": ParamDoc("ideal drives: b of the safe mode τ = −b q̇ (the SEA drives use their own, "
+                             "drives.safe_damping_Nmsprad)", "N m s/rad", ge=0),
+    "command_timeout": ParamDoc("real time: the newest command's sensor stamp older than this puts the drives in "
+                                "safe damping", "s", ge=0),
+    "hand_load.left": ParamDoc("mass added at the left hand site at start (a request is built at the next "
+                               "/sim/reset)", "kg", ge=0),
+    "hand_load.right": ParamDoc("mass added at the right hand site", "kg", ge=0),
+    "hand_load.max": ParamDoc("largest accepted hand load", "kg", ge=0),
+    **field_docs(PushLimits, "push."),
+    **field_docs(SensorConfig, "sensors."),
+    **prefixed("terrain.", TERRAIN_DOCS),
+}
+"""Description, unit and range of every parameter :class:`SimCore` reads (``params/sim_bridge.yaml``)."""
 
 
 def default_params() -> dict[str, Any]:

@@ -8,13 +8,14 @@ impulse actually delivered is ``F * steps * dt`` (:attr:`Push.impulse`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from sim_bridge.errors import SimRequestError
+from thor_wbc.params import doc
 
 
 @dataclass
@@ -38,11 +39,12 @@ class Push:
 
 @dataclass(frozen=True)
 class PushLimits:
-    """Largest accepted request (params ``push``): force [N], duration [s], point offset [m]."""
+    """Largest accepted push request (params ``push``); each field's doc is its metadata."""
 
-    max_force: float
-    max_duration: float
-    max_offset: float
+    max_force: float = field(metadata=doc("largest accepted push force |F|", "N", ge=0))
+    max_duration: float = field(metadata=doc("longest accepted push duration", "s", ge=0))
+    max_offset: float = field(metadata=doc(
+        "largest accepted distance of the application point from the body origin", "m", ge=0))
 
 
 def _vector(name: str, value: ArrayLike) -> NDArray[np.float64]:

@@ -1,27 +1,9 @@
 """ROS 2 node ``sim_bridge``: the simulated robot behind the topics of ``interfaces.SIM_BRIDGE``.
 
-A thin shell around :class:`sim_bridge.core.SimCore` (see ``docs/sim_bridge.md``):
-
-- ``mode: lockstep`` (default): publish the sample of stamp ``t_k`` (and ``/clock = t_k``),
-  wait for the ``/joint_command`` whose ``sensor_stamp == t_k``, step one control period,
-  publish ``t_{k+1}``. Until the first command arrives the first sample is republished every
-  ``lockstep.initial_republish_period`` (wall) so late joiners get it.
-- ``mode: realtime``: a wall-clock timer steps the simulation with the newest command (commands
-  queued behind it are taken at once and only the newest is decoded); a command older than
-  ``command_timeout`` puts the drives into safe damping. ``realtime.time_scale`` (sim seconds
-  per wall second, default 1) slows the sim clock for a machine too slow for real time: every
-  node still answers only the newest sample, with 1/time_scale times the wall time per period.
-
-Every sample goes out on each of its topics that has a subscriber; a topic nobody subscribes to
-(ground truth outside evaluation) is neither filled nor published. ``/clock`` goes out at most
-every ``clock_period`` of sim time, ``/ground_truth/*`` every ``ground_truth_period`` (0, the
-defaults: every sample). The stack's nodes work from the samples' stamps, not from their clocks,
-so real time sends both at 100 Hz (``runner.REALTIME_OVERRIDES``): every node with sim time
-takes each ``/clock`` message.
-
-Parameters: ``params/sim_bridge.yaml`` and, for the drive and CAN models (``drives.*``,
-``can.*``), ``params/drives.yaml``: their values are the declared defaults, overridable with
-``--params-file`` / ``-p``.
+Thin shell around :class:`sim_bridge.core.SimCore` (MuJoCo at 2 kHz, ideal or SEA drives behind
+the emulated CAN bus, sensors, pushes, terrain; Sec. 5.1, Table 1), in lockstep or real time.
+Topics and services: the ``sim_bridge`` rows of docs/interfaces.md; modes, time, sensors and
+parameters: docs/sim_bridge.md.
 """
 from __future__ import annotations
 
@@ -31,13 +13,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sim_bridge.core import SimCore
+from sim_bridge.core import PARAM_DOCS as CORE_DOCS, SimCore
 from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
 from sim_bridge.sensor_cdr import SensorCdr
 from sim_bridge.sensors import SensorSample
 from thor_wbc.ros.queues import PeriodGate, period_gate, take_queued
-from thor_wbc.params import PARAMS_DIR
+from thor_wbc.canbus.parameters import PARAM_DOCS as CAN_DOCS
+from thor_wbc.drives.parameters import PARAM_DOCS as DRIVE_DOCS
+from thor_wbc.params import NodeParams, ParamDoc, prefixed
 from thor_wbc.ros.convert import sec_to_stamp, stamp_to_ns
 from thor_wbc.ros.interfaces import PUSH_ARROW_M_PER_N, SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
@@ -57,13 +41,40 @@ def _msg_class(type_name: str):
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
+PARAMS = NodeParams("sim_bridge", ("sim_bridge.yaml", "drives.yaml"), {
+    **CORE_DOCS,
+    "mode": ParamDoc("lockstep: publish sample t_k, wait for the command answering it, step one control period; "
+                     "realtime: a wall-clock timer steps with the newest command", "enum: lockstep|realtime"),
+    "diagnostics_period": ParamDoc("sim time between /drives/diagnostics messages (whole control periods, at "
+                                   "least one)", "s", ge=0),
+    "clock_period": ParamDoc("sim time between /clock messages; 0: every sample (real time: 0.01, "
+                             "runner.REALTIME_OVERRIDES)", "s", ge=0),
+    "ground_truth_period": ParamDoc("sim time between /ground_truth/odom and /ground_truth/com messages "
+                                    "(evaluation only); 0: every sample", "s", ge=0),
+    "drive_params_file": ParamDoc("not read: the drive and CAN parameters are those of params/drives.yaml, "
+                                  "overridden like every other with --params-file or -p", "string"),
+    "lockstep.wait_warn_after": ParamDoc("wall time waiting for a command after which a (throttled) warning is "
+                                         "logged", "s", ge=0),
+    "lockstep.initial_republish_period": ParamDoc("wall time between republishing the first sample until a command "
+                                                  "arrives, so late joiners get it (real time too)", "s", gt=0),
+    "realtime.max_catchup_periods": ParamDoc("control periods stepped per timer tick at most when behind the wall "
+                                             "clock (the rest are skipped)", "-", ge=1),
+    "realtime.time_scale": ParamDoc("sim seconds per wall second; < 1 runs real time slowed down for a slow machine",
+                                    "-", gt=0, le=1),
+    **prefixed("drives.", DRIVE_DOCS),
+    **prefixed("can.", CAN_DOCS),
+})
+"""Every parameter of the node: the core's (:data:`sim_bridge.core.PARAM_DOCS`), the node's own, the drive
+models' and the CAN bus's."""
+
+
 class SimBridgeNode(Node):
     """MuJoCo simulation, sensors and drives on the ROS graph."""
 
     def __init__(self) -> None:
         super().__init__("sim_bridge")
         self._log = ThrottledLog(self.get_logger(), period=1.0)
-        params = declare_node_params(self, files=(PARAMS_DIR / "sim_bridge.yaml", PARAMS_DIR / "drives.yaml"))
+        params = declare_node_params(self, PARAMS)
         drive_params = {"drives": params.pop("drives"), "can": params.pop("can")}
         self.core = SimCore(params, drive_params)
         self.mode = str(params["mode"])

@@ -5,7 +5,7 @@
 message converts it field by field (~90 µs of CPU per message here, five per sample); these
 writers build the bytes directly with :class:`thor_wbc.ros.convert.CdrWriter` and the node
 publishes them raw. Only the encoding changes: subscribers receive the same messages
-(``tests/test_sensor_cdr.py`` checks them against ``rclpy.serialization``).
+(``tests/unit/test_sensor_cdr.py`` checks them against ``rclpy.serialization``).
 """
 from __future__ import annotations
 

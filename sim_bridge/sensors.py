@@ -18,29 +18,37 @@ reproducible bit for bit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from thor_wbc.params import doc
 from thor_wbc.robot import FT_SENSORS, IMU_SENSORS, PELVIS
 
 
 @dataclass(frozen=True)
 class SensorConfig:
-    """Noise and resolution of the sensors (params ``sensors``; std devs, SI units)."""
+    """Noise and resolution of the sensors (params ``sensors``; Gaussian noise std devs); each
+    field's meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata."""
 
-    encoder_bits: int = 18
-    encoder_noise: float = 0.0
-    velocity_noise: float = 0.0
-    torque_noise: float = 0.0
-    imu_orientation_noise: float = 0.0
-    imu_gyro_noise: float = 0.0
-    imu_accel_noise: float = 0.0
-    ft_force_noise: float = 0.0
-    ft_torque_noise: float = 0.0
+    encoder_bits: int = field(default=18, metadata=doc(
+        "absolute joint encoders: positions quantised to 2π / 2^bits", "-", ge=4, le=32))
+    encoder_noise: float = field(default=0.0, metadata=doc(
+        "std dev of the joint position noise, added before quantisation", "rad", ge=0))
+    velocity_noise: float = field(default=0.0, metadata=doc(
+        "std dev of the noise on the joint velocities (encoder backward differences over the control period)",
+        "rad/s", ge=0))
+    torque_noise: float = field(default=0.0, metadata=doc(
+        "std dev of the noise on the joint torques the drives report (load cells)", "N m", ge=0))
+    imu_orientation_noise: float = field(default=0.0, metadata=doc(
+        "std dev per axis of a random rotation applied to the IMU orientation", "rad", ge=0))
+    imu_gyro_noise: float = field(default=0.0, metadata=doc("std dev of the IMU angular rate noise", "rad/s", ge=0))
+    imu_accel_noise: float = field(default=0.0, metadata=doc("std dev of the IMU acceleration noise", "m/s²", ge=0))
+    ft_force_noise: float = field(default=0.0, metadata=doc("std dev of the sole F/T force noise", "N", ge=0))
+    ft_torque_noise: float = field(default=0.0, metadata=doc("std dev of the sole F/T torque noise", "N m", ge=0))
 
     @classmethod
     def from_params(cls, p: dict[str, Any]) -> "SensorConfig":

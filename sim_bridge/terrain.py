@@ -30,9 +30,37 @@ import mujoco
 import numpy as np
 
 from sim_bridge.errors import SimConfigError, SimRequestError
+from thor_wbc.params import ParamDoc
 
 TERRAINS: tuple[str, ...] = ("flat", "slope", "compliant", "debris", "block", "low_friction")
 FLOOR_GEOM = "floor"
+
+PARAM_DOCS: dict[str, ParamDoc] = {
+    "name": ParamDoc("terrain built at start (/sim/set_terrain requests another, built at the next /sim/reset)",
+                     "enum: " + "|".join(TERRAINS)),
+    "parameter": ParamDoc("its parameter: slope angle (+ = uphill) [deg], compliant ground stiffness [N/m], "
+                          "debris or block height [m], floor friction μ [-]; ignored for flat", "deg, N/m, m or -"),
+    "seed": ParamDoc("seed of the debris layout", "-"),
+    "limits.slope": ParamDoc("[min, max] accepted slope angle (at start and by /sim/set_terrain)", "deg"),
+    "limits.compliant": ParamDoc("[min, max] accepted ground stiffness k = m_robot ω²", "N/m", gt=0),
+    "limits.debris": ParamDoc("[min, max] accepted largest debris box height", "m", ge=0),
+    "limits.block": ParamDoc("[min, max] accepted block height", "m", ge=0),
+    "limits.low_friction": ParamDoc("[min, max] accepted floor friction coefficient μ", "-", ge=0),
+    "slope.start_x": ParamDoc("the ramp starts this far ahead of the origin (x)", "m"),
+    "slope.length": ParamDoc("ramp length along the incline", "m", gt=0),
+    "slope.thickness": ParamDoc("thickness of the ramp and plateau boxes", "m", gt=0),
+    "slope.half_width": ParamDoc("half width (y) of the ramp and plateau", "m", gt=0),
+    "slope.plateau_length": ParamDoc("flat part after an uphill ramp, or before a downhill one", "m", gt=0),
+    "compliant.damping_ratio": ParamDoc("MuJoCo solref damping ratio of the soft ground", "-", gt=0),
+    "debris.count": ParamDoc("number of debris boxes (heights uniform in 0.3-1 × the parameter, random yaw)",
+                             "-", ge=0),
+    "debris.region": ParamDoc("x_min, x_max, y_min, y_max of the box centres", "m"),
+    "debris.half_size": ParamDoc("min, max half extent of a box in x and y", "m", ge=0),
+    "block.center": ParamDoc("x, y of the block's centre (under the right sole's second landing of a straight "
+                             "walk)", "m"),
+    "block.half_size": ParamDoc("half extent of the block in x and y", "m", gt=0),
+}
+"""The ``terrain`` parameters (relative names): :func:`validate_terrain` and :func:`apply_terrain` read them."""
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,9 @@ from thor_wbc.ros.env import apply_local_ros_defaults  # noqa: E402
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 apply_local_ros_defaults(domain_id=1)  # and the stack's Fast DDS profile, for every subprocess too
 sys.path.insert(0, str(Path(__file__).parent))
+# the benchmarks (scripts/benchmarks, not part of the installed package); appended, so that
+# scripts/operator.py and the like never shadow a module of the same name
+sys.path.append(str(Path(__file__).resolve().parents[1] / "scripts"))
 
 from harness import Probe, StackProcess  # noqa: E402
 

@@ -14,6 +14,20 @@ REPO = Path(__file__).resolve().parents[1]
 RUN_STACK = REPO / "scripts" / "run_stack.py"
 
 
+def start_node(module: str, name: str, params: str, log: Path, domain_id: int, *overrides: str) -> subprocess.Popen:
+    """One node as its own process (``python -m module``) with ``params/<params>`` and ``-p`` overrides,
+    on ``domain_id`` and loopback only, its output in ``log``; stop it with
+    :func:`thor_wbc.ros.runner.stop_processes`. For tests of a node without the whole stack."""
+    args = [sys.executable, "-u", "-m", module, "--ros-args", "-r", f"__node:={name}",
+            "--params-file", str(REPO / "params" / params)]
+    for o in overrides:
+        args += ["-p", o]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    with open(log, "wb") as out:
+        return subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, env=env, cwd=REPO, start_new_session=True)
+
+
 def pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)

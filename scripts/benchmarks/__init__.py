@@ -1,6 +1,6 @@
 """Benchmarks behind the single entry point ``scripts/bench.py NAME``.
 
-Each benchmark is a module ``thor_wbc.bench.<name>`` exposing::
+Each benchmark is a module ``benchmarks.<name>`` exposing::
 
     DESCRIPTION: str                          # one line for ``bench.py --list``
     def add_arguments(parser) -> None          # optional extra CLI options

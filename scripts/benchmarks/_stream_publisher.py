@@ -1,6 +1,6 @@
 """Helper process of ``bench.py bag``: publishes a 34-joint JointState stream at a fixed rate.
 
-    python -m thor_wbc.bench._stream_publisher --rate 5000 --count 20000 --topic /bench/joint_states
+    python scripts/benchmarks/_stream_publisher.py --rate 5000 --count 20000 --topic /bench/joint_states
 
 Waits for a subscriber, publishes ``count`` messages paced at ``rate``, waits for all to be
 acknowledged, and prints one line ``published N in S s``.

@@ -14,10 +14,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 
 DESCRIPTION = "bag recorder: lossless msg/s for a 34-joint JointState stream (goal >= 5000)"
 TOPIC = "/bench/joint_states"
+STREAM_PUBLISHER = Path(__file__).with_name("_stream_publisher.py")
+"""The publisher process, run by path (``scripts/`` need not be on its ``sys.path``)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +39,7 @@ def record_once(rate: float, seconds: float, bag_dir: Path) -> dict:
     node = rclpy.create_node("bench_bag_recorder", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    publisher = subprocess.Popen([sys.executable, "-m", "thor_wbc.bench._stream_publisher", "--rate", str(rate),
+    publisher = subprocess.Popen([sys.executable, str(STREAM_PUBLISHER), "--rate", str(rate),
                                   "--count", str(count), "--topic", TOPIC], stdout=subprocess.PIPE, text=True)
     recorder = BagRecorder(node, bag_dir, topics=[TOPIC])
     try:

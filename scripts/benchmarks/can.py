@@ -16,7 +16,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 from thor_wbc.canbus import protocol as p
 from thor_wbc.canbus.layout import DriveLayout, drive_table
 from thor_wbc.canbus.timing import arbitrate, frame_bits

@@ -13,7 +13,7 @@ from typing import Callable
 
 import numpy as np
 
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 from thor_wbc.planning import DCMPlanner, FootstepPlanner
 
 DESCRIPTION = "footstep + time-varying DCM planning time (6 s horizon, 0.5 s preview, 5 ms step)"

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 from thor_wbc.drives import sysid
 from thor_wbc.drives.bank import DriveBank
 from thor_wbc.drives.force_control import ForceController, ForceGains, NominalPlant

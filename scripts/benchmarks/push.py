@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 from sim_bridge.closed_loop import ClosedLoop
 from thor_wbc.evaluation import is_recovered
 from thor_wbc.params import load_params

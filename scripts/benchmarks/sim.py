@@ -17,7 +17,7 @@ import subprocess
 import sys
 import time
 
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 from thor_wbc.params import REPO_ROOT
 from thor_wbc.ros.runner import stop_processes
 

@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from sim_bridge.core import default_drive_params
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 from thor_wbc.behavior.geometry import mean_yaw, wrap
 from thor_wbc.behavior.stand import StandPhase
 from thor_wbc.behavior.walk import measured_feet

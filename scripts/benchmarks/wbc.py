@@ -6,7 +6,7 @@ momentum-rate, arm and pelvis targets) of the THOR model, each tick runs
 ``time.perf_counter_ns``), with 8 contacts (double support) and with 4 (single support).
 The exact DAQP solve of the same tick runs on its own dynamics object, timed separately,
 to give the force and torque errors. TSID (``tsid==1.7.1``) runs as a peer in its own venv
-(``scripts/setup_tsid_venv.sh``) through ``thor_wbc/bench/_tsid_peer.py``.
+(``scripts/setup_tsid_venv.sh``) through ``scripts/benchmarks/_tsid_peer.py``.
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from thor_wbc.bench import BenchResult
+from benchmarks import BenchResult
 from thor_wbc.params import REPO_ROOT, load_params
 
 DESCRIPTION = "whole-body QP tick time (dynamics + OSQP) and accuracy vs DAQP, TSID peer"

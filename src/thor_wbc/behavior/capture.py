@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
+from thor_wbc.params import doc
 from thor_wbc.trajectories import yaw_rotation
 
 Vector = NDArray[np.float64]
@@ -26,43 +27,39 @@ Vector = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class CaptureConfig:
-    """Capture-step settings (meanings: the ``capture`` block of ``params/behavior.yaml``).
+    """Capture-step settings (the ``capture`` block of ``params/behavior.yaml``); each field's
+    meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md)."""
 
-    Attributes:
-        in_single_support, in_double_support: take capture steps from single / double support.
-        trigger_margin_double, trigger_margin_single: the DCM this far outside the support
-            polygon (both soles / the stance sole) triggers a step [m].
-        swing_duration: lift-off to the planned touchdown T [s].
-        step_height: the swing foot is first lifted this far above the higher of lift-off and
-            touchdown [m], straight up, over ``lift_fraction`` of the swing.
-        lift_fraction: that lift's share of ``swing_duration``; the re-plan comes at its end.
-        com_drop: DCM height lowered by this during the step, so the swing leg reaches [m].
-        reach: largest distance of the swing sole centre from the stance sole centre [m].
-        min_width: smallest lateral distance between the sole centres (no crossing) [m].
-        vrp_margin_along, vrp_margin_across: VRP kept this far inside the stance sole edges [m].
-        touchdown_fraction: touchdown accepted only after this fraction of ``swing_duration``.
-        replan_window: the re-plan averages the targets planned over this long before it [s].
-        landing_offset: the swing sole lands this far beyond the predicted DCM, along its travel [m].
-        max_steps: capture steps in a row (without standing settled in between) before the
-            behaviour gives up and goes to safe mode.
-    """
-
-    in_single_support: bool
-    in_double_support: bool
-    trigger_margin_double: float
-    trigger_margin_single: float
-    swing_duration: float
-    step_height: float
-    lift_fraction: float
-    com_drop: float
-    reach: float
-    min_width: float
-    vrp_margin_along: float
-    vrp_margin_across: float
-    touchdown_fraction: float
-    replan_window: float
-    landing_offset: float
-    max_steps: int
+    in_single_support: bool = field(metadata=doc(
+        "step with the lifted foot when a push drives the DCM off the stance sole", "bool"))
+    in_double_support: bool = field(metadata=doc(
+        "capture steps from double support too (forward/back, never sideways)", "bool"))
+    trigger_margin_double: float = field(metadata=doc(
+        "the DCM this far outside the support polygon of both soles triggers a step", "m", ge=0))
+    trigger_margin_single: float = field(metadata=doc(
+        "the DCM this far outside the stance sole triggers a step in single support", "m", ge=0))
+    swing_duration: float = field(metadata=doc("lift-off to the planned touchdown T", "s", gt=0))
+    step_height: float = field(metadata=doc(
+        "height of the first, straight-up lift above the higher of lift-off and touchdown", "m", ge=0))
+    lift_fraction: float = field(metadata=doc(
+        "share of swing_duration of that first lift (the re-plan comes at its end); then one min-jerk piece "
+        "to touchdown", "-", gt=0, lt=1))
+    com_drop: float = field(metadata=doc("DCM height lowered during the step so the swing leg reaches", "m", ge=0))
+    reach: float = field(metadata=doc("largest swing-sole distance from the stance sole centre", "m", gt=0))
+    min_width: float = field(metadata=doc(
+        "smallest lateral distance between the sole centres (no crossing)", "m", ge=0))
+    vrp_margin_along: float = field(metadata=doc(
+        "the free DCM's VRP r is kept this far inside the stance sole's toe and heel edges", "m", ge=0))
+    vrp_margin_across: float = field(metadata=doc(
+        "the free DCM's VRP r is kept this far inside the stance sole's inner and outer edges", "m", ge=0))
+    touchdown_fraction: float = field(metadata=doc(
+        "touchdown accepted only after this fraction of swing_duration", "-", ge=0, le=1))
+    replan_window: float = field(metadata=doc(
+        "the re-plan at the end of the lift averages the targets planned over this long before it", "s", ge=0))
+    landing_offset: float = field(metadata=doc(
+        "the swing sole lands this far beyond the predicted DCM ξ(T), along its travel", "m", ge=0))
+    max_steps: int = field(metadata=doc(
+        "capture steps in a row without standing settled in between: then safe mode (falling)", "-", ge=1))
 
 
 def support_distance(points: Vector, p: Vector) -> float:

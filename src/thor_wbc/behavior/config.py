@@ -3,12 +3,12 @@ behaviour's timings and thresholds, its ``capture`` block and the walk behaviour
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
 from thor_wbc.behavior.capture import CaptureConfig
-from thor_wbc.params import load_params
+from thor_wbc.params import ParamDoc, doc, field_docs, load_params
 
 
 class BehaviorConfigError(ValueError):
@@ -17,88 +17,88 @@ class BehaviorConfigError(ValueError):
 
 @dataclass(frozen=True)
 class WalkConfig:
-    """Walk-behaviour settings (meanings: the ``walk`` block of ``params/behavior.yaml``).
+    """Walk-behaviour settings (the ``walk`` block of ``params/behavior.yaml``); each field's
+    meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md)."""
 
-    Attributes:
-        walk_on_plan: start walking when the planner publishes a plan for a new goal.
-        touchdown_min_fraction: heel strike accepted only after this fraction of the single support.
-        swing_horizontal_fraction: the swing foot's horizontal move ends at this fraction of the
-            single support; it then comes down over its target.
-        adjust_dcm_error: |ξ − ξ_r| during single support above which the landing point is moved [m].
-        adjust_gain: share of the predicted DCM offset at touchdown added to the landing point.
-        adjust_cop_forward, adjust_cop_lateral: the part of the DCM error (stance-sole frame) that
-            the stance foot's CoP can take back (eq. 19) and that therefore moves no landing point [m].
-        adjust_min_time_left: no adjustment when the swing lands in less than this [s].
-        max_adjustment: largest move of a landing point from its plan [m].
-        adjust_forward, adjust_backward: the moved landing point stays at most this far ahead of /
-            behind the stance sole [m]; adjust_min_width, adjust_max_width: between these beside it [m]
-            (the region the planner can continue a walk from).
-        toe_off: the reactive toe-off of Sec. 4.2 is enabled.
-        toe_off_min_fraction: toe-off only after this fraction of the double support.
-        knee_soft_limit, ankle_soft_limit: the trailing leg's knee pitch below / ankle pitch below
-            these in double support starts toe-off [rad].
-        toe_pitch_limit: the pivoting foot is kept from pitching further than this [rad].
-    """
-
-    walk_on_plan: bool
-    touchdown_min_fraction: float
-    swing_horizontal_fraction: float
-    adjust_dcm_error: float
-    adjust_gain: float
-    adjust_cop_forward: float
-    adjust_cop_lateral: float
-    adjust_min_time_left: float
-    max_adjustment: float
-    adjust_forward: float
-    adjust_backward: float
-    adjust_min_width: float
-    adjust_max_width: float
-    toe_off: bool
-    toe_off_min_fraction: float
-    knee_soft_limit: float
-    ankle_soft_limit: float
-    toe_pitch_limit: float
+    walk_on_plan: bool = field(metadata=doc(
+        "a plan for a new goal (/goal_pose -> planner) starts the walk from standing", "bool"))
+    touchdown_min_fraction: float = field(metadata=doc(
+        "heel strike (sole F/T load) is accepted only after this fraction of the single support", "-", ge=0, le=1))
+    swing_horizontal_fraction: float = field(metadata=doc(
+        "the swing foot's horizontal move ends at this fraction of the single support; it then comes "
+        "down over its target", "-", gt=0, le=1))
+    adjust_dcm_error: float = field(metadata=doc(
+        "|ξ − ξ_r| in single support above this moves the landing point", "m", ge=0))
+    adjust_gain: float = field(metadata=doc(
+        "share of the predicted DCM offset at touchdown added to the landing point", "-", ge=0, le=1))
+    adjust_cop_forward: float = field(metadata=doc(
+        "part of the DCM error along the stance sole that its CoP takes back (Eq. 19) and that moves no "
+        "landing point (sole half-length 0.125 m)", "m", ge=0))
+    adjust_cop_lateral: float = field(metadata=doc(
+        "part of the DCM error across the stance sole that its CoP takes back and that moves no landing point "
+        "(sole half-width 0.0625 m)", "m", ge=0))
+    adjust_min_time_left: float = field(metadata=doc(
+        "no adjustment when the swing foot lands in less than this", "s", ge=0))
+    max_adjustment: float = field(metadata=doc("largest move of a landing point from its plan", "m", ge=0))
+    adjust_forward: float = field(metadata=doc(
+        "a moved landing point stays at most this far ahead of the stance sole", "m", ge=0))
+    adjust_backward: float = field(metadata=doc(
+        "a moved landing point stays at most this far behind the stance sole", "m", ge=0))
+    adjust_min_width: float = field(metadata=doc(
+        "smallest lateral distance of a moved landing point from the stance sole (the planner's step "
+        "limits, so it can continue the walk); at most adjust_max_width", "m", gt=0))
+    adjust_max_width: float = field(metadata=doc(
+        "largest lateral distance of a moved landing point from the stance sole", "m", gt=0))
+    toe_off: bool = field(metadata=doc(
+        "reactive toe-off (Sec. 4.2) of the trailing foot in double support", "bool"))
+    toe_off_min_fraction: float = field(metadata=doc(
+        "toe-off not before this fraction of the double support (before, the trailing heel carries the "
+        "weight)", "-", ge=0, le=1))
+    knee_soft_limit: float = field(metadata=doc(
+        "trailing knee pitch below this in double support starts toe-off (the knee's limit is 0: straight)",
+        "rad"))
+    ankle_soft_limit: float = field(metadata=doc(
+        "trailing ankle pitch below this in double support starts toe-off (the ankle's limit is -0.35)", "rad"))
+    toe_pitch_limit: float = field(metadata=doc(
+        "the pivoting foot is kept from pitching further than this", "rad", ge=0))
 
 
 @dataclass(frozen=True)
 class BehaviorConfig:
-    """Timings and thresholds of the stand behaviour (meanings: ``params/behavior.yaml``).
+    """Timings and thresholds of the stand behaviour (section ``behavior``); each field's meaning,
+    unit and range is its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md)."""
 
-    Attributes:
-        com_height: DCM height above the support [m]; 0 keeps the height measured at start.
-        weight_shift_duration, settle_duration, settle_timeout: DCM moves and settling [s].
-        stance_offset_x, stance_offset_y: DCM target on the stance sole (forward, inward) [m].
-        lift_duration, lower_duration: swing-foot moves [s]; hover_height, touchdown_depth [m].
-        touchdown_force: sole normal force of a touchdown [N];
-        touchdown_min_fraction: fraction of ``lower_duration`` before touchdown is accepted;
-        touchdown_timeout: time after the lowering without touchdown before going safe [s].
-        late_touchdown_speed, late_touchdown_depth: a swing foot that has reached its target
-            without touchdown is lowered further at this speed [m/s], by at most this much [m].
-        max_dcm_error: largest |ξ − ξ_r| for a support switch [m].
-        invalid_estimate_ticks: consecutive invalid estimates before going safe.
-        recover_max_tilt: largest pelvis tilt [rad] at which ``stand_double`` leaves safe mode.
-        capture: capture-step settings (``capture`` block).
-        walk: walk-behaviour settings (``walk`` block).
-    """
-
-    com_height: float
-    weight_shift_duration: float
-    settle_duration: float
-    settle_timeout: float
+    com_height: float = field(metadata=doc(
+        "DCM height above the support; 0 keeps the height measured at start", "m", ge=0))
+    weight_shift_duration: float = field(metadata=doc(
+        "min-jerk DCM move between the support centre and the stance foot", "s", gt=0))
+    settle_duration: float = field(metadata=doc(
+        "wait after a DCM move before the contacts switch", "s", ge=0))
+    settle_timeout: float = field(metadata=doc(
+        "DCM not within max_dcm_error this long after settling: the shift is aborted", "s", gt=0))
     stance_offset_x: float
     stance_offset_y: float
-    lift_duration: float
-    hover_height: float
-    lower_duration: float
-    touchdown_depth: float
-    touchdown_force: float
-    touchdown_min_fraction: float
-    touchdown_timeout: float
-    late_touchdown_speed: float
-    late_touchdown_depth: float
-    max_dcm_error: float
-    invalid_estimate_ticks: int
-    recover_max_tilt: float
+    lift_duration: float = field(metadata=doc("min-jerk lift of the swing foot to its hover pose", "s", gt=0))
+    hover_height: float = field(metadata=doc("swing-foot hover height above its ground pose", "m", gt=0))
+    lower_duration: float = field(metadata=doc("min-jerk lowering of the swing foot to its ground pose", "s", gt=0))
+    touchdown_depth: float = field(metadata=doc(
+        "the lowering (and a walking step's landing) targets this far below the ground pose, so the foot "
+        "presses on", "m", ge=0))
+    touchdown_force: float = field(metadata=doc(
+        "sole F/T normal force that counts as touchdown (~10 % of the weight)", "N", gt=0))
+    touchdown_min_fraction: float = field(metadata=doc(
+        "touchdown is accepted only after this fraction of lower_duration", "-", ge=0, le=1))
+    touchdown_timeout: float = field(metadata=doc(
+        "no touchdown this long after the planned touchdown: safe mode", "s", gt=0))
+    late_touchdown_speed: float = field(metadata=doc(
+        "a swing foot at its target without touchdown is lowered further at this peak speed", "m/s", gt=0))
+    late_touchdown_depth: float = field(metadata=doc(
+        "largest extra lowering of such a foot (then it waits for touchdown_timeout)", "m", ge=0))
+    max_dcm_error: float = field(metadata=doc("|ξ − ξ_r| above this: support switches are rejected", "m", gt=0))
+    invalid_estimate_ticks: int = field(metadata=doc(
+        "consecutive invalid estimates before the behaviour goes safe", "-", ge=1))
+    recover_max_tilt: float = field(metadata=doc(
+        "stand_double leaves safe mode only with the pelvis tilted at most this", "rad", gt=0))
     capture: CaptureConfig
     walk: WalkConfig
 
@@ -185,3 +185,13 @@ class BehaviorConfig:
         if self.late_touchdown_depth / self.late_touchdown_speed * 1.875 > self.touchdown_timeout:
             raise BehaviorConfigError("behavior: lowering late_touchdown_depth at late_touchdown_speed must end "
                                       "within touchdown_timeout")
+
+
+PARAM_DOCS: dict[str, ParamDoc] = {
+    **field_docs(BehaviorConfig),
+    "stance_offset": ParamDoc("DCM target on the stance sole in the sole frame: x forward, y towards the body "
+                              "(stance_offset_x, stance_offset_y)", "m"),
+    **field_docs(CaptureConfig, "capture."),
+    **field_docs(WalkConfig, "walk."),
+}
+"""Description, unit and range of every parameter of section ``behavior``."""

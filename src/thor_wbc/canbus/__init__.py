@@ -8,6 +8,7 @@
 - :mod:`~thor_wbc.canbus.host`: whole-body joint arrays ↔ frames on python-can buses.
 - :mod:`~thor_wbc.canbus.drive_endpoint`: the drive side a simulator runs (setpoints into
   a :class:`~thor_wbc.drives.bank.DriveBank`, feedback, heartbeats, timeouts, faults).
+- :mod:`~thor_wbc.canbus.parameters`: what each ``can`` parameter means (unit, range).
 
 The frame table is documented in ``docs/can_protocol.md``.
 """

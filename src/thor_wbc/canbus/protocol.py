@@ -27,11 +27,13 @@ from __future__ import annotations
 import enum
 import math
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import can
 import numpy as np
+
+from thor_wbc.params import doc
 
 NODE_BITS = 5
 MAX_NODE = (1 << NODE_BITS) - 1
@@ -72,13 +74,17 @@ class FaultCode(enum.IntEnum):
 
 @dataclass(frozen=True)
 class Scaling:
-    """Fixed-point resolutions (value per LSB): torque (Nm), velocity (rad/s),
-    feedback position (rad, int16) and position setpoint (rad, int32)."""
+    """Fixed-point resolutions (value per LSB, ``can.scaling``); each field's meaning, unit and range
+    is its :func:`~thor_wbc.params.doc` metadata."""
 
-    torque: float = 0.01
-    velocity: float = 0.001
-    position: float = 1e-4
-    position_setpoint: float = 1e-6
+    torque: float = field(default=0.01, metadata=doc(
+        "torque resolution of setpoint and feedback frames", "N m/LSB", gt=0, name="torque_Nm_per_lsb"))
+    velocity: float = field(default=0.001, metadata=doc(
+        "velocity resolution of setpoint and feedback frames", "rad/s/LSB", gt=0, name="velocity_radps_per_lsb"))
+    position: float = field(default=1e-4, metadata=doc(
+        "position resolution of the int16 feedback", "rad/LSB", gt=0, name="position_rad_per_lsb"))
+    position_setpoint: float = field(default=1e-6, metadata=doc(
+        "position resolution of the int32 position setpoints", "rad/LSB", gt=0, name="position_setpoint_rad_per_lsb"))
 
     @classmethod
     def from_params(cls, p: dict[str, Any]) -> Scaling:

@@ -18,10 +18,22 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from thor_wbc.dynamics.model import RobotDynamics
+from thor_wbc.params import ParamDoc
 from thor_wbc.robot import JOINT_NAMES, SEA_JOINTS
 
 Vector = NDArray[np.float64]
 GROUPS = ("legs", "waist", "arms", "neck")
+_GROUP_TEXT = {"legs": "the leg (SEA) joints", "waist": "the waist joints", "arms": "the arm joints",
+               "neck": "the neck joints"}
+PARAM_DOCS: dict[str, ParamDoc] = {}
+"""Description, unit and range of every parameter of section ``gravity_comp``: gains by joint group."""
+for _group in GROUPS:
+    PARAM_DOCS[f"damping.{_group}"] = ParamDoc(
+        f"joint damping b_q toward zero velocity of {_GROUP_TEXT[_group]}, asked of the drives "
+        "(Eq. 26 with q̇* = 0)", "N m s/rad", ge=0)
+    PARAM_DOCS[f"stiffness.{_group}"] = ParamDoc(
+        f"joint stiffness k_q of {_GROUP_TEXT[_group]} toward the first sample's pose (0: pure gravity "
+        "compensation)", "N m/rad", ge=0)
 
 
 class GravityCompError(ValueError):

@@ -13,13 +13,13 @@ One :meth:`WholeBodyController.tick`:
    angular rows of its swing task only once it pitches beyond ``toe_pitch_limit``: then they hold
    it at that pitch ("the swing foot tracking controller is configured to prevent the foot from
    rotating further");
-5. the QP, Eqs. (12)-(18) → q̈_a, τ_a (:class:`~thor_wbc.wbc.WholeBodyQP`, exact re-solve
-   when OSQP's answer fails the accuracy check);
+5. the QP, Eqs. (12)-(18) → q̈_a, τ_a (:class:`~thor_wbc.wbc.WholeBodyQP`; the fallback backend
+   re-solves a tick whose answer fails the accuracy check);
 6. output filters, Sec. 5.1.1: notch Eq. (23) on τ_a → τ*_a, leaky integrator Eq. (24) on
    q̈_a → q̇*_a.
 
-Fallback policy (a tick whose QP is not OK after the exact re-solve, whose estimate is invalid
-or whose DCM reference is not controllable): repeat the last good command for at most
+Fallback policy (a tick whose QP is not OK after the fallback backend's re-solve, whose
+estimate is invalid or whose DCM reference is not controllable): repeat the last good command for at most
 ``fallback.hold_ticks`` ticks, then send safe damping (``MODE_DAMPING``) until a tick solves
 again (the filters restart from the new solution). Every such tick is counted and reported.
 """

@@ -6,6 +6,7 @@
 - :mod:`~thor_wbc.drives.sysid`: H1 identification of the Eq. (25) model.
 - :mod:`~thor_wbc.drives.mechanisms`: ℓ(q), J_ℓ(q), inverse statics (Eqs. (26)-(27)).
 - :mod:`~thor_wbc.drives.bank`: :class:`DriveBank`, all 30 joint drives behind one step().
+- :mod:`~thor_wbc.drives.parameters`: what each ``drives`` parameter means (unit, range).
 
 See ``docs/drives.md``.
 """

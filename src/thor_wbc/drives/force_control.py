@@ -19,7 +19,7 @@ discretisations (:mod:`thor_wbc.drives.filters`); one sample of all loops is the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,16 +27,18 @@ from numba import njit
 from numpy.typing import NDArray
 
 from thor_wbc.drives.filters import Biquad, LowPass2, NotchFilter, biquad_channel, tustin
+from thor_wbc.params import doc
 
 
 @dataclass(frozen=True)
 class NominalPlant:
-    """Identified Eq. (25) model P_n: DC gain γ_n (N/A), k_n (N/m), m_n (kg), b_n (N s/m)."""
+    """Identified Eq. (25) model P_n (``drives.nominal_plant``, from ``scripts/bench.py drive``); each
+    field's meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata."""
 
-    dc_gain: float
-    stiffness: float
-    mass: float
-    damping: float
+    dc_gain: float = field(metadata=doc("DC gain γ_n of P_n, Eq. (25)", "N/A", gt=0, name="dc_gain_NpA"))
+    stiffness: float = field(metadata=doc("stiffness k_n of P_n", "N/m", gt=0, name="stiffness_Npm"))
+    mass: float = field(metadata=doc("mass m_n of P_n", "kg", gt=0, name="mass_kg"))
+    damping: float = field(metadata=doc("damping b_n of P_n", "N s/m", ge=0, name="damping_Nspm"))
 
     @property
     def natural_frequency_hz(self) -> float:
@@ -54,17 +56,23 @@ class NominalPlant:
 
 @dataclass(frozen=True)
 class ForceGains:
-    """Force-loop gains: K_p (A/N), K_i (A/(N s)), K_d (A s/N), derivative filter (Hz),
-    DOB Q-filter break frequency (Hz) and damping ratio, current notch (Hz, Q)."""
+    """Force-loop gains and filters of Fig. 5 (``drives.force_control``); each field's meaning,
+    unit and range is its :func:`~thor_wbc.params.doc` metadata."""
 
-    kp: float
-    ki: float
-    kd: float
-    derivative_filter_hz: float
-    q_filter_hz: float
-    q_filter_zeta: float
-    notch_hz: float
-    notch_q: float
+    kp: float = field(metadata=doc("proportional gain K_p on the force error", "A/N", ge=0, name="kp_ApN"))
+    ki: float = field(metadata=doc("integral gain K_i", "A/(N s)", ge=0, name="ki_ApNs"))
+    kd: float = field(metadata=doc("derivative gain K_d", "A s/N", ge=0, name="kd_AspN"))
+    derivative_filter_hz: float = field(metadata=doc(
+        "break frequency 1 / (2π τ_d) of the derivative's low-pass K_d s / (τ_d s + 1) (200 Hz made the "
+        "current chatter at the Nyquist frequency of the 2 kHz loop)", "Hz", gt=0))
+    q_filter_hz: float = field(metadata=doc(
+        "break frequency of the DOB low-pass Q_d (paper: 30 Hz)", "Hz", gt=0, name="dob.q_filter_hz"))
+    q_filter_zeta: float = field(metadata=doc(
+        "damping ratio of Q_d", "-", gt=0, name="dob.q_filter_zeta"))
+    notch_hz: float = field(metadata=doc(
+        "frequency of the notch Q_n (Eq. (23) form) on the motor current (paper: a resonance near 300 Hz)",
+        "Hz", gt=0, name="current_notch.f_hz"))
+    notch_q: float = field(metadata=doc("Q of the motor-current notch Q_n", "-", gt=0, name="current_notch.Q"))
 
     @classmethod
     def from_params(cls, p: dict[str, Any]) -> ForceGains:

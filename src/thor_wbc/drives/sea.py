@@ -29,43 +29,58 @@ with ``ℓ̇`` inside a step. One step of all actuators is the compiled :func:`s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from thor_wbc.params import doc
+
 
 @dataclass(frozen=True)
 class SeaSpec:
-    """Physical parameters of one SEA (Table 1 and the friction/mass assumptions).
+    """Physical parameters of one SEA (Table 1 and the friction/mass assumptions, ``drives.sea``);
+    each field's meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata."""
 
-    Attributes:
-        ball_screw_pitch: screw lead p (m/rev). pulley_ratio: N. torque_constant: K_t (Nm/A).
-        screw_efficiency: η_s. spring_stiffness: k_S (N/m). sprung_mass: m_L (kg).
-        transmission_damping: b_L (N s/m). stiction, coulomb: F_s, F_c (N).
-        stribeck_velocity: v_s (m/s). max_velocity: v_max (m/s). stall_force: F_stall (N).
-        peak_force, continuous_force: F_peak, F_cont (N). thermal_time_constant: τ_th (s).
-        force_noise: std of the spring-deflection force sensor noise (N).
-    """
-
-    ball_screw_pitch: float
-    pulley_ratio: float
-    torque_constant: float
-    screw_efficiency: float
-    spring_stiffness: float
-    sprung_mass: float
-    transmission_damping: float
-    stiction: float
-    coulomb: float
-    stribeck_velocity: float
-    max_velocity: float
-    stall_force: float
-    peak_force: float
-    continuous_force: float
-    thermal_time_constant: float
-    force_noise: float
+    ball_screw_pitch: float = field(metadata=doc(
+        "ball-screw lead p (Table 1: 2 mm)", "m/rev", gt=0, name="ball_screw_pitch_m"))
+    pulley_ratio: float = field(metadata=doc("motor pulley ratio N (Table 1: 3)", "-", gt=0))
+    torque_constant: float = field(metadata=doc(
+        "motor torque constant K_t (Table 1: 0.0255 Nm/A)", "N m/A", gt=0, name="torque_constant_NmpA"))
+    screw_efficiency: float = field(metadata=doc(
+        "ball-screw efficiency η_s (assumed): γ = η_s K_t N 2π / p of Eq. (25) (216 N/A)", "-", gt=0, le=1))
+    spring_stiffness: float = field(metadata=doc(
+        "spring stiffness k_S of Eq. (25) (Table 1: 655 N/mm)", "N/m", gt=0, name="spring_stiffness_Npm"))
+    sprung_mass: float = field(metadata=doc(
+        "lumped sprung mass m_L of Eq. (25): reflected rotor, ball screw and motor housing (assumed)", "kg",
+        gt=0, name="sprung_mass_kg"))
+    transmission_damping: float = field(metadata=doc(
+        "transmission damping b_L of Eq. (25) (assumed; open-loop ζ ≈ 0.09)", "N s/m", ge=0,
+        name="transmission_damping_Nspm"))
+    stiction: float = field(metadata=doc(
+        "breakaway (stiction) friction F_s (Sec. 5.1.2: ~200 N)", "N", ge=0, name="stiction_N"))
+    coulomb: float = field(metadata=doc("sliding (Coulomb) friction F_c (assumed)", "N", ge=0, name="coulomb_N"))
+    stribeck_velocity: float = field(metadata=doc(
+        "Stribeck velocity v_s: friction decays from F_s to F_c as exp(−(ẋ/v_s)²) (assumed)", "m/s", gt=0,
+        name="stribeck_velocity_mps"))
+    max_velocity: float = field(metadata=doc(
+        "maximum velocity v_max, zero force on the force-speed line (Table 1: 0.2 m/s)", "m/s", gt=0,
+        name="max_velocity_mps"))
+    stall_force: float = field(metadata=doc(
+        "F_stall of the force-speed line |γ i| ≤ F_stall (1 − |ẋ|/v_max) when motoring (assumed: the full "
+        "peak force up to 0.1 m/s)", "N", gt=0, name="stall_force_N"))
+    peak_force: float = field(metadata=doc(
+        "peak force F_peak: the current limit F_peak / γ (Table 1 maximum force: 2225 N)", "N", gt=0,
+        name="peak_force_N"))
+    continuous_force: float = field(metadata=doc(
+        "continuous force F_cont: the current is derated to F_cont / γ while the I²t state exceeds it "
+        "(Table 1: 640 N)", "N", gt=0, name="continuous_force_N"))
+    thermal_time_constant: float = field(metadata=doc(
+        "time constant τ_th of the I²t thermal state (assumed)", "s", gt=0, name="thermal_time_constant_s"))
+    force_noise: float = field(metadata=doc(
+        "std dev of the spring-deflection force sensor noise (assumed)", "N", ge=0, name="force_noise_N"))
 
     @property
     def gamma(self) -> float:

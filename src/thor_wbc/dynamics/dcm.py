@@ -25,6 +25,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from thor_wbc.finite import is_finite
+from thor_wbc.params import doc
 
 GRAVITY = 9.81
 """Default gravity magnitude g [m/s²] (planners take theirs from params)."""
@@ -135,18 +136,18 @@ def frequency_rate_from_height(z: Any, z_ddot: Any, z_ecmp: Any,
 
 @dataclass(frozen=True)
 class DCMTrackerGains:
-    """Gains of the DCM PI law, Eq. (19).
+    """Gains of the DCM PI law, Eq. (19); the gains' meaning, unit and range is their
+    :func:`~thor_wbc.params.doc` metadata (``dcm_tracker`` in ``params/wbc_controller.yaml``).
 
     Attributes:
-        k_xi: proportional gain k_ξ per axis [1/s] (paper: 2.5, 2.5, 7.5).
-        k_Xi: integral gain k_Ξ per axis [1/s²] (paper: 0.75).
-        integral_limit: anti-windup bound on |∫(ξ_r − ξ)dt| per axis [m·s].
         dt: controller period [s].
     """
 
-    k_xi: np.ndarray
-    k_Xi: np.ndarray
-    integral_limit: np.ndarray
+    k_xi: np.ndarray = field(metadata=doc(
+        "proportional gain k_ξ of Eq. (19) per axis x, y, z (paper: 2.5, 2.5, 7.5)", "1/s", ge=0))
+    k_Xi: np.ndarray = field(metadata=doc("integral gain k_Ξ of Eq. (19) per axis (paper: 0.75)", "1/s²", ge=0))
+    integral_limit: np.ndarray = field(metadata=doc(
+        "anti-windup bound on |∫(ξ_r − ξ) dt| per axis", "m s", ge=0))
     dt: float
 
     @classmethod

@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from thor_wbc.estimation.errors import EstimatorConfigError
+from thor_wbc.params import ParamDoc, doc, field_docs
 
 KALMAN_GROUPS: tuple[str, ...] = ("base_linear", "base_angular", "leg_joints", "upper_body_joints")
 """Velocity-channel groups with their own (Q, R) in Eqs. (29)-(30)."""
@@ -21,36 +22,43 @@ class KalmanNoise:
     measurement_noise: float
 
 
+KALMAN_CHANNELS: dict[str, tuple[str, str]] = {
+    "base_linear": ("pelvis linear velocity, measured as −(J_c q̇) averaged over the contacts", "(m/s)²"),
+    "base_angular": ("pelvis angular velocity, measured by the gyro", "(rad/s)²"),
+    "leg_joints": ("leg joint velocities, measured as encoder derivatives", "(rad/s)²"),
+    "upper_body_joints": ("upper-body joint velocities, measured as encoder derivatives", "(rad/s)²"),
+}
+"""What each group of :data:`KALMAN_GROUPS` filters, and the unit of its variances."""
+
+
 @dataclass(frozen=True)
 class EstimatorConfig:
-    """State-estimator parameters (all SI units; see ``docs/state_estimation.md``).
+    """State-estimator parameters (see ``docs/state_estimation.md``); each field's meaning, unit
+    and range is its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md).
 
     Attributes:
-        dt: ΔT of Eq. (29), the sensor sample period [s].
-        gravity: g [m/s²] for ω = sqrt(g / (z_com - z_support)).
-        omega: fixed DCM natural frequency ω [1/s] for Eq. (4); 0 = from the CoM height.
-        min_com_height: smallest accepted z_com - z_support [m]; below it the estimate is invalid.
-        initial_pelvis_xy: pelvis x, y at start [m] (world frame).
-        initial_ground_height: height of the lowest sole corner at start [m].
-        joint_velocity_source: ``message`` (JointState velocity field, encoder backward
-            differences in the simulator) or ``differentiate`` (backward difference of positions here).
-        contact_force_threshold: sole normal force [N] at or above which a foot counts as loaded.
-        gate_contacts_by_force: use a requested contact only while its foot is loaded.
-        input_timeout: a QP acceleration input older than this (sensor stamp minus the stamp
-            the QP answered) is ignored and u = 0 is used [s].
         kalman: (Q, R) per group of :data:`KALMAN_GROUPS`.
     """
 
-    dt: float
-    gravity: float
-    omega: float
-    min_com_height: float
-    initial_pelvis_xy: tuple[float, float]
-    initial_ground_height: float
-    joint_velocity_source: str
-    contact_force_threshold: float
-    gate_contacts_by_force: bool
-    input_timeout: float
+    dt: float = field(metadata=doc("sensor sample period = ΔT of Eq. (29)", "s", gt=0))
+    gravity: float = field(metadata=doc("g for ω = sqrt(g / (z_com − z_support))", "m/s²", gt=0))
+    omega: float = field(metadata=doc(
+        "fixed DCM natural frequency ω of Eq. (4); 0 = from the CoM height", "1/s", ge=0))
+    min_com_height: float = field(metadata=doc(
+        "z_com − z_support below this: the estimate is invalid (robot down; DCM and ω NaN)", "m", gt=0))
+    initial_pelvis_xy: tuple[float, float] = field(metadata=doc("pelvis x, y at start, world frame", "m"))
+    initial_ground_height: float = field(metadata=doc("height of the lowest sole corner at start", "m"))
+    joint_velocity_source: str = field(metadata=doc(
+        "joint velocity measurement: message = JointState.velocity (the simulator's encoder backward "
+        "differences), differentiate = backward difference of JointState.position here",
+        "enum: " + "|".join(JOINT_VELOCITY_SOURCES)))
+    contact_force_threshold: float = field(metadata=doc(
+        "sole normal force at or above which a foot counts as loaded (~5 % of the weight)", "N", ge=0))
+    gate_contacts_by_force: bool = field(metadata=doc(
+        "a requested contact is used only while its foot is loaded", "bool"))
+    input_timeout: float = field(metadata=doc(
+        "a QP acceleration input u = q̈_a older than this (sensor stamp minus the stamp the QP answered) "
+        "is ignored and u = 0 used", "s", ge=0))
     kalman: dict[str, KalmanNoise]
 
     @classmethod
@@ -98,3 +106,13 @@ class EstimatorConfig:
                        input_timeout=timeout, kalman=kalman)
         except KeyError as exc:
             raise EstimatorConfigError(f"state_estimator parameter missing: {exc}") from None
+
+
+PARAM_DOCS: dict[str, ParamDoc] = {**field_docs(EstimatorConfig)}
+"""Description, unit and range of every parameter the estimator core reads (section ``state_estimator``)."""
+for _group, (_what, _unit) in KALMAN_CHANNELS.items():
+    PARAM_DOCS[f"kalman.{_group}.process_noise"] = ParamDoc(
+        f"Q: process-noise variance per step of the {_what} (the steady-state P of Eq. (30) follows from Q and R)",
+        _unit, gt=0)
+    PARAM_DOCS[f"kalman.{_group}.measurement_noise"] = ParamDoc(
+        f"R of Eq. (30): measurement-noise variance of the {_what}", _unit, gt=0)

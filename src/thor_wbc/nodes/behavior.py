@@ -1,30 +1,10 @@
-"""Behaviour node: the behaviour supervisor (stand, walk; Sec. 4.1-4.2) between the estimator,
-the planner and the controller.
+"""Behaviour node: the behaviour supervisor (stand, walk; Sec. 4.1-4.2, Fig. 4) between the
+estimator, the planner and the controller.
 
-Thin shell around :class:`thor_wbc.behavior.Supervisor` (rows ``behavior`` of
-docs/interfaces.md). Every ``/state/robot`` sample is stepped once; when the task references
-change (a new revision) they are published on ``/behavior/references`` and the active
-contacts on ``/behavior/contacts`` (both latched), then ``/behavior/status`` answers the
-sample with its ``sensor_stamp`` and the revision in force — the controller waits for that
-answer in lockstep, so which references a tick uses never depends on process timing.
-
-Walking: a plan for a new goal on ``/planner/footsteps`` + ``/planner/dcm_trajectory`` (paired
-by ``plan_id``) is handed to the supervisor, which walks it from standing or rejects it with the
-reason (in ``/behavior/status``' message). The walk's replan requests go out on
-``/planner/replan_request``; the answer is the plan whose ``request_stamp`` is the request's, or
-a rejection on ``/planner/status`` with that ``sensor_stamp`` (then the walk stops and the robot
-stands). In lockstep (``hold_for_plan``) the status answer of the sample that asked is held until
-the plan has arrived and the references follow it, so the replan takes effect in the very tick
-it was asked for whatever the process timing; after ``plan_timeout`` s of wall time without an
-answer the walk stops as if rejected. Operator requests arrive on ``/behavior/set``.
-
-State samples already queued are taken at once and stepped in order, or, with ``skip_stale``
-(real time, the loop slower than the sensor rate), only the newest, the skipped ones counted
-(:mod:`thor_wbc.ros.queues`). ``step_period`` (real time; 0 = every sample): a sample less
-than that much sim time after the last stepped one is neither stepped nor answered, and counted
-as decimated; a controller that waits for every answer (``wait_for_behavior``, lockstep) must
-not be paired with it. State samples are read straight from the CDR bytes
-(``EstimateFromMsg.from_cdr``).
+Thin shell around :class:`thor_wbc.behavior.Supervisor`: steps every ``/state/robot`` sample,
+publishes the task references and active contacts when they change, answers each sample on
+``/behavior/status``, walks the planner's plans and asks for replans. Topics: the ``behavior`` rows
+of docs/interfaces.md; lockstep and real-time behaviour: docs/controller.md ("The nodes").
 """
 from __future__ import annotations
 
@@ -38,8 +18,10 @@ from thor_msgs.msg import (BehaviorStatus, ContactState, DCMTrajectory, Footstep
 from thor_msgs.srv import SetBehavior
 
 from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor
+from thor_wbc.behavior.config import PARAM_DOCS as BEHAVIOR_DOCS
 from thor_wbc.references import UPPER_BODY_JOINTS, TaskReferences as TaskReferencesCore
 from thor_wbc.dynamics.model import RobotDynamics
+from thor_wbc.params import NodeParams
 from thor_wbc.robot import CONTACT_NAMES
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
@@ -52,12 +34,15 @@ from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
 from thor_wbc.ros.throttled_log import ThrottledLog
 
+PARAMS = NodeParams("behavior", ("behavior.yaml",), BEHAVIOR_DOCS)
+"""Every parameter of section ``behavior`` (:data:`thor_wbc.behavior.config.PARAM_DOCS`)."""
+
 
 class BehaviorNode(Node):
     def __init__(self) -> None:
         super().__init__("behavior")
         self._log = ThrottledLog(self.get_logger(), period=2.0)
-        params = declare_node_params(self)
+        params = declare_node_params(self, PARAMS)
         self.skip_stale = declare_skip_stale(self)
         self.step_gate = declare_period(
             self, "step_period", "step the state machine and answer on /behavior/status only when the sample is "
@@ -247,6 +232,7 @@ class BehaviorNode(Node):
 
     def destroy_node(self) -> None:
         self.get_logger().info(f"behavior: {self.stats.summary()}")
+        self.stats.write_record(self.get_name())
         super().destroy_node()
 
 

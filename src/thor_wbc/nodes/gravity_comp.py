@@ -1,12 +1,9 @@
 """ROS 2 node ``gravity_comp``: fixed-base gravity compensation + joint damping (bring-up).
 
-Contract row ``interfaces.GRAVITY_COMP``: subscribes ``/joint_states`` and ``/imu``, and
-answers every sensor sample with one ``/joint_command`` whose ``sensor_stamp`` is that
-sample's stamp (the lockstep key of ``sim_bridge``). A sample is answered once both its
-JointState and its Imu (same stamp) have arrived, so the command does not depend on the
-arrival order of the two topics. The torques come from
-:class:`thor_wbc.control.gravity_comp.GravityCompensator`; gains in
-``params/gravity_comp.yaml``.
+Answers every sensor sample (``/joint_states`` + ``/imu`` of one stamp, in any order) with one
+``/joint_command`` stamped with it: the gravity part of Eq. (1) from
+:class:`thor_wbc.control.gravity_comp.GravityCompensator`, gains in ``params/gravity_comp.yaml``.
+Topics: the ``gravity_comp`` rows of docs/interfaces.md; docs/sim_bridge.md ("gravity_comp").
 """
 from __future__ import annotations
 
@@ -14,7 +11,8 @@ import array
 
 import numpy as np
 
-from thor_wbc.control.gravity_comp import GravityCompensator, GravityCompError
+from thor_wbc.control.gravity_comp import PARAM_DOCS as GAIN_DOCS, GravityCompensator, GravityCompError
+from thor_wbc.params import NodeParams
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.convert import stamp_to_ns
 from thor_wbc.ros.interfaces import GRAVITY_COMP
@@ -24,6 +22,9 @@ from thor_wbc.ros.params import declare_node_params
 from rclpy.node import Node  # noqa: E402
 from thor_wbc.ros.qos import qos  # noqa: E402
 from thor_wbc.ros.throttled_log import ThrottledLog  # noqa: E402
+
+PARAMS = NodeParams("gravity_comp", ("gravity_comp.yaml",), GAIN_DOCS)
+"""Every parameter of section ``gravity_comp`` (:data:`thor_wbc.control.gravity_comp.PARAM_DOCS`)."""
 
 
 class GravityCompNode(Node):
@@ -35,7 +36,7 @@ class GravityCompNode(Node):
         from sensor_msgs.msg import Imu, JointState
         from thor_msgs.msg import JointCommand
 
-        params = declare_node_params(self)
+        params = declare_node_params(self, PARAMS)
         self.ctrl = GravityCompensator.from_params(params)
         topics = {t.name: t for t in (*GRAVITY_COMP.publishes, *GRAVITY_COMP.subscribes)}
         self._pub = self.create_publisher(JointCommand, "/joint_command", qos(topics["/joint_command"].qos))

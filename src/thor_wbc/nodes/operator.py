@@ -21,11 +21,28 @@ from thor_msgs.msg import BehaviorStatus
 from thor_msgs.srv import PlanGoal, SetBehavior
 
 from thor_wbc.operator import GoalError, Outcome, Status, WalkResult, WalkTracker, check_standing, check_target
+from thor_wbc.params import NodeParams, ParamDoc
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import stamp_to_sec
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
+
+PARAMS = NodeParams("operator", ("operator.yaml",), {
+    "distance_tolerance": ParamDoc("a walk has reached its target when the stance centre is within this of it", "m",
+                                   ge=0),
+    "yaw_tolerance_deg": ParamDoc("a walk has reached its target only with its heading within this of the "
+                                  "target's too", "deg", ge=0),
+    "start_timeout": ParamDoc("sim time for the behaviour to start walking an accepted plan, else the goal fails",
+                              "s", ge=0),
+    "settle_timeout": ParamDoc("wall time to wait for a preempted walk to stop and the robot to stand (lockstep may "
+                               "be slow)", "s", ge=0),
+    "service_timeout": ParamDoc("wall time for the planner's and the behaviour's service answers", "s", gt=0),
+    "status_timeout": ParamDoc("wall time without /behavior/status before a walk is failed", "s", gt=0),
+    "feedback_period": ParamDoc("wall time between feedback messages (also sent on every step and state change)",
+                                "s", ge=0),
+})
+"""Every parameter of the node (read by the node itself)."""
 
 
 def status_from_msg(m: BehaviorStatus) -> Status:
@@ -36,7 +53,7 @@ def status_from_msg(m: BehaviorStatus) -> Status:
 class OperatorNode(Node):
     def __init__(self) -> None:
         super().__init__("operator")
-        p = declare_node_params(self)
+        p = declare_node_params(self, PARAMS)
         self.p = p
         self.group = ReentrantCallbackGroup()
         self.cond = threading.Condition()

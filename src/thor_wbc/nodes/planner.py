@@ -1,14 +1,9 @@
-"""Planner node: operator goal → footsteps → time-varying DCM reference (Sec. 4.2).
+"""Planner node: operator goal → footsteps → time-varying DCM reference (Sec. 4.2, Eqs. 4-9).
 
-Thin shell around :class:`thor_wbc.planning.session.PlannerSession`. Topics and services
-are the ``planner`` row of docs/interfaces.md. Goals arrive as ``geometry_msgs/PoseStamped``
-(frame ``world``; the heading is the quaternion's yaw); bad goals are rejected with the
-reason on ``/planner/status`` and nothing is published on the plan topics. ``/planner/plan_goal``
-does the same for a goal with timing overrides (the operator's ``WalkTo``) and answers at once. The behaviour's
-``/planner/replan_request`` (every heel strike, a moved landing point, a stop) is answered with
-the rest of the plan from the measured state the request carries, on the same plan topics
-(``FootstepPlan.replan``, ``request_stamp``); a request that cannot be served is answered on
-``/planner/status`` (state ``rejected``, ``sensor_stamp`` = the request's stamp).
+Thin shell around :class:`thor_wbc.planning.session.PlannerSession`: answers goals
+(``/goal_pose``, ``/planner/plan_goal``) and the behaviour's replan requests with a plan on the
+plan topics, or with the reason on ``/planner/status``. Topics and services: the ``planner`` rows
+of docs/interfaces.md; the replan protocol: docs/planning.md and docs/walking.md.
 """
 from __future__ import annotations
 
@@ -25,8 +20,11 @@ from thor_msgs.srv import PlanGoal
 
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.planning import CircleRegion, DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanError, FootstepPlanner
+from thor_wbc.params import NodeParams, field_docs
+from thor_wbc.planning.dcm_planner import MPCParams
 from thor_wbc.planning.footsteps import FootPose, Pose2D
-from thor_wbc.planning.session import GoalOverrides, MeasuredState, PlannerSession, PlannerSessionError
+from thor_wbc.planning.session import (OVERRIDE_DOCS, GoalOverrides, MeasuredState, PlannerSession,
+                                      PlannerSessionError)
 from thor_wbc.robot import JOINT_NAMES, SOLE_SITES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import xyz, yaw_from_quaternion
@@ -38,11 +36,16 @@ from thor_wbc.ros.qos import qos
 
 WORLD_FRAMES = ("", "world")
 
+PARAMS = NodeParams("planner", ("planner.yaml",), {
+    **field_docs(FootstepParams, "footsteps."), **field_docs(DCMPlannerParams, "dcm."),
+    **field_docs(MPCParams, "dcm.mpc."), **OVERRIDE_DOCS})
+"""Every parameter of section ``planner``: the footstep and DCM planners' fields and the override limits."""
+
 
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__("planner")
-        p = declare_node_params(self)
+        p = declare_node_params(self, PARAMS)
         self.override_limits = p["overrides"]
         self.session = PlannerSession(FootstepPlanner(FootstepParams.from_params(p["footsteps"])),
                                       DCMPlanner(DCMPlannerParams.from_params(p["dcm"])), self._keep_out())

@@ -1,34 +1,9 @@
-"""ROS 2 node ``state_estimator``: Sec. 5.2 (eqs. 28-30) around :class:`thor_wbc.estimation.StateEstimator`.
+"""ROS 2 node ``state_estimator``: Sec. 5.2 (Eqs. 28-30) around :class:`thor_wbc.estimation.StateEstimator`.
 
-Contract row ``interfaces.STATE_ESTIMATOR``. The sensor topics of one sample (``/joint_states``,
-``/imu``, ``/ft/left``, ``/ft/right``, identical header stamps from ``sim_bridge``) are collected
-per stamp; once all four are in, the core runs and ``/state/robot`` (``RobotState``, header
-stamp = ``sensor_stamp`` = the sample's stamp) and ``/state/odom`` are published: every complete
-sample is answered exactly once, in stamp order. An older sample still incomplete when a newer
-one completes is dropped with a warning (it can never be completed in order). A sample with bad
-input (NaN, wrong joint names) is logged and not answered. A sample where the robot is down (the
-CoM too low above the support for a DCM) is answered with the DCM and ω NaN, which every reader
-takes as an invalid estimate (controller fallback, behaviour to safe), so the loop runs on: in
-lockstep an unanswered sample would stop it. Each sensor callback also takes what
-is already queued on the four sensor topics (:mod:`thor_wbc.ros.queues`). When that completes
-several samples at once they are all answered in stamp order, or, with ``skip_stale`` (real
-time: the loop slower than the sensors), only the newest, the older complete ones skipped and
-counted. Only the topic whose message completes the samples (sim_bridge's last, ``/ft/right``)
-wakes the node; the other three are polled in its callback, and every topic wakes it again
-whenever a sample's messages come in another order
-(:class:`thor_wbc.ros.queues.CompletingTopicWake`). Sensor messages are taken serialised and
-read straight from their CDR bytes (:class:`thor_wbc.ros.convert.CdrReader`) when their sample
-is answered: ~20 us per sample instead of ~0.1 ms for rclpy's decoding into Python objects, and
-none for a skipped one; ``/state/robot`` is likewise written as CDR bytes
-(:class:`thor_wbc.ros.messages.RobotStateWriter`).
-
-``/behavior/contacts`` sets the requested contact set; ``/wbc/diagnostics`` provides the Kalman
-input u = q̈_a (Eq. 29), held until a newer one arrives or it is older than ``input_timeout``
-(real time, the controller's ``diagnostics_period``: the timeout is raised to cover it,
-``runner.REALTIME_OVERRIDES``). Parameters: section ``state_estimator`` of
-``params/state_estimator.yaml`` (declared with descriptions; a ``--params-file`` overrides them),
-and ``skip_stale`` and ``odometry_period`` (real time; 0 = every sample: ``/state/odom`` only for a
-sample at least that much sim time after the last one sent; ``/state/robot`` answers every sample).
+Collects the four sensor messages of each sample (``/joint_states``, ``/imu``, ``/ft/left``,
+``/ft/right``) and answers every complete sample once, in stamp order, with ``/state/robot`` and
+``/state/odom``. Topics: the ``state_estimator`` rows of docs/interfaces.md; synchronisation,
+waking, real time and parameters: docs/state_estimation.md.
 """
 from __future__ import annotations
 
@@ -39,6 +14,8 @@ from rclpy.node import Node
 
 from thor_wbc.estimation import (AccelerationInputError, ContactNameError, EstimatorConfig, JointNameError,
                                  SensorInput, StateEstimate, StateEstimator, joint_index)
+from thor_wbc.estimation.config import PARAM_DOCS as ESTIMATOR_DOCS
+from thor_wbc.params import NodeParams, ParamDoc
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.queues import (CompletingTopicWake, LoopStats, declare_period, declare_skip_stale,
                                    take_queued)
@@ -52,24 +29,13 @@ from thor_wbc.ros.throttled_log import ThrottledLog
 
 NAME = STATE_ESTIMATOR.name
 
-DESCRIPTIONS: dict[str, str] = {
-    "dt": "sensor sample period = Kalman Delta T of eq. (29) [s]",
-    "gravity": "g for omega = sqrt(g / (z_com - z_support)) [m/s^2]",
-    "omega": "fixed DCM natural frequency for eq. (4) [1/s]; 0 = from the CoM height",
-    "min_com_height": "z_com - z_support below this flags the estimate invalid [m]",
-    "initial_pelvis_xy": "pelvis x, y at start, world frame [m]",
-    "initial_ground_height": "height of the lowest sole corner at start [m]",
-    "joint_velocity_source": "'message' (JointState.velocity) or 'differentiate' (backward difference of positions)",
-    "contact_force_threshold": "sole normal force for a foot to count as loaded [N]",
-    "gate_contacts_by_force": "use requested contacts only while their foot is loaded",
-    "input_timeout": "QP accelerations older than this are ignored, u = 0 [s]",
-    "sync_queue": "incomplete sensor stamps kept while waiting for the other topics",
-    "world_frame": "frame_id of /state/robot and /state/odom",
-    "base_frame": "child_frame_id of /state/odom",
-}
-for _group in ("base_linear", "base_angular", "leg_joints", "upper_body_joints"):
-    DESCRIPTIONS[f"kalman.{_group}.process_noise"] = f"eq. (30) process noise variance Q of the {_group} channels"
-    DESCRIPTIONS[f"kalman.{_group}.measurement_noise"] = f"eq. (30) measurement noise variance R of the {_group} channels"
+PARAMS = NodeParams(NAME, ("state_estimator.yaml",), {
+    **ESTIMATOR_DOCS,
+    "sync_queue": ParamDoc("incomplete sensor samples (stamps) kept while waiting for their other topics", "-", ge=1),
+    "world_frame": ParamDoc("header.frame_id of /state/robot and /state/odom", "string"),
+    "base_frame": ParamDoc("child_frame_id of /state/odom", "string"),
+})
+"""Every parameter of the node: the core's (:data:`thor_wbc.estimation.config.PARAM_DOCS`) and the node's own."""
 
 SENSOR_TOPICS = ("/joint_states", "/imu", "/ft/left", "/ft/right")
 
@@ -89,7 +55,7 @@ class StateEstimatorNode(Node):
         from sensor_msgs.msg import Imu, JointState
         from thor_msgs.msg import ContactState, ControllerDiagnostics, RobotState
 
-        params = declare_node_params(self, NAME, descriptions=DESCRIPTIONS)
+        params = declare_node_params(self, PARAMS)
         self.estimator = StateEstimator(EstimatorConfig.from_params(params))
         self._sync_queue = int(params["sync_queue"])
         self._skip_stale = declare_skip_stale(self)
@@ -311,6 +277,8 @@ class StateEstimatorNode(Node):
     def destroy_node(self) -> None:
         self.get_logger().info(f"{NAME}: {self.stats.summary()}; {self.dropped} incomplete dropped, "
                                f"{self.rejected} rejected, {self.down_samples} with the robot down")
+        self.stats.write_record(self.get_name(), dropped=self.dropped, rejected=self.rejected,
+                                down_samples=self.down_samples)
         super().destroy_node()
 
 

@@ -1,27 +1,10 @@
 """Whole-body controller node (Sec. 3-4, 5.1.1): state + task references → joint command.
 
-Thin shell around :class:`thor_wbc.controller.controller.WholeBodyController` (rows
-``wbc_controller`` of docs/interfaces.md). One tick per ``/state/robot`` sample: the DCM
-law (eqs. 19-20), task PD laws (21-22), the QP (12-18), the torque notch (23) and the leaky
-integrator (24); it publishes ``/joint_command`` (``sensor_stamp`` = the sample's) and
-``/wbc/diagnostics``. With ``wait_for_behavior`` (lockstep default) a sample is ticked only once
-``/behavior/status`` has answered the same stamp and the references it names (and the DCM plan
-they follow) have arrived, so
-results do not depend on process timing; without it (real time) the node does not even wake for
-``/behavior/status`` (the subscription is polled and never read,
-:func:`~thor_wbc.ros.queues.set_polled`). A failed tick never stalls the loop: the core's
-fallback (hold, then damping) is sent and reported in the diagnostics. Ready samples are ticked
-in stamp order, or, with ``skip_stale`` (real time), only the newest ready one, the older ones
-still waiting skipped and counted (:mod:`thor_wbc.ros.queues`). State samples are taken
-serialised and read straight from their CDR bytes when ticked (``EstimateFromMsg.from_cdr``,
-~0.1 ms less per tick than rclpy's decoding); a skipped one is never read. The command is
-written as CDR bytes too (``JointCommandWriter``).
-
-``diagnostics_period`` (real time; 0 = every tick): ``/wbc/diagnostics`` is published only for a
-tick at least that much sim time after the last published one; ``/joint_command`` answers every
-tick (``fallback_count`` counts since start, so a failed tick in between still shows). The
-estimator then holds the last q̈_a as its Kalman input (its ``input_timeout`` must
-cover the period plus the loop latency: ``runner.REALTIME_OVERRIDES``).
+Thin shell around :class:`thor_wbc.controller.controller.WholeBodyController`: one tick per
+``/state/robot`` sample (the DCM law, Eqs. 19-20; task PD laws, 21-22; the QP, 12-18; the torque
+notch, 23; the leaky integrator, 24), published on ``/joint_command`` and ``/wbc/diagnostics``.
+Topics: the ``wbc_controller`` rows of docs/interfaces.md; lockstep and real-time behaviour:
+docs/controller.md ("The nodes").
 """
 from __future__ import annotations
 
@@ -32,8 +15,9 @@ from rclpy.node import Node
 from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, DCMTrajectory, JointCommand, RobotState
 from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
-from thor_wbc.controller.config import ControllerConfig
+from thor_wbc.controller.config import PARAM_DOCS as CONTROLLER_DOCS, ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
+from thor_wbc.params import NodeParams
 from thor_wbc.references import DCM_FOLLOW_PLAN
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
@@ -45,6 +29,13 @@ from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
 from thor_wbc.ros.qos import qos
 from thor_wbc.ros.throttled_log import ThrottledLog
+from thor_wbc.wbc.config import PARAM_DOCS as QP_DOCS
+from thor_wbc.wbc.defaults import WEIGHT_DOCS
+
+PARAMS = NodeParams("wbc_controller", ("wbc_controller.yaml",), {**QP_DOCS, **WEIGHT_DOCS, **CONTROLLER_DOCS})
+"""Every parameter of section ``wbc_controller``: the QP's (:data:`thor_wbc.wbc.config.PARAM_DOCS`, the task
+weights of :data:`thor_wbc.wbc.defaults.WEIGHT_DOCS`) and the controller core's
+(:data:`thor_wbc.controller.config.PARAM_DOCS`)."""
 
 
 def _point(target, v) -> None:
@@ -55,7 +46,7 @@ class WbcControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("wbc_controller")
         self._log = ThrottledLog(self.get_logger(), period=2.0)
-        params = declare_node_params(self)
+        params = declare_node_params(self, PARAMS)
         self.wait_for_behavior = self.declare_parameter(
             "wait_for_behavior", True, ParameterDescriptor(
                 description="tick a state sample only after /behavior/status answered it (deterministic lockstep); "
@@ -199,6 +190,7 @@ class WbcControllerNode(Node):
 
     def destroy_node(self) -> None:
         self.get_logger().info(f"wbc_controller: {self.stats.summary()}")
+        self.stats.write_record(self.get_name())
         super().destroy_node()
 
 

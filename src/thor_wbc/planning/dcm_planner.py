@@ -24,14 +24,14 @@ Phase durations are snapped to the ``dt`` grid (each boundary moves by ≤ dt/2)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from math import cos, sin
 from typing import Any, Literal, Mapping
 
 import numpy as np
 
 from thor_wbc.dynamics.dcm import DCMFrequencyError, frequency_rate_from_height
-from thor_wbc.params import load_params
+from thor_wbc.params import doc, load_params
 from thor_wbc.planning.footsteps import FootPose, FootstepPlan, SupportPhase
 from thor_wbc.planning.recursion import linear_recursion, riccati_backward
 
@@ -42,25 +42,35 @@ class DCMPlanError(ValueError):
 
 @dataclass(frozen=True)
 class MPCParams:
-    """Preview MPC settings: window [s] and weights on δξ, δr and its per-step change."""
+    """Preview MPC settings (``planner.dcm.mpc``): the window and the weights of
+    Σ q|δξ|² + w|δr|² + w_d|Δδr|²; each field's doc is its :func:`~thor_wbc.params.doc` metadata."""
 
-    preview: float
-    dcm_weight: float
-    vrp_weight: float
-    vrp_rate_weight: float
+    preview: float = field(metadata=doc(
+        "preview window from the measured DCM over which the VRP deviates from the nominal plan (Sec. 4.2); "
+        "0: no preview", "s", ge=0))
+    dcm_weight: float = field(metadata=doc("q: weight on the DCM deviation δξ from the nominal plan", "1/m²", ge=0))
+    vrp_weight: float = field(metadata=doc("w: weight on the VRP deviation δr from the nominal plan", "1/m²", gt=0))
+    vrp_rate_weight: float = field(metadata=doc("w_d: weight on the change of δr per time step", "1/m²", ge=0))
 
 
 @dataclass(frozen=True)
 class DCMPlannerParams:
-    """DCM planner parameters (``planner.dcm`` in ``params/planner.yaml``)."""
+    """DCM planner parameters (``planner.dcm`` in ``params/planner.yaml``); each field's meaning,
+    unit and range is its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md)."""
 
-    dt: float
-    horizon: float
-    settle_duration: float
-    gravity: float
-    com_height: float
-    heel_toe_offset: float
-    double_support_cop: Literal["ramp", "step"]
+    dt: float = field(metadata=doc("time step of the planned trajectory (Sec. 4.2)", "s", gt=0))
+    horizon: float = field(metadata=doc(
+        "longest plan; the DCM ends at rest on the VRP at its end (at least dt)", "s", gt=0))
+    settle_duration: float = field(metadata=doc(
+        "hold on the final support after the final CoP transfer", "s", ge=0))
+    gravity: float = field(metadata=doc("g of ω = sqrt(g / Δz) and of the VRP, Eq. (8)", "m/s²", gt=0))
+    com_height: float = field(metadata=doc(
+        "nominal CoM height Δz above the supporting sole (Sec. 6.1: ~0.9 m)", "m", gt=0))
+    heel_toe_offset: float = field(metadata=doc(
+        "in single support the CoP moves from −offset to +offset along the stance sole's x axis", "m", ge=0))
+    double_support_cop: Literal["ramp", "step"] = field(metadata=doc(
+        "CoP in double support: ramp = linear from where it is (the trailing foot) onto the leading foot's "
+        "heel point, step = there at the start of the double support", "enum: ramp|step"))
     mpc: MPCParams
 
     @classmethod

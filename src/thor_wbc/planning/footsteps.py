@@ -18,12 +18,12 @@ swing foot travels with apex ``swing_apex_height``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Literal, Mapping, Sequence
 
 import numpy as np
 
-from thor_wbc.params import load_params
+from thor_wbc.params import doc, load_params
 from thor_wbc.planning.regions import Region, rectangle_corners
 
 Side = Literal["left", "right"]
@@ -161,33 +161,55 @@ class FootstepPlan:
 
 @dataclass(frozen=True)
 class FootstepParams:
-    """Footstep planner parameters (``planner.footsteps`` in ``params/planner.yaml``).
+    """Footstep planner parameters (``planner.footsteps`` in ``params/planner.yaml``); each field's
+    meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md).
+    Offsets of a landing foot are in the stance foot's frame (x forward, y towards the landing side)."""
 
-    Lengths in m, angles in rad, times in s; see the YAML file for each meaning.
-    """
-
-    step_duration: float
-    double_support_fraction: float
-    final_double_support_duration: float
-    swing_apex_height: float
-    step_width: float
-    min_step_width: float
-    max_step_width: float
-    max_step_length: float
-    max_step_length_back: float
-    max_step_yaw: float
-    max_goal_distance: float
-    max_steps: int
-    turn_then_walk_distance: float
-    turn_in_place_min_angle: float
-    first_swing_side: Side
-    side_preference_distance: float
-    side_preference_yaw: float
-    foot_length: float
-    foot_width: float
-    obstacle_margin: float
-    position_tolerance: float
-    yaw_tolerance: float
+    step_duration: float = field(metadata=doc(
+        "total duration of one step, double + single support (Sec. 6.2: 3.5 s)", "s", gt=0))
+    double_support_fraction: float = field(metadata=doc(
+        "share of a step in double support (Sec. 6.2: 37.5 %, 1.3125 s of 3.5 s)", "-", ge=0, lt=1))
+    final_double_support_duration: float = field(metadata=doc(
+        "CoP transfer to the centre of both feet after the last step", "s", ge=0))
+    swing_apex_height: float = field(metadata=doc(
+        "swing foot apex above the higher of lift-off and landing height (Sec. 6.2: 0.09 m)", "m", ge=0))
+    step_width: float = field(metadata=doc(
+        "nominal lateral distance between the sole centres; within [min_step_width, max_step_width]", "m", gt=0))
+    min_step_width: float = field(metadata=doc(
+        "smallest lateral offset of the landing sole centre from the stance sole centre", "m", ge=0))
+    max_step_width: float = field(metadata=doc(
+        "largest lateral offset of the landing sole centre from the stance sole centre", "m", gt=0))
+    max_step_length: float = field(metadata=doc(
+        "largest forward offset of the landing foot from the stance foot (the paper's stride length "
+        "0.175 m, read foot to foot)", "m", gt=0))
+    max_step_length_back: float = field(metadata=doc(
+        "largest backward offset of the landing foot from the stance foot", "m", ge=0))
+    max_step_yaw: float = field(metadata=doc(
+        "largest |yaw(landing) − yaw(stance)| of one step", "rad", ge=0))
+    max_goal_distance: float = field(metadata=doc(
+        "goals farther than this from the stance centre are rejected (too_far)", "m", ge=0))
+    max_steps: int = field(metadata=doc(
+        "a plan needing more steps than this (square-up step included) is rejected (unreachable)", "-", ge=1))
+    turn_then_walk_distance: float = field(metadata=doc(
+        "goals farther than this: turn in place towards the goal, walk straight, turn to the goal yaw; "
+        "nearer goals are stepped to omnidirectionally", "m", ge=0))
+    turn_in_place_min_angle: float = field(metadata=doc(
+        "a heading error up to this is absorbed while walking instead of turned in place", "rad", ge=0))
+    first_swing_side: Side = field(metadata=doc(
+        "the foot that swings first when the motion does not prefer a side", "enum: left|right"))
+    side_preference_distance: float = field(metadata=doc(
+        "lateral motion of the stance centre beyond this picks the leading foot (towards it)", "m", ge=0))
+    side_preference_yaw: float = field(metadata=doc(
+        "turning beyond this picks the leading foot (towards the turn)", "rad", ge=0))
+    foot_length: float = field(metadata=doc(
+        "sole length (Sec. 6.1: 0.25 m) for the keep-out check; a foothold is the sole centre", "m", gt=0))
+    foot_width: float = field(metadata=doc("sole width (Sec. 6.1: 0.125 m)", "m", gt=0))
+    obstacle_margin: float = field(metadata=doc(
+        "clearance kept between a sole (or the goal) and a keep-out region", "m", ge=0))
+    position_tolerance: float = field(metadata=doc(
+        "position tolerance of \"already there\" and of the step limits", "m", ge=0))
+    yaw_tolerance: float = field(metadata=doc(
+        "yaw tolerance of \"already there\" and of the step limits", "rad", ge=0))
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> "FootstepParams":

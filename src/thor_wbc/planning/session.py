@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from thor_wbc.params import ParamDoc
 from thor_wbc.planning.dcm_planner import DCMPlanner, DCMTrajectory
 from thor_wbc.planning.regions import Region
 from thor_wbc.planning.footsteps import (Footstep, FootPose, FootstepParams, FootstepPlan, FootstepPlanError,
@@ -59,6 +60,17 @@ class GoalOverrides:
                 raise FootstepPlanError("bad_override", f"{name} {value} is outside [{lo}, {hi}]")
             changes[field] = float(value)
         return dataclasses.replace(params, **changes) if changes else params
+
+
+OVERRIDE_DOCS: dict[str, ParamDoc] = {
+    "overrides.step_duration": ParamDoc(
+        "[min, max] accepted for a WalkTo goal's step_duration, which replaces footsteps.step_duration for "
+        "that goal (0 in a goal: no override)", "s", gt=0),
+    "overrides.stride": ParamDoc(
+        "[min, max] accepted for a WalkTo goal's stride, which replaces footsteps.max_step_length for that "
+        "goal (0 in a goal: no override)", "m", gt=0),
+}
+"""The ``overrides`` limits of section ``planner`` read by :meth:`GoalOverrides.apply`."""
 
 
 @dataclass(frozen=True)

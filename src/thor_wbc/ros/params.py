@@ -1,31 +1,25 @@
-"""Declare a node's parameters from the repository's params file and read them back nested.
+"""Declare a node's parameters from the repository's params files and read them back nested.
 
 Nodes follow the nav2 convention: every parameter is declared (with its default) before
 use. The defaults are the values of ``params/<node>.yaml``, so a node started without a
 params file behaves like the documented configuration; values given with
-``--params-file`` or ``-p`` override them. Cores receive the resulting nested dict.
+``--params-file`` or ``-p`` override them. Each parameter is declared with the description,
+unit and range of its :class:`~thor_wbc.params.ParamDoc` (``ros2 param describe`` shows them;
+ROS refuses a number outside its range), and a parameter without one stops the node before
+anything is declared. Cores receive the resulting nested dict.
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
-from pathlib import Path
+import math
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
-from thor_wbc.params import PARAMS_DIR, load_params
+from thor_wbc.params import NodeParams, ParamDoc, flatten
 
-
-def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(_flatten(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
+INT64 = (-2 ** 63, 2 ** 63 - 1)
+_flatten = flatten  # dotted names of a nested dict (the tests compare them with rcl's)
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
@@ -39,36 +33,46 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
     return tree
 
 
-def declare_node_params(node: Node, section: str | None = None, files: Sequence[str | Path] | None = None,
-                        descriptions: dict[str, str] | None = None) -> dict[str, Any]:
-    """Declare every parameter of the node's params files on ``node``; return the values nested.
+def descriptor(d: ParamDoc, value: Any) -> ParameterDescriptor:
+    """The ROS descriptor of a parameter documented by ``d`` whose default is ``value``.
 
-    Args:
-        node: the node (its name is the default section).
-        section: params section, defaults to the node's name.
-        files: params files whose ``section`` is merged in order (later wins); defaults to
-            ``params/<section>.yaml``.
-        descriptions: dotted name → description; when given, every parameter must have one
-            (an undocumented parameter raises ``KeyError``).
+    A number's bounds become its ``floating_point_range`` / ``integer_range`` (inclusive: an
+    open bound is declared closed, the core refuses the bound itself); a list's bounds and an
+    enum's choices are stated in ``additional_constraints`` (ROS checks neither).
     """
-    section = section or node.get_name()
-    sources = [Path(f) for f in files] if files else [PARAMS_DIR / f"{section}.yaml"]
-    defaults: dict[str, Any] = {}
-    for file in sources:
-        defaults.update(_flatten(load_params(section, file)))
-    source = ", ".join(f"params/{f.name}" for f in sources)
-    if descriptions is not None:
-        undocumented = sorted(set(defaults) - set(descriptions))
-        if undocumented:
-            raise KeyError(f"{source} has undocumented parameters {undocumented}")
+    out = ParameterDescriptor(description=d.description())
+    lo, hi = d.lower, d.upper
+    bounded = lo is not None or hi is not None
+    if d.choices:
+        out.additional_constraints = "one of: " + ", ".join(d.choices)
+    elif bounded and isinstance(value, list):
+        out.additional_constraints = f"each element {d.range_text()}"
+    elif bounded and isinstance(value, float):
+        out.floating_point_range = [FloatingPointRange(
+            from_value=-math.inf if lo is None else float(lo), to_value=math.inf if hi is None else float(hi),
+            step=0.0)]
+    elif bounded and isinstance(value, int) and not isinstance(value, bool):
+        out.integer_range = [IntegerRange(from_value=INT64[0] if lo is None else math.ceil(lo),
+                                          to_value=INT64[1] if hi is None else math.floor(hi), step=0)]
+    return out
+
+
+def declare_node_params(node: Node, params: NodeParams) -> dict[str, Any]:
+    """Declare every parameter of ``params``' files on ``node``; return the values nested.
+
+    Raises:
+        ParamDocError: a parameter of the files has no description and unit.
+        rclpy.exceptions.InvalidParameterValueException: a value outside its declared range.
+    """
+    defaults = params.defaults()
+    params.check(defaults)
     values = {}
     for name, default in defaults.items():
         if isinstance(default, list) and not default:
             values[name] = []  # an empty list has no rcl type: not declared, passed on as is
             continue
         value = default.copy() if isinstance(default, list) else default
-        text = descriptions[name] if descriptions is not None else f"see {source}"
-        node.declare_parameter(name, value, ParameterDescriptor(description=text))
+        node.declare_parameter(name, value, descriptor(params.lookup(name), default))
         got = node.get_parameter(name).value
         values[name] = list(got) if isinstance(got, (list, tuple)) or hasattr(got, "tolist") else got
     return _nest(values)

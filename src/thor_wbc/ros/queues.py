@@ -16,7 +16,8 @@
   costs the node's thread a wait-set build, a wait and context switches; up to three per
   sample are saved (fewer in real time, where a busy node finds several queued already).
 * :class:`LoopStats`: samples answered, skipped and decimated, and wall time spent per callback
-  section (``time.perf_counter_ns``), logged once when the node shuts down.
+  section (``time.perf_counter_ns``), logged once when the node shuts down and written as a
+  structured record (:mod:`thor_wbc.ros.node_stats`) for tools to read.
 """
 from __future__ import annotations
 
@@ -24,10 +25,14 @@ import math
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.subscription import Subscription
+
+from thor_wbc.ros.node_stats import stats_dir_from_env, write_stats_record
 
 SKIP_STALE = "skip_stale"
 
@@ -145,7 +150,7 @@ class CompletingTopicWake:
 
 
 class LoopStats:
-    """Counters and per-section wall times of one node's hot path, for the shutdown log.
+    """Counters and per-section wall times of one node's hot path, for the shutdown log and record.
 
     Attributes:
         answered: samples answered (an output published for them).
@@ -177,3 +182,29 @@ class LoopStats:
                              for name in self._ns)
         return (f"answered {self.answered} samples, skipped {self.skipped} stale, {self.decimated} decimated; "
                 f"mean wall time: {sections or '-'}")
+
+    def record(self, node: str, **counts: int) -> dict[str, Any]:
+        """The figures of :meth:`summary` as one JSON-ready dict (the node's stats record)::
+
+            {"node": ..., "answered": n, "skipped": n, "decimated": n,
+             "sections": {name: {"calls": n, "total_ns": ns, "mean_us": us}}, **counts}
+
+        ``counts``: the node's own further counters (e.g. the estimator's dropped samples).
+
+        Raises:
+            ValueError: a name in ``counts`` is one of the record's own keys.
+        """
+        out: dict[str, Any] = {
+            "node": node, "answered": self.answered, "skipped": self.skipped, "decimated": self.decimated,
+            "sections": {name: {"calls": self._calls[name], "total_ns": ns, "mean_us": ns / self._calls[name] / 1e3}
+                         for name, ns in self._ns.items()}}
+        clash = sorted(set(counts) & set(out))
+        if clash:
+            raise ValueError(f"counts {clash} would replace the record's own keys")
+        return {**out, **counts}
+
+    def write_record(self, node: str, **counts: int) -> Path | None:
+        """Write :meth:`record` where :data:`~thor_wbc.ros.node_stats.STATS_DIR_ENV` says (call it once,
+        at shutdown); returns the file, or None when that variable is unset (no record asked for)."""
+        directory = stats_dir_from_env()
+        return None if directory is None else write_stats_record(directory, self.record(node, **counts))

@@ -7,60 +7,58 @@ from typing import Any
 
 import numpy as np
 
-from thor_wbc.params import load_params
+from thor_wbc.params import ParamDoc, doc, field_docs, load_params
 from thor_wbc.wbc.errors import WbcInputError
 
 
 @dataclass(frozen=True)
 class AccuracyLimits:
-    """Per-tick acceptance thresholds of a solution, in physical units.
+    """Per-tick acceptance thresholds of a solution, in physical units (``qp.accuracy``); each
+    field's meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata."""
 
-    Attributes:
-        centroidal_force: max |residual| of the force rows of Eq. (13), N.
-        centroidal_moment: max |residual| of the moment rows of Eq. (13), Nm.
-        force_bound: max violation of ρ ≥ 0 (Eq. 16), N.
-        torque_limit: max violation of |τ| ≤ τ_max (Eq. 15), Nm.
-        joint_limit: max violation of the q̈ bounds of Eq. (14), rad/s².
-        dual_residual: max relative stationarity residual ‖Px+q+Gᵀy‖∞ / scale (optimality).
-        complementarity: max relative complementarity residual (optimality of the active set).
-    """
-
-    centroidal_force: float
-    centroidal_moment: float
-    force_bound: float
-    torque_limit: float
-    joint_limit: float
-    dual_residual: float
-    complementarity: float
+    centroidal_force: float = field(metadata=doc("largest |residual| of the force rows of Eq. (13)", "N", ge=0))
+    centroidal_moment: float = field(metadata=doc("largest |residual| of the moment rows of Eq. (13)", "N m", ge=0))
+    force_bound: float = field(metadata=doc("largest violation of ρ ≥ 0 (Eq. 16)", "N", ge=0))
+    torque_limit: float = field(metadata=doc("largest violation of |τ| ≤ τ_max (Eq. 15)", "N m", ge=0))
+    joint_limit: float = field(metadata=doc("largest violation of the q̈ bounds of Eq. (14)", "rad/s²", ge=0))
+    dual_residual: float = field(metadata=doc(
+        "largest relative stationarity residual ‖P x + q + Gᵀ y‖∞ / scale (optimality)", "-", ge=0))
+    complementarity: float = field(metadata=doc(
+        "largest relative max |y_i| · distance to its bound (optimality of the active set)", "-", ge=0))
 
 
 @dataclass(frozen=True)
 class WbcConfig:
-    """Constants of the QP (Sec. 3) that are not tasks.
+    """Constants of the QP (Sec. 3) that are not tasks; each field's meaning, unit and range is
+    its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md).
 
     Attributes:
-        gravity: g in m/s² (w_g of Eq. 2).
-        lambda_qdd: λ_q̈ of Eq. (12), weight on ‖q̈‖² (s⁴/rad²).
-        lambda_rho: λ_ρ of Eq. (12), weight on ‖ρ‖² (1/N²).
-        mu: default friction coefficient of Eq. (11).
-        normal: default world contact normal.
-        horizon: T of Eq. (14), s.
-        contact_weight: weight of the contact-point acceleration task (Table 2).
-        backend: "osqp" or "daqp".
-        fallback: backend re-solving ticks that fail the accuracy check ("" for none).
-        osqp, daqp: solver settings passed to the backends.
+        osqp, daqp: solver settings passed to the backends (:data:`SOLVER_DOCS`).
         accuracy: acceptance thresholds.
     """
 
-    gravity: float
-    lambda_qdd: float
-    lambda_rho: float
-    mu: float
-    normal: tuple[float, float, float]
-    horizon: float
-    contact_weight: float
-    backend: str
-    fallback: str = ""
+    gravity: float = field(metadata=doc("g of Eq. (2) (gravity wrench w_g)", "m/s²", gt=0))
+    lambda_qdd: float = field(metadata=doc(
+        "λ_q̈ of Eq. (12): weight on ‖q̈‖²", "s⁴/rad²", gt=0, name="qp.regularization.joint_acceleration"))
+    lambda_rho: float = field(metadata=doc(
+        "λ_ρ of Eq. (12): weight on ‖ρ‖²", "1/N²", gt=0, name="qp.regularization.contact_force"))
+    mu: float = field(metadata=doc(
+        "Coulomb friction coefficient μ of the friction pyramid, Eq. (11) (default of every contact)", "-", gt=0,
+        name="qp.contact.friction_coefficient"))
+    normal: tuple[float, float, float] = field(metadata=doc(
+        "world contact normal of every contact (flat ground)", "-", name="qp.contact.normal"))
+    horizon: float = field(metadata=doc(
+        "T of Eq. (14): time constant of the approach to a joint limit (paper: ~0.15 s)", "s", gt=0,
+        name="qp.joint_limit_horizon"))
+    contact_weight: float = field(metadata=doc(
+        "weight of the contact-point acceleration (no-slip) tasks, Table 2 r̈_contact points", "s⁴/m²", ge=0,
+        name="qp.weights.contact_points"))
+    backend: str = field(metadata=doc(
+        "QP solver: daqp (exact dense dual active set, warm-started) or osqp (ADMM)", "enum: osqp|daqp",
+        name="qp.backend"))
+    fallback: str = field(default="", metadata=doc(
+        "solver that re-solves a tick whose answer fails the accuracy check (\"\": none)", 'enum: osqp|daqp|""',
+        name="qp.fallback"))
     osqp: dict[str, Any] = field(default_factory=dict)
     daqp: dict[str, Any] = field(default_factory=dict)
     accuracy: AccuracyLimits | None = None
@@ -98,3 +96,25 @@ class WbcConfig:
             )
         except KeyError as exc:
             raise WbcInputError(f"wbc_controller params: missing key {exc}") from exc
+
+
+SOLVER_DOCS: dict[str, ParamDoc] = {
+    "qp.osqp.eps_abs": ParamDoc("OSQP absolute tolerance eps_abs", "-", ge=0),
+    "qp.osqp.eps_rel": ParamDoc("OSQP relative tolerance eps_rel", "-", ge=0),
+    "qp.osqp.polishing": ParamDoc("OSQP solution polishing (an active-set refinement after ADMM)", "bool"),
+    "qp.osqp.polish_refine_iter": ParamDoc("OSQP iterative-refinement steps of the polishing", "-", ge=0),
+    "qp.osqp.max_iter": ParamDoc("OSQP iteration limit (typical 20-65 warm-started); beyond it the fallback "
+                                 "solves", "-", ge=1),
+    "qp.osqp.warm_starting": ParamDoc("OSQP starts from the previous tick's solution", "bool"),
+    "qp.osqp.adaptive_rho": ParamDoc("OSQP adapts its step size ρ", "bool"),
+    "qp.osqp.check_termination": ParamDoc("OSQP checks its termination every this many iterations "
+                                          "(0: never, runs max_iter)", "-", ge=0),
+    "qp.osqp.scaling": ParamDoc("OSQP Ruiz equilibration iterations (0: no scaling)", "-", ge=0),
+    "qp.daqp.primal_tol": ParamDoc("DAQP primal feasibility tolerance", "-", ge=0),
+    "qp.daqp.iter_limit": ParamDoc("DAQP iteration limit", "-", ge=1),
+}
+"""The solver settings of section ``wbc_controller`` (``qp.osqp``, ``qp.daqp``), passed to the backends as given."""
+
+PARAM_DOCS: dict[str, ParamDoc] = {**field_docs(WbcConfig), **field_docs(AccuracyLimits, "qp.accuracy."),
+                                   **SOLVER_DOCS}
+"""Description, unit and range of every parameter :meth:`WbcConfig.from_params` reads."""

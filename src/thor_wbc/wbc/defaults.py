@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from thor_wbc.params import load_params
+from thor_wbc.params import ParamDoc, load_params
 from thor_wbc.wbc.config import WbcConfig
 from thor_wbc.wbc.errors import WbcInputError
 from thor_wbc.wbc.qp import WholeBodyQP
@@ -19,6 +19,31 @@ JOINT_GROUPS: dict[str, tuple[str, ...]] = {
     "neck": ("neck",),
 }
 """Joint-acceleration tasks by joint-name fragment (one task per group, Table 2)."""
+
+WEIGHT_DOCS: dict[str, ParamDoc] = {
+    "qp.weights.linear_momentum": ParamDoc(
+        "weight per axis of the linear momentum rate l̇ (Table 2 l: 10)", "1/N²", ge=0),
+    "qp.weights.angular_momentum": ParamDoc(
+        "weight per axis of the angular momentum rate k̇ (Table 2 k: 1)", "1/(N m)²", ge=0),
+    "qp.weights.arms": ParamDoc("weight of the arm joint accelerations q̈_arms (Table 2: 6)", "s⁴/rad²", ge=0),
+    "qp.weights.waist": ParamDoc("weight of the waist joint accelerations q̈_waist (Table 2: 100)", "s⁴/rad²", ge=0),
+    "qp.weights.neck": ParamDoc("weight of the neck joint accelerations (not in Table 2: like the arms)",
+                                "s⁴/rad²", ge=0),
+    "qp.weights.swing_foot_linear": ParamDoc(
+        "weight per axis of the swing-foot acceleration r̈ while its reference moves or presses it down "
+        "(Table 2 r̈_swing foot: 1000)", "s⁴/m²", ge=0),
+    "qp.weights.swing_foot_angular": ParamDoc(
+        "weight per axis of the swing-foot angular acceleration ω̇ while its reference moves or presses it down "
+        "(Table 2 ω̇_swing foot: 1000)",
+        "s⁴/rad²", ge=0),
+    "qp.weights.pelvis_linear": ParamDoc(
+        "weight per axis of the pelvis linear acceleration (Table 2 has only the angular pelvis task)",
+        "s⁴/m²", ge=0),
+    "qp.weights.pelvis_angular": ParamDoc(
+        "weight per axis of the pelvis angular acceleration ω̇_pelvis (Table 2: 30)", "s⁴/rad²", ge=0),
+}
+"""The task weights :func:`default_tasks` reads (the diagonal of Q_b of Eq. (12): the cost is Σ w e²
+in the task's units)."""
 
 
 def joint_indices(joint_names: Sequence[str], fragments: Sequence[str]) -> list[int]:

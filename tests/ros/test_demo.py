@@ -10,7 +10,7 @@ import pytest
 from thor_wbc.ros.runner import stop_processes
 
 pytestmark = pytest.mark.ros
-DEMO = Path(__file__).resolve().parents[1] / "scripts" / "demo.py"
+DEMO = Path(__file__).resolve().parents[2] / "scripts" / "demo.py"
 
 
 def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, tmp_path):

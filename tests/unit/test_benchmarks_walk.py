@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from thor_wbc.bench import BENCHMARKS
-from thor_wbc.bench.walk import PAPER_KEYS, RUN_KEYS, add_arguments, blank_run, fastest_speed, gait_params, run, summarize
+from benchmarks import BENCHMARKS
+from benchmarks.walk import PAPER_KEYS, RUN_KEYS, add_arguments, blank_run, fastest_speed, gait_params, run, summarize
 
 
 def _run(drive, duration, stride, success, speed, **extra):

@@ -111,7 +111,7 @@ def test_the_papers_gait_walks_10_steps_in_real_time(stack, probe, capsys):
     that ``bench.py loop --sustained`` finds keeping up (a slower machine runs slowed by its QP-tick
     ratio, as the real-time stand test does): plans and replans arrive while the loop runs on, not
     in lockstep."""
-    from thor_wbc.bench.loop import README_REFERENCE_US, machine_reference_us
+    from benchmarks.loop.stages import README_REFERENCE_US, machine_reference_us
 
     scale = min(1.0, README_REFERENCE_US / machine_reference_us())
     stack(NODES, SEA, "--realtime", "--rate-hz=400", f"--time-scale={scale:.3f}")

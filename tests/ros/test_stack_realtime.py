@@ -77,7 +77,7 @@ def test_full_stack_stands_in_real_time(stack, probe):
     from geometry_msgs.msg import PointStamped
     from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, JointCommand
 
-    from thor_wbc.bench.loop import README_REFERENCE_US, machine_reference_us
+    from benchmarks.loop.stages import README_REFERENCE_US, machine_reference_us
 
     scale = min(1.0, README_REFERENCE_US / machine_reference_us())
     nodes = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")

@@ -15,7 +15,7 @@ import pytest
 from walk_watch import WalkWatch
 
 pytestmark = pytest.mark.ros
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NODES = "--nodes=sim_bridge,state_estimator,planner,behavior,wbc_controller,operator"
 # the flags this machine's notes give for a headless chromium on a closed network
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

@@ -9,7 +9,7 @@ import pytest
 
 from thor_wbc.ros.throttled_log import ThrottledLog
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 class FakeLogger:

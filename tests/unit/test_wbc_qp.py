@@ -6,7 +6,7 @@ import pinocchio as pin
 import pytest
 from scipy.spatial import ConvexHull
 
-from thor_wbc.bench.wbc import apply_targets, left_stance_posture, moving_trajectory
+from benchmarks.wbc import apply_targets, left_stance_posture, moving_trajectory
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.params import load_params
 from thor_wbc.robot import CONTACT_SITES

@@ -4,30 +4,24 @@ from __future__ import annotations
 import math
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from harness import Probe
+from harness import start_node as harness_start_node
 from thor_wbc.ros.convert import stamp_to_ns
 from thor_wbc.ros.runner import stop_processes
 
 pytestmark = pytest.mark.ros
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DOMAIN = 150 + os.getpid() % 50  # this file's own domain band (150-199)
 
 
 def start_node(module: str, name: str, params: str, log: Path, *overrides: str) -> subprocess.Popen:
-    args = [sys.executable, "-u", "-m", module, "--ros-args", "-r", f"__node:={name}",
-            "--params-file", str(REPO / "params" / params)]
-    for o in overrides:
-        args += ["-p", o]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.Popen(args, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env, cwd=REPO,
-                            start_new_session=True)
+    return harness_start_node(module, name, params, log, DOMAIN, *overrides)
 
 
 def stop(procs: list[subprocess.Popen]) -> list[int | None]:

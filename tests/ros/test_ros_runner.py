@@ -12,7 +12,7 @@ import pytest
 from harness import pid_alive
 
 pytestmark = pytest.mark.ros
-COMMANDER = Path(__file__).parent / "nodes" / "damping_commander.py"
+COMMANDER = Path(__file__).resolve().parents[1] / "nodes" / "damping_commander.py"
 NODES = "--nodes=sim_bridge,gravity_comp"
 
 

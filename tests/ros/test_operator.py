@@ -15,7 +15,7 @@ import pytest
 from walk_watch import WalkWatch
 
 pytestmark = pytest.mark.ros
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NODES = "--nodes=sim_bridge,state_estimator,planner,behavior,wbc_controller,operator"
 SEA = "--set=sim_bridge:drive_mode=sea"
 KEEP_OUT = "--set=planner:keep_out_circles=[3.0, 3.0, 0.4]"

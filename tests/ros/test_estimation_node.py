@@ -4,16 +4,13 @@ from __future__ import annotations
 import math
 import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from harness import Probe
+from harness import Probe, start_node
 from thor_wbc.ros.runner import stop_processes
 from thor_wbc.dynamics.model import RobotDynamics
-from thor_wbc.params import PARAMS_DIR
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 
@@ -23,14 +20,9 @@ PERIOD_NS = 2_000_000
 
 @pytest.fixture(params=[False])
 def node_and_probe(tmp_path: Path, request):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONUNBUFFERED="1")
     log = tmp_path / "state_estimator.log"
-    cmd = [sys.executable, "-u", "-m", STATE_ESTIMATOR.module, "--ros-args", "-r", "__node:=state_estimator",
-           "--params-file", str(PARAMS_DIR / "state_estimator.yaml"), "-p", "use_sim_time:=false",
-           "-p", f"skip_stale:={'true' if request.param else 'false'}"]
-    with open(log, "wb") as out:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    proc = start_node(STATE_ESTIMATOR.module, "state_estimator", "state_estimator.yaml", log, DOMAIN_ID,
+                      "use_sim_time:=false", f"skip_stale:={'true' if request.param else 'false'}")
     probe = None
     try:
         probe = Probe(DOMAIN_ID)

@@ -1,5 +1,5 @@
-"""Capture steps: geometry (thor_wbc.behavior.capture), the state machine, the free-DCM mode of
-the controller, and the closed loop: a sideways push on one foot that only a step survives."""
+"""Capture steps: geometry (thor_wbc.behavior.capture), the state machine and the free-DCM mode of
+the controller (the closed-loop push is in tests/sim/test_capture_closed_loop.py)."""
 from __future__ import annotations
 
 import copy
@@ -11,7 +11,6 @@ import pytest
 from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor, foot_pose
 from thor_wbc.behavior.capture import (CaptureConfig, nearest_support_point, predicted_dcm, stance_vrp,
                                        step_target, support_distance)
-from sim_bridge.closed_loop import ClosedLoop
 from thor_wbc.controller.controller import WholeBodyController
 from thor_wbc.references import DCM_FREE, DCM_HOLD, TaskReferences
 from thor_wbc.dynamics.model import RobotDynamics
@@ -220,30 +219,3 @@ def test_free_dcm_mode_commands_the_vrp_reference_whatever_the_dcm(dyn=None):
     assert diag.qp_ok
     np.testing.assert_allclose(diag.vrp_command[:2], vrp[:2], atol=1e-9)     # Eq. (19) with ξ_r = ξ
     np.testing.assert_allclose(diag.dcm_reference[:2], est.dcm[:2])
-
-
-# ---------------------------------------------------------------------------------- closed loop
-def _push_on_one_foot(capture: bool) -> tuple[ClosedLoop, object]:
-    params = copy.deepcopy(load_params("behavior"))
-    params["capture"]["in_single_support"] = capture
-    loop = ClosedLoop("ideal", behavior_params=params)
-    assert loop.reach_single_support("left", settle=0.5)
-    loop.run(0.3)
-    loop.push(np.array([0.0, -300.0, 0.0]), 0.1, point=np.array([0.0, 0.1, 0.0]))     # 30 N s to the right
-    return loop, loop.run(2.5)
-
-
-def test_a_sideways_push_on_one_foot_is_caught_by_a_step_and_falls_without_one():
-    loop, st = _push_on_one_foot(capture=True)
-    try:
-        assert not st.fell and loop.behavior.status.ok, loop.behavior.status
-        assert loop.behavior.capture_steps >= 1
-        assert loop.behavior.state in ("shifting_to_center", "double_support")
-        assert loop.behavior.dcm_error() < 0.05 and st.pelvis_tilt < 0.35
-    finally:
-        loop.close()
-    loop, st = _push_on_one_foot(capture=False)
-    try:
-        assert st.fell and loop.behavior.capture_steps == 0
-    finally:
-        loop.close()

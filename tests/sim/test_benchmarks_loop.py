@@ -1,37 +1,70 @@
-"""bench.py loop: it reads each node's counts and core time from the LoopStats line the node logs
-at shutdown (the two formats must stay in step), and times the stages in one process."""
+"""bench.py loop: it reads each node's counts and core time from the stats record the node writes
+at shutdown (the same figures as its log line), and times the stages in one process."""
 from __future__ import annotations
 
 import math
 
-from thor_wbc.bench.loop import _CORE, _STATS, in_process_stages_us
-from sim_bridge.closed_loop import ClosedLoop
+from benchmarks.loop.stack import node_figures
+from benchmarks.loop.stages import in_process_stages_us
+from sim_bridge.closed_loop import STAGES, ClosedLoop
+from thor_wbc.params import PARAMS_DIR
+from thor_wbc.ros.node_stats import STATS_DIR_ENV, read_stats_record, stats_record_path
 from thor_wbc.ros.queues import LoopStats
 
 
-def test_bench_parses_the_nodes_shutdown_summary():
+def test_the_nodes_shutdown_record_reads_back_with_the_figures_of_its_log_line(tmp_path, monkeypatch):
     stats = LoopStats()
-    stats.answered, stats.skipped = 12, 3
-    for section in ("sample", "core", "publish state"):
+    stats.answered, stats.skipped, stats.decimated = 12, 3, 2
+    for section in ("sample", "core", "publish core"):
         with stats.timed(section):
             sum(range(1000))
-    line = f"[INFO] [1.0] [state_estimator]: state_estimator: {stats.summary()}; 0 incomplete dropped"
-    assert _STATS.findall(line) == [("12", "3")]
-    (core_us,) = _CORE.findall(line)
-    assert f"core {core_us} us x1" in line
-    # "publish core ..."-like section names do not match: only the section named "core"
-    assert _CORE.findall("answered 1 samples, skipped 0 stale, 0 decimated; mean wall time: "
-                         "publish core 5 us x1") == []
+    monkeypatch.setenv(STATS_DIR_ENV, str(tmp_path))
+    path = stats.write_record("state_estimator", dropped=1, rejected=0, down_samples=0)
+    assert path == stats_record_path(tmp_path, "state_estimator") == tmp_path / "state_estimator.stats.json"
+    assert len(path.read_text().splitlines()) == 1, "one JSON line"
+    record = read_stats_record(tmp_path, "state_estimator")
+    assert record == stats.record("state_estimator", dropped=1, rejected=0, down_samples=0)
+    assert (record["node"], record["answered"], record["skipped"], record["decimated"]) == ("state_estimator", 12, 3, 2)
+    assert record["dropped"] == 1
+    line = stats.summary()
+    assert line.startswith("answered 12 samples, skipped 3 stale, 2 decimated; "), "the log line stays"
+    for name, section in record["sections"].items():
+        assert section["calls"] == 1 and section["mean_us"] == section["total_ns"] / 1e3
+        assert f"{name} {section['mean_us']:.0f} us x1" in line
+    skipped, core_ms = node_figures(tmp_path, ["state_estimator", "sim_bridge"])
+    assert skipped == {"state_estimator": 3, "sim_bridge": None}, "a node without a record: no figure"
+    assert core_ms["state_estimator"] == record["sections"]["core"]["mean_us"] * 1e-3, "the section named core only"
+    assert core_ms["sim_bridge"] is None
 
 
-def test_in_process_stage_timing_covers_every_node_and_leaves_the_classes_alone():
+def test_no_record_unless_asked_and_the_runner_asks_for_one_next_to_the_logs(tmp_path, monkeypatch):
+    import pytest
+
+    from thor_wbc.ros.runner import StackRunner
+
+    monkeypatch.delenv(STATS_DIR_ENV, raising=False)
+    assert LoopStats().write_record("behavior") is None
+    assert read_stats_record(tmp_path, "behavior") is None
+    with pytest.raises(ValueError, match="skipped"):
+        LoopStats().record("behavior", skipped=1)
+    runner = StackRunner([], sorted(PARAMS_DIR.glob("*.yaml")), tmp_path / "logs", 1, say=lambda *_: None)
+    assert runner.env[STATS_DIR_ENV] == str((tmp_path / "logs").absolute()), "the records go next to the logs"
+
+
+def test_in_process_stage_timing_covers_every_node_through_the_loops_own_hook():
     stages = in_process_stages_us(seconds=0.1)
     assert set(stages) == {"sim_bridge", "state_estimator", "behavior", "wbc_controller"}
     assert all(math.isfinite(us) and us > 0.0 for us in stages.values()), stages
     assert stages["wbc_controller"] > stages["behavior"], "the QP tick is the controller's stage"
     loop = ClosedLoop("ideal")
     try:
-        assert "step" not in vars(loop.estimator), "only the timed loop's instances were wrapped"
+        assert loop.stage_ns is None, "not timed unless asked"
+        times = loop.time_stages()
+        loop.run(0.01)
+        assert set(times) == set(STAGES) and all(min(v) > 0 for v in times.values()), times
+        assert {s: len(v) for s, v in times.items()} == {"sim": 5, "estimator": 5, "behavior": 4, "controller": 5}, \
+            "every tick of 10 ms at 500 Hz; the first one starts the behaviour instead of stepping it"
+        assert "step" not in vars(loop.estimator), "no instance is wrapped"
     finally:
         loop.close()
 
@@ -41,7 +74,7 @@ def test_cpus_option_is_checked_when_parsed(capsys):
 
     import pytest
 
-    from thor_wbc.bench.loop import add_arguments
+    from benchmarks.loop import add_arguments
 
     parser = argparse.ArgumentParser(prog="bench.py loop")
     add_arguments(parser)
@@ -54,39 +87,28 @@ def test_cpus_option_is_checked_when_parsed(capsys):
         assert why in capsys.readouterr().err
 
 
-def test_drive_mode_option_reaches_the_simulator(monkeypatch):
+def test_drive_mode_option_reaches_the_simulator():
     """``--drive-mode sea`` runs the simulator with SEA drives (its override), the default keeps the params'."""
     import argparse
 
     import pytest
 
-    from thor_wbc.bench import loop
-    from thor_wbc.ros import runner
+    import benchmarks.loop as loop
+    from benchmarks.loop.stack import stack_specs
 
     parser = argparse.ArgumentParser(prog="bench.py loop")
     loop.add_arguments(parser)
     assert parser.parse_args([]).drive_mode is None
     with pytest.raises(SystemExit):
         parser.parse_args(["--drive-mode", "magic"])
-    seen = []
-
-    class Stop(Exception):
-        pass
-
-    def fake_runner(specs, *args, **kwargs):
-        seen.append({s.name: dict(s.overrides) for s in specs})
-        raise Stop
-
-    monkeypatch.setattr(runner, "StackRunner", fake_runner)
-    for drive_mode in ("sea", None):
-        with pytest.raises(Stop):
-            loop._measure("lockstep", 1.0, 1, drive_mode=drive_mode)
+    seen = [{s.name: dict(s.overrides) for s in stack_specs("lockstep", drive_mode=drive_mode)[0]}
+            for drive_mode in ("sea", None)]
     assert seen[0]["sim_bridge"]["drive_mode"] == "sea"
     assert "drive_mode" not in seen[1].get("sim_bridge", {})
 
 
 def test_physics_rates_are_whole_numbers_of_physics_steps():
-    from thor_wbc.bench.loop import physics_rates, physics_step
+    from benchmarks.loop.rates import physics_rates, physics_step
 
     dt = physics_step()
     assert dt == 0.0005, "the model's 2 kHz physics (params/sim_bridge.yaml: 4 steps per 500 Hz period)"
@@ -98,7 +120,7 @@ def test_physics_rates_are_whole_numbers_of_physics_steps():
 
 
 def test_highest_sustained_bisects_below_a_failing_goal_rate():
-    from thor_wbc.bench.loop import highest_sustained
+    from benchmarks.loop.rates import highest_sustained
 
     rates = [500.0, 400.0, 333.0, 286.0, 250.0, 222.0, 200.0, 182.0, 167.0]
     for limit in (*rates, 0.0):                      # the machine keeps up at rates <= limit
@@ -118,7 +140,7 @@ def test_highest_sustained_bisects_below_a_failing_goal_rate():
 
 
 def test_keeps_up_needs_rate_answers_and_standing():
-    from thor_wbc.bench.loop import keeps_up
+    from benchmarks.loop.verdict import keeps_up
 
     run = {"rate_hz": 495.0, "control_rate_hz": 500.0, "time_scale": 1.0, "answered_fraction": 0.97,
            "standing": True}
@@ -129,7 +151,7 @@ def test_keeps_up_needs_rate_answers_and_standing():
 
 
 def test_why_behind_names_the_saturated_cpu():
-    from thor_wbc.bench.loop import why_behind
+    from benchmarks.loop.verdict import why_behind
 
     cpus = {"sim_bridge": [0], "state_estimator": [0], "behavior": [0], "wbc_controller": [1]}
     run = {"rate_hz": 495.0, "control_rate_hz": 500.0, "time_scale": 1.0, "answered_fraction": 0.99,
@@ -150,7 +172,7 @@ def test_sustained_search_excludes_fixed_rates():
 
     import pytest
 
-    from thor_wbc.bench.loop import add_arguments
+    from benchmarks.loop import add_arguments
 
     parser = argparse.ArgumentParser(prog="bench.py loop")
     add_arguments(parser)
@@ -160,7 +182,7 @@ def test_sustained_search_excludes_fixed_rates():
 
 
 def test_window_counts_samples_by_stamp_even_when_the_probe_lost_some():
-    from thor_wbc.bench.loop import window_counts
+    from benchmarks.loop.stack import window_counts
 
     period = 2_000_000
     sensors = [k * period for k in range(100) if k % 7 != 3]     # the probe lost every 7th
@@ -174,7 +196,7 @@ def test_window_counts_samples_by_stamp_even_when_the_probe_lost_some():
 def test_each_hop_runs_from_a_topic_its_node_takes_to_one_it_sends_and_waits_for():
     """The controller's latency starts at the behaviour's answer only where it waits for it
     (lockstep); in real time it does not, and measured from there its latency read negative."""
-    from thor_wbc.bench.loop import node_hops
+    from benchmarks.loop.stack import node_hops
     from thor_wbc.ros.interfaces import NODES as contracts
 
     for realtime in (False, True):
@@ -188,7 +210,7 @@ def test_each_hop_runs_from_a_topic_its_node_takes_to_one_it_sends_and_waits_for
 def test_rates_are_snapped_to_whole_physics_steps_or_refused_with_the_nearest():
     import pytest
 
-    from thor_wbc.bench.loop import physics_rate
+    from benchmarks.loop.rates import physics_rate
 
     assert physics_rate(333.333, 0.0005) == 1.0 / (6 * 0.0005)
     assert physics_rate(500, 0.0005) == 500.0
@@ -205,7 +227,8 @@ def test_repeated_real_time_runs_are_judged_by_their_median():
 
     import pytest
 
-    from thor_wbc.bench.loop import add_arguments, median_run
+    from benchmarks.loop import add_arguments
+    from benchmarks.loop.verdict import median_run
 
     runs = [{"answered_fraction": a, "rate_hz": 500 * a} for a in (0.93, 0.78, 0.98)]
     chosen = median_run(runs)
