@@ -75,6 +75,12 @@ def render(all_params: list[NodeParams]) -> str:
                     first.setdefault(key, name)
                 out.append(f"| `{name}` | `{_cell(_value(value))}` | {_cell(d.unit)} | {d.range_text()} | {text} |")
             out.append("")
+        if p.options:
+            out += [f"## `{p.section}`: node options (defaults in code, not in a params file)", "",
+                    "| parameter | default | unit | range | description |", "|---|---|---|---|---|"]
+            out += [f"| `{name}` | `{_cell(_value(default))}` | {_cell(d.unit)} | {d.range_text()} | {_cell(d.text)} |"
+                    for name, (default, d) in p.options.items()]
+            out.append("")
     return "\n".join(out)
 
 

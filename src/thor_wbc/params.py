@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -204,11 +204,14 @@ class NodeParams:
         files: file names in ``params/`` (or paths), merged in order (later wins).
         docs: dotted name → doc; a ``*`` part matches any one part of a name
             (``torque_limits_Nm.*``: every entry of that lookup table).
+        options: the node's own options, not in the params files: name → (default, doc)
+            (queue policy, decimation periods, lockstep waits; ``-p name:=value`` sets them).
     """
 
     section: str
     files: tuple[str, ...]
     docs: Mapping[str, ParamDoc]
+    options: Mapping[str, tuple[Any, ParamDoc]] = field(default_factory=dict)
 
     def key_of(self, name: str) -> str | None:
         """The entry of ``docs`` that documents parameter ``name``: its own, else the first matching pattern."""

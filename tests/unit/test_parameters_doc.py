@@ -44,9 +44,9 @@ def test_the_runners_overrides_are_inside_the_declared_ranges():
         for node, params in overrides.items():
             p = _node_params(node)
             for key, text in params.items():
-                d = p.lookup(key)
-                if d is not None:                     # None: a parameter the node declares itself
-                    assert d.admits(yaml.safe_load(text)), f"{node}: {key}:={text} is outside {d.range_text()}"
+                d = p.lookup(key) or (p.options[key][1] if key in p.options else None)
+                assert d is not None, f"{node}: the runner sets {key}, which has no doc"
+                assert d.admits(yaml.safe_load(text)), f"{node}: {key}:={text} is outside {d.range_text()}"
 
 
 def test_a_doc_needs_a_description_and_a_unit_and_ranges_read_as_written():
@@ -124,3 +124,35 @@ def test_a_value_outside_its_range_is_refused(tmp_path, ros_context):
             declare_node_params(node, _docs_test_params(tmp_path, DOCS))
     finally:
         node.destroy_node()
+
+
+ROS_OWN = {"use_sim_time", "start_type_description_service"}
+"""Parameters rclpy declares on every node."""
+
+
+@pytest.mark.parametrize("name", sorted(NODES))
+def test_a_node_declares_exactly_its_documented_parameters(name):
+    """Built in this process: every parameter the node declares is in its params files or its options, with
+    the documented description; every documented option is declared (nothing undocumented on the graph)."""
+    import rclpy
+
+    p = _node_params(name)
+    module = importlib.import_module(NODES[name].module)
+    node_class = next(v for k, v in vars(module).items() if k.endswith("Node") and isinstance(v, type)
+                      and v.__module__ == module.__name__)
+    rclpy.init()
+    try:
+        node = node_class()
+    except Exception:
+        rclpy.try_shutdown()
+        raise
+    try:
+        declared = set(node._parameters) - ROS_OWN
+        files = {n for n, v in p.defaults().items() if not (isinstance(v, list) and not v)}
+        assert declared == files | set(p.options), (sorted(declared - files - set(p.options)),
+                                                      sorted((files | set(p.options)) - declared))
+        for option, (_, d) in p.options.items():
+            assert node.describe_parameter(option).description == d.description()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

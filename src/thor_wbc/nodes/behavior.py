@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from thor_msgs.msg import (BehaviorStatus, ContactState, DCMTrajectory, FootstepPlan, ReplanRequest, RobotState,
@@ -21,20 +20,29 @@ from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor
 from thor_wbc.behavior.config import PARAM_DOCS as BEHAVIOR_DOCS
 from thor_wbc.references import UPPER_BODY_JOINTS, TaskReferences as TaskReferencesCore
 from thor_wbc.dynamics.model import RobotDynamics
-from thor_wbc.params import NodeParams
+from thor_wbc.params import NodeParams, ParamDoc
 from thor_wbc.robot import CONTACT_NAMES
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import cdr_stamp_ns, ns_to_stamp, stamp_to_ns, stamp_to_sec
 from thor_wbc.ros.messages import EstimateFromMsg, MessageError, references_to_msg
 from thor_wbc.ros.plan_messages import plan_from_msgs, replan_request_to_msg
-from thor_wbc.ros.queues import LoopStats, declare_period, declare_skip_stale, take_queued
+from thor_wbc.ros.queues import SKIP_STALE_OPTION, LoopStats, declare_period, declare_skip_stale, period_option, take_queued
 from thor_wbc.ros.node_main import run_node
-from thor_wbc.ros.params import declare_node_params
+from thor_wbc.ros.params import declare_node_params, declare_option
 from thor_wbc.ros.qos import qos
 from thor_wbc.ros.throttled_log import ThrottledLog
 
-PARAMS = NodeParams("behavior", ("behavior.yaml",), BEHAVIOR_DOCS)
+PARAMS = NodeParams("behavior", ("behavior.yaml",), BEHAVIOR_DOCS, {
+    "skip_stale": SKIP_STALE_OPTION,
+    "step_period": period_option("step the state machine and answer on /behavior/status only when the sample is "
+                                 "this much newer than the last stepped one (real time; needs the controller's "
+                                 "wait_for_behavior false)"),
+    "hold_for_plan": (True, ParamDoc("lockstep: answer a sample that asked for a replan only once the plan has "
+                                     "arrived (false in real time: the new plan is taken when it comes)", "bool")),
+    "plan_timeout": (5.0, ParamDoc("wall time to wait for the planner's answer to a replan request before the walk "
+                                   "stops", "s", gt=0.0)),
+})
 """Every parameter of section ``behavior`` (:data:`thor_wbc.behavior.config.PARAM_DOCS`)."""
 
 
@@ -43,17 +51,10 @@ class BehaviorNode(Node):
         super().__init__("behavior")
         self._log = ThrottledLog(self.get_logger(), period=2.0)
         params = declare_node_params(self, PARAMS)
-        self.skip_stale = declare_skip_stale(self)
-        self.step_gate = declare_period(
-            self, "step_period", "step the state machine and answer on /behavior/status only when the sample is "
-                                 "this much newer than the last stepped one (real time; needs the controller's "
-                                 "wait_for_behavior false)")
-        self.hold_for_plan = bool(self.declare_parameter("hold_for_plan", True, ParameterDescriptor(
-            description="lockstep: answer a sample that asked for a replan only once the plan has arrived "
-                        "(false in real time: the new plan is taken when it comes)")).value)
-        self.plan_timeout = float(self.declare_parameter("plan_timeout", 5.0, ParameterDescriptor(
-            description="wall time [s] to wait for the planner's answer to a replan request before the walk "
-                        "stops")).value)
+        self.skip_stale = declare_skip_stale(self, PARAMS)
+        self.step_gate = declare_period(self, PARAMS, "step_period")
+        self.hold_for_plan = bool(declare_option(self, PARAMS, "hold_for_plan"))
+        self.plan_timeout = float(declare_option(self, PARAMS, "plan_timeout"))
         nominal = RobotDynamics.from_mjcf().q_nominal[7:]
         posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
         self.core = Supervisor(BehaviorConfig.from_params(params), posture)

@@ -11,16 +11,14 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 from thor_msgs.msg import BehaviorStatus, DCMTrajectory, FootstepPlan, ReplanRequest, RobotState
 from thor_msgs.srv import PlanGoal
 
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.planning import CircleRegion, DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanError, FootstepPlanner
-from thor_wbc.params import NodeParams, field_docs
+from thor_wbc.params import NodeParams, ParamDoc, field_docs
 from thor_wbc.planning.dcm_planner import MPCParams
 from thor_wbc.planning.footsteps import FootPose, Pose2D
 from thor_wbc.planning.session import (OVERRIDE_DOCS, GoalOverrides, MeasuredState, PlannerSession,
@@ -31,14 +29,17 @@ from thor_wbc.ros.convert import xyz, yaw_from_quaternion
 from thor_wbc.ros.messages import MessageError
 from thor_wbc.ros.plan_messages import plan_to_msgs, replan_request_from_msg
 from thor_wbc.ros.node_main import run_node
-from thor_wbc.ros.params import declare_node_params
+from thor_wbc.ros.params import declare_node_params, declare_option
 from thor_wbc.ros.qos import qos
 
 WORLD_FRAMES = ("", "world")
 
 PARAMS = NodeParams("planner", ("planner.yaml",), {
     **field_docs(FootstepParams, "footsteps."), **field_docs(DCMPlannerParams, "dcm."),
-    **field_docs(MPCParams, "dcm.mpc."), **OVERRIDE_DOCS})
+    **field_docs(MPCParams, "dcm.mpc."), **OVERRIDE_DOCS}, {
+    "keep_out_circles": ([], ParamDoc("keep-out circles for every goal and route, flat [x, y, radius, ...] (world)",
+                                      "m")),
+})
 """Every parameter of section ``planner``: the footstep and DCM planners' fields and the override limits."""
 
 
@@ -65,9 +66,7 @@ class PlannerNode(Node):
 
     def _keep_out(self) -> list[CircleRegion]:
         """The ``keep_out_circles`` parameter: a flat list x, y, radius, ... [m] of keep-out circles."""
-        flat = self.declare_parameter("keep_out_circles", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
-            description="keep-out circles for every goal and route, flat [x, y, radius, ...] in m (world)")).value
-        flat = list(flat or [])
+        flat = declare_option(self, PARAMS, "keep_out_circles")
         if len(flat) % 3 or any(not math.isfinite(v) for v in flat) or any(r <= 0 for r in flat[2::3]):
             raise ValueError(f"keep_out_circles must be finite triples x, y, radius > 0, got {flat}")
         return [CircleRegion(*flat[i:i + 3]) for i in range(0, len(flat), 3)]

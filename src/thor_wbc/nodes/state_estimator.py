@@ -17,8 +17,8 @@ from thor_wbc.estimation import (AccelerationInputError, ContactNameError, Estim
 from thor_wbc.estimation.config import PARAM_DOCS as ESTIMATOR_DOCS
 from thor_wbc.params import NodeParams, ParamDoc
 from thor_wbc.robot import JOINT_NAMES
-from thor_wbc.ros.queues import (CompletingTopicWake, LoopStats, declare_period, declare_skip_stale,
-                                   take_queued)
+from thor_wbc.ros.queues import (SKIP_STALE_OPTION, CompletingTopicWake, LoopStats, declare_period,
+                                   declare_skip_stale, period_option, take_queued)
 from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp, stamp_to_ns
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 from thor_wbc.ros.messages import RobotStateWriter
@@ -34,6 +34,10 @@ PARAMS = NodeParams(NAME, ("state_estimator.yaml",), {
     "sync_queue": ParamDoc("incomplete sensor samples (stamps) kept while waiting for their other topics", "-", ge=1),
     "world_frame": ParamDoc("header.frame_id of /state/robot and /state/odom", "string"),
     "base_frame": ParamDoc("child_frame_id of /state/odom", "string"),
+}, {
+    "skip_stale": SKIP_STALE_OPTION,
+    "odometry_period": period_option("publish /state/odom only for a sample this much newer than the last one "
+                                     "sent (/state/robot: every sample)"),
 })
 """Every parameter of the node: the core's (:data:`thor_wbc.estimation.config.PARAM_DOCS`) and the node's own."""
 
@@ -58,10 +62,8 @@ class StateEstimatorNode(Node):
         params = declare_node_params(self, PARAMS)
         self.estimator = StateEstimator(EstimatorConfig.from_params(params))
         self._sync_queue = int(params["sync_queue"])
-        self._skip_stale = declare_skip_stale(self)
-        self._odom_gate = declare_period(self, "odometry_period",
-                                         "publish /state/odom only for a sample this much newer than the last one "
-                                         "sent (/state/robot: every sample)")
+        self._skip_stale = declare_skip_stale(self, PARAMS)
+        self._odom_gate = declare_period(self, PARAMS, "odometry_period")
 
         types = {"/joint_states": JointState, "/imu": Imu, "/ft/left": WrenchStamped, "/ft/right": WrenchStamped,
                  "/behavior/contacts": ContactState, "/wbc/diagnostics": ControllerDiagnostics,

@@ -10,29 +10,36 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from thor_msgs.msg import BehaviorStatus, ControllerDiagnostics, DCMTrajectory, JointCommand, RobotState
 from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
 from thor_wbc.controller.config import PARAM_DOCS as CONTROLLER_DOCS, ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
-from thor_wbc.params import NodeParams
+from thor_wbc.params import NodeParams, ParamDoc
 from thor_wbc.references import DCM_FOLLOW_PLAN
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros import interfaces as itf
 from thor_wbc.ros.convert import FloatArray, cdr_stamp_ns, ns_to_stamp, set_vectors, stamp_to_ns
 from thor_wbc.ros.messages import (EstimateFromMsg, JointCommandWriter, MessageError, dcm_trajectory_from_msg,
                                    references_from_msg)
-from thor_wbc.ros.queues import LoopStats, declare_period, declare_skip_stale, set_polled, take_queued
+from thor_wbc.ros.queues import (SKIP_STALE_OPTION, LoopStats, declare_period, declare_skip_stale, period_option,
+                                 set_polled, take_queued)
 from thor_wbc.ros.node_main import run_node
-from thor_wbc.ros.params import declare_node_params
+from thor_wbc.ros.params import declare_node_params, declare_option
 from thor_wbc.ros.qos import qos
 from thor_wbc.ros.throttled_log import ThrottledLog
 from thor_wbc.wbc.config import PARAM_DOCS as QP_DOCS
 from thor_wbc.wbc.defaults import WEIGHT_DOCS
 
-PARAMS = NodeParams("wbc_controller", ("wbc_controller.yaml",), {**QP_DOCS, **WEIGHT_DOCS, **CONTROLLER_DOCS})
+PARAMS = NodeParams("wbc_controller", ("wbc_controller.yaml",), {**QP_DOCS, **WEIGHT_DOCS, **CONTROLLER_DOCS}, {
+    "wait_for_behavior": (True, ParamDoc("tick a state sample only after /behavior/status answered it (deterministic "
+                                         "lockstep); false: use the newest references at once (lower latency in "
+                                         "real time)", "bool")),
+    "skip_stale": SKIP_STALE_OPTION,
+    "diagnostics_period": period_option("publish /wbc/diagnostics only for a tick this much newer than the last "
+                                        "published one (/joint_command: every tick)"),
+})
 """Every parameter of section ``wbc_controller``: the QP's (:data:`thor_wbc.wbc.config.PARAM_DOCS`, the task
 weights of :data:`thor_wbc.wbc.defaults.WEIGHT_DOCS`) and the controller core's
 (:data:`thor_wbc.controller.config.PARAM_DOCS`)."""
@@ -47,14 +54,9 @@ class WbcControllerNode(Node):
         super().__init__("wbc_controller")
         self._log = ThrottledLog(self.get_logger(), period=2.0)
         params = declare_node_params(self, PARAMS)
-        self.wait_for_behavior = self.declare_parameter(
-            "wait_for_behavior", True, ParameterDescriptor(
-                description="tick a state sample only after /behavior/status answered it (deterministic lockstep); "
-                            "false: use the newest references at once (lower latency in real time)")).value
-        self.skip_stale = declare_skip_stale(self)
-        self.diag_gate = declare_period(self, "diagnostics_period",
-                                        "publish /wbc/diagnostics only for a tick this much newer than the last "
-                                        "published one (/joint_command: every tick)")
+        self.wait_for_behavior = bool(declare_option(self, PARAMS, "wait_for_behavior"))
+        self.skip_stale = declare_skip_stale(self, PARAMS)
+        self.diag_gate = declare_period(self, PARAMS, "diagnostics_period")
         config = ControllerConfig.from_params(params)
         self.core = WholeBodyController(controller_dynamics(*config.contact_inset), config, params)
         self.read = EstimateFromMsg()

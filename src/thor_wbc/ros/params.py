@@ -15,6 +15,7 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from thor_wbc.params import NodeParams, ParamDoc, flatten
 
@@ -76,3 +77,19 @@ def declare_node_params(node: Node, params: NodeParams) -> dict[str, Any]:
         got = node.get_parameter(name).value
         values[name] = list(got) if isinstance(got, (list, tuple)) or hasattr(got, "tolist") else got
     return _nest(values)
+
+
+def declare_option(node: Node, params: NodeParams, name: str) -> Any:
+    """Declare the node option ``name`` of ``params.options`` (default and doc in code); return its value.
+
+    An empty-list default is declared as a float array (rcl cannot infer the type of ``[]``).
+
+    Raises:
+        KeyError: ``name`` is not one of the node's documented options.
+    """
+    if name not in params.options:
+        raise KeyError(f"{params.section}: option {name!r} has no default and doc in its PARAMS.options")
+    default, d = params.options[name]
+    value = Parameter.Type.DOUBLE_ARRAY if isinstance(default, list) and not default else default
+    got = node.declare_parameter(name, value, descriptor(d, default)).value
+    return list(got or []) if isinstance(default, list) else got

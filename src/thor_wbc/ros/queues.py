@@ -28,20 +28,28 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 
+from thor_wbc.params import NodeParams, ParamDoc
 from thor_wbc.ros.node_stats import stats_dir_from_env, write_stats_record
+from thor_wbc.ros.params import declare_option
 
 SKIP_STALE = "skip_stale"
+SKIP_STALE_OPTION = (False, ParamDoc("real time: answer only the newest complete sample, skip (and count) older "
+                                     "queued ones; false: answer every sample once, in stamp order (lockstep)",
+                                     "bool"))
+"""Default and doc of the ``skip_stale`` option (a node lists it in its ``PARAMS.options``)."""
 
 
-def declare_skip_stale(node: Node) -> bool:
-    """Declare and return the node's ``skip_stale`` parameter (default False: answer every sample)."""
-    return bool(node.declare_parameter(SKIP_STALE, False, ParameterDescriptor(
-        description="real time: answer only the newest complete sample, skip (and count) older queued ones; "
-                    "false: answer every sample once, in stamp order (lockstep)")).value)
+def period_option(text: str) -> tuple[float, ParamDoc]:
+    """Default (0: every sample) and doc of a decimation-period option ``text`` [s of sim time]."""
+    return 0.0, ParamDoc(f"{text}; 0: every sample", "s of sim time", ge=0.0)
+
+
+def declare_skip_stale(node: Node, params: NodeParams) -> bool:
+    """Declare and return the node's ``skip_stale`` option (default False: answer every sample)."""
+    return bool(declare_option(node, params, SKIP_STALE))
 
 
 class PeriodGate:
@@ -64,14 +72,13 @@ class PeriodGate:
         return True
 
 
-def declare_period(node: Node, name: str, description: str) -> PeriodGate:
-    """Declare the node parameter ``name`` [s] of sim time (default 0.0: every sample); its gate.
+def declare_period(node: Node, params: NodeParams, name: str) -> PeriodGate:
+    """Declare the period option ``name`` [s of sim time] of ``params.options`` (:func:`period_option`); its gate.
 
     Raises:
         ValueError: the period is negative or not finite.
     """
-    return period_gate(name, node.declare_parameter(name, 0.0, ParameterDescriptor(
-        description=f"{description} [s of sim time]; 0: every sample")).value)
+    return period_gate(name, declare_option(node, params, name))
 
 
 def period_gate(name: str, period: float) -> PeriodGate:
