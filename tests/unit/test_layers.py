@@ -42,3 +42,10 @@ def test_a_core_importing_the_simulator_or_a_sibling_and_an_unlisted_package_are
     found = {(v.module, v.target) for v in check_layers.check(packages)}
     assert found == {("thor_wbc.wbc.cheat", "sim_bridge.core"), ("thor_wbc.wbc.cheat", "thor_wbc.planning"),
                      ("thor_wbc.newthing", "-")}, found
+
+
+def test_the_architecture_doc_lists_the_layers_of_pyproject():
+    rows = [line for line in (ROOT / "docs" / "architecture.md").read_text().splitlines()
+            if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
+    documented = [sorted(cell.strip().strip("`") for cell in row.split("|")[2].split(",")) for row in rows]
+    assert documented == [sorted(layer) for layer in check_layers.load_layers()]
