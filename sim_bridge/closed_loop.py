@@ -35,7 +35,7 @@ from thor_wbc.controller.controller import WholeBodyController
 from thor_wbc.controller.outputs import STATUS_OK
 from thor_wbc.references import UPPER_BODY_JOINTS
 from thor_wbc.dynamics.model import RobotDynamics
-from thor_wbc.evaluation import has_fallen, pelvis_tilt
+from thor_wbc.evaluation import drift_xy, has_fallen, pelvis_tilt
 from thor_wbc.estimation import CONTACT_NAMES, EstimatorConfig, SensorInput, StateEstimate, StateEstimator
 from thor_wbc.params import load_params
 from thor_wbc.planning import DCMPlanner, DCMPlannerParams, FootstepParams, FootstepPlanner, Pose2D
@@ -246,7 +246,7 @@ class ClosedLoop:
             st.dcm_err_max = max(st.dcm_err_max, float(np.linalg.norm(
                 self.controller.diagnostics.dcm_reference - est.dcm)))
         st.est_pelvis_vel_err_rms = math.sqrt(self._vel_sq / self._estimates)     # the first tick has one
-        st.com_drift_xy = max(st.com_drift_xy, float(np.linalg.norm(s.com[:2] - st.com_start[:2])))
+        st.com_drift_xy = max(st.com_drift_xy, drift_xy(s.com, st.com_start))
         st.com_end = s.com.copy()
         st.min_pelvis_height = min(st.min_pelvis_height, float(s.base_pos[2]))
         tilt = pelvis_tilt(s.base_quat)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from thor_wbc.evaluation import has_fallen, pelvis_tilt
+from thor_wbc.evaluation import drift_xy, has_fallen, pelvis_tilt, rms_from_squares
 from thor_wbc.ros.convert import stamp_to_ns
 
 
@@ -28,7 +28,7 @@ class Window:
 
     @property
     def pelvis_vel_rms(self) -> float:
-        return float(np.sqrt(np.mean(self.pelvis_vel_sq))) if self.pelvis_vel_sq else math.nan
+        return rms_from_squares(self.pelvis_vel_sq)
 
     @property
     def fell(self) -> bool:
@@ -37,7 +37,7 @@ class Window:
 
     @property
     def dcm_rms(self) -> float:
-        return float(np.sqrt(np.mean(self.dcm_err_sq))) if self.dcm_err_sq else math.nan
+        return rms_from_squares(self.dcm_err_sq)
 
     def line(self, name: str) -> str:
         return (f"{name:<28} samples {self.samples:6d}  min pelvis z {self.min_pelvis_height:.3f} m  "
@@ -89,7 +89,7 @@ class StackEvaluator:
             self._prev_com = (t, c)
             if w.com_start is None:
                 w.com_start = c
-            w.com_drift_xy = max(w.com_drift_xy, float(np.linalg.norm(c[:2] - w.com_start[:2])))
+            w.com_drift_xy = max(w.com_drift_xy, drift_xy(c, w.com_start))
         for m in self.state:
             truth = self._truth.get(stamp_to_ns(m.sensor_stamp))
             if not truth or "pos" not in truth:

@@ -7,8 +7,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from thor_wbc.evaluation import rms_from_squares
 from thor_wbc.ros.convert import stamp_to_ns
 
 HEEL_STRIKE = re.compile(r"heel strike of the (left|right) foot at \(([-\d.]+), ([-\d.]+)\), ([\d.]+) cm from its target")
@@ -135,7 +134,7 @@ class WalkWatch:
                     err.append((d.dcm.x - d.dcm_reference.x) ** 2 + (d.dcm.y - d.dcm_reference.y) ** 2)
                     fallbacks += d.status != 0
             r.ticks, r.qp_fallbacks = len(err), fallbacks
-            r.dcm_rms = float(np.sqrt(np.mean(err))) if err else math.nan
+            r.dcm_rms = rms_from_squares(err)
         return r
 
 

@@ -7,7 +7,7 @@ functions take plain numbers and arrays (no ROS, no simulator).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -48,7 +48,6 @@ def drift_xy(position: Sequence[float], start: Sequence[float]) -> float:
     return math.hypot(position[0] - start[0], position[1] - start[1])
 
 
-def rms(errors: Iterable[float] | np.ndarray) -> float:
-    """Root mean square of tracking errors (norms or components); nan when there are none."""
-    e = np.asarray(list(errors) if not isinstance(errors, np.ndarray) else errors, dtype=float)
-    return float(np.sqrt(np.mean(e ** 2))) if e.size else math.nan
+def rms_from_squares(squared_errors: Sequence[float]) -> float:
+    """RMS tracking error from the squared error norms |e|² of each sample; nan when there are none."""
+    return float(np.sqrt(np.mean(squared_errors))) if len(squared_errors) else math.nan
