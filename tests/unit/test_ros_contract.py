@@ -56,11 +56,11 @@ def test_ros_free_loader_reads_the_same_values_as_rcl(path):
     import rclpy
     import yaml
 
-    from thor_wbc.ros.params import _flatten
+    from thor_wbc.params import flatten
     for section in yaml.safe_load(path.read_text()):
         if section == "/**":
             continue
-        ours = _flatten(load_params(section, path))
+        ours = flatten(load_params(section, path))
         context = rclpy.Context()
         rclpy.init(context=context, args=["--ros-args", "--params-file", str(path)])
         try:

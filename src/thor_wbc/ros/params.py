@@ -17,10 +17,9 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from thor_wbc.params import NodeParams, ParamDoc, flatten
+from thor_wbc.params import NodeParams, ParamDoc
 
 INT64 = (-2 ** 63, 2 ** 63 - 1)
-_flatten = flatten  # dotted names of a nested dict (the tests compare them with rcl's)
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
