@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The stack's test command: installs whatever is missing (scripts/setup.sh), then runs pytest.
 #   scripts/test.sh            every tier: tests/unit, tests/sim (in-process simulation), tests/ros (spawned nodes)
-#   scripts/test.sh --fast     the unit tier only (no processes, no simulation; well under a minute)
+#   scripts/test.sh --fast     the unit tier only (no node processes, no closed-loop runs; about 35 s)
 # Extra arguments go to pytest, e.g.  scripts/test.sh -k bag -x   or   scripts/test.sh tests/sim
 # pytest's exit 5 ("no tests ran") is turned into a failure.
 set -uo pipefail
