@@ -1,6 +1,6 @@
 """What counts as a fall, a recovered push, drift and tracking error.
 
-One definition for the in-process loop, the benchmarks, the demo and the tests, so a figure
+One definition for the in-process loop, the benchmarks and the tests, so a figure
 means the same wherever it is printed. Inputs are ground truth (simulation) or estimates; the
 functions take plain numbers and arrays (no ROS, no simulator).
 """
