@@ -29,7 +29,22 @@ sys.path.append(str(Path(__file__).resolve().parents[1] / "scripts"))
 
 from harness import Probe, StackProcess  # noqa: E402
 
-_DOMAIN_IDS = itertools.cycle(range(1 + os.getpid() % 50, 101))
+
+def _worker_domain_ids() -> list[int]:
+    """This pytest process's ROS domain ids: under pytest-xdist (``scripts/test.sh`` runs a
+    worker per core) worker k of n takes the ids 1..100 that are k modulo n, so two workers'
+    stacks never share a domain; the start is offset by the pid, so that two test runs on one
+    machine rarely meet either."""
+    k = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:] or 0)
+    n = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    ids = [d for d in range(1, 101) if d % n == k % n]
+    start = os.getpid() % len(ids)
+    return ids[start:] + ids[:start]
+
+
+_DOMAIN_IDS = itertools.cycle(_worker_domain_ids())
+if "PYTEST_XDIST_WORKER" in os.environ:   # tests without the fixture (in-process nodes) too
+    os.environ["ROS_DOMAIN_ID"] = str(_worker_domain_ids()[-1])
 
 
 @pytest.fixture

@@ -13,6 +13,7 @@ pytestmark = pytest.mark.ros
 DEMO = Path(__file__).resolve().parents[2] / "scripts" / "demo.py"
 
 
+@pytest.mark.alone
 def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, tmp_path):
     proc = subprocess.Popen([sys.executable, str(DEMO), "--scenario", "hang", "--out", str(tmp_path),
                              "--domain-id", str(domain_id)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

@@ -152,6 +152,7 @@ def test_the_operator_cli_and_follow_waypoints(stack, probe, domain_id, capsys):
     assert seen == [0, 1, 2]
 
 
+@pytest.mark.alone
 def test_the_cli_says_when_no_stack_runs(domain_id):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     for args in (["walk-to", "1.0", "0.0", "0"], ["stand"], ["status"]):

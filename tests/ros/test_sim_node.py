@@ -106,6 +106,7 @@ def test_lockstep_hanging_robot_with_gravity_comp(probe, tmp_path):
         stop(procs)
 
 
+@pytest.mark.alone
 def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock

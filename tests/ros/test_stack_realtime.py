@@ -15,7 +15,7 @@ from harness import pid_alive
 from thor_wbc.ros.convert import stamp_to_ns
 from thor_wbc.ros.runner import cpu_layout
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.alone]
 
 
 def _values(arr) -> dict[str, str]:

@@ -106,6 +106,7 @@ def _first_landing_on_block(heel_strikes) -> int:
     raise AssertionError(f"no landing on the block at {block}: {heel_strikes}")
 
 
+@pytest.mark.alone
 def test_the_papers_gait_walks_10_steps_in_real_time(stack, probe, capsys):
     """``run_stack.py --realtime`` (SEA drives over CAN) at 400 Hz, the highest rate with SEA drives
     that ``bench.py loop --sustained`` finds keeping up (a slower machine runs slowed by its QP-tick
