@@ -183,24 +183,17 @@ class ClosedLoop:
         self._evaluate(est)
 
     def _control(self, est: StateEstimate) -> JointCommandData:
-        """Behaviour and controller on one estimate; returns a copy of the command."""
+        """Behaviour and controller on one estimate; returns a copy of the command.
+
+        As the nodes in lockstep (:mod:`thor_wbc.controller.schedule`): the tick uses the
+        references the behaviour stepped to on the previous estimate (the first, its start's).
+        """
         inp = BehaviorInput.from_estimate(est)
+        stepped = self._started
         if not self._started:
-            refs = self.behavior.start(inp)
+            self._apply(self.behavior.start(inp))
             self._started = True
             self.stats.com_start = self.sim.sample.com.copy()
-        else:
-            self._timed("behavior", self.behavior.step, inp)
-            for request in self.behavior.take_replan_requests():
-                try:
-                    self._deliver(self.planner.handle(request))
-                except (ValueError, ArithmeticError) as exc:     # as the planner node answers on /planner/status
-                    self.behavior.on_plan_rejected(request.stamp, str(exc))
-            refs = self.behavior.refs
-        if refs.revision != self._revision:
-            self.controller.set_references(refs)
-            self.estimator.set_contacts(CONTACT_NAMES, refs.contact_mask())
-            self._revision = refs.revision
         cmd, diag = self._timed("controller", self.controller.tick, est)
         if diag.status != STATUS_OK:
             self.stats.qp_fallback_ticks += 1
@@ -209,8 +202,23 @@ class ClosedLoop:
             self._qp_times.append(diag.solve_time)
         else:
             self.stats.fallback_ticks += 1
+        if stepped:
+            self._timed("behavior", self.behavior.step, inp)
+            for request in self.behavior.take_replan_requests():
+                try:
+                    self._deliver(self.planner.handle(request))
+                except (ValueError, ArithmeticError) as exc:     # as the planner node answers on /planner/status
+                    self.behavior.on_plan_rejected(request.stamp, str(exc))
+            self._apply(self.behavior.refs)
         return JointCommandData(cmd.mode, cmd.effort.copy(), cmd.velocity.copy(), cmd.position.copy(),
                                 cmd.stiffness.copy(), cmd.damping.copy(), cmd.sensor_stamp_ns)
+
+    def _apply(self, refs) -> None:
+        """New references (on change) to the controller and their contacts to the estimator."""
+        if refs.revision != self._revision:
+            self.controller.set_references(refs)
+            self.estimator.set_contacts(CONTACT_NAMES, refs.contact_mask())
+            self._revision = refs.revision
 
     def _deliver(self, plan: Plan) -> None:
         """A plan to the controller and the behaviour (as the planner node's topics do)."""

@@ -193,18 +193,16 @@ def test_window_counts_samples_by_stamp_even_when_the_probe_lost_some():
     assert window_counts(sensors, commands, 5, 5) == (0, 0) and window_counts([1], commands, 0, 9) == (0, 0)
 
 
-def test_each_hop_runs_from_a_topic_its_node_takes_to_one_it_sends_and_waits_for():
-    """The controller's latency starts at the behaviour's answer only where it waits for it
-    (lockstep); in real time it does not, and measured from there its latency read negative."""
-    from benchmarks.loop.stack import node_hops
+def test_each_hop_runs_from_a_topic_its_node_takes_to_one_it_sends():
+    """The controller's latency starts at the estimate, which it ticks beside the behaviour's step
+    in both modes (in lockstep with the answer to the previous sample)."""
+    from benchmarks.loop.stack import NODE_HOPS
     from thor_wbc.ros.interfaces import NODES as contracts
 
-    for realtime in (False, True):
-        for node, source, sink in node_hops(realtime):
-            c = contracts[node]
-            assert source in {t.name for t in c.subscribes} and sink in {t.name for t in c.publishes}
-    assert dict((n, a) for n, a, _ in node_hops(False))["wbc_controller"] == "/behavior/status"
-    assert dict((n, a) for n, a, _ in node_hops(True))["wbc_controller"] == "/state/robot"
+    for node, source, sink in NODE_HOPS:
+        c = contracts[node]
+        assert source in {t.name for t in c.subscribes} and sink in {t.name for t in c.publishes}
+    assert dict((n, a) for n, a, _ in NODE_HOPS)["wbc_controller"] == "/state/robot"
 
 
 def test_rates_are_snapped_to_whole_physics_steps_or_refused_with_the_nearest():

@@ -211,7 +211,7 @@ def title(figures: dict, drives: str) -> str:
     layouts = [r["cpus"] for k, r in figures.items() if k.startswith("realtime")]   # the same in every run
     pinning = ("" if not layouts else "; real time unpinned" if not layouts[0] else
                "; real time pinned: " + ", ".join(f"{n} on CPU {','.join(map(str, c))}" for n, c in layouts[0].items()))
-    return ("Control loop, 4 processes (sim_bridge → state_estimator → behavior → wbc_controller); "
+    return ("Control loop, 4 processes (sim_bridge → state_estimator → behavior beside wbc_controller); "
             f"{drives} drives; machine reference: QP tick {figures['reference_qp_tick_us']:.0f} µs{pinning}")
 
 

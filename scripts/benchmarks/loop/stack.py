@@ -6,7 +6,7 @@ send times of each hop. Each node's latency is
 
     t_send(output for stamp k) − t_send(input for stamp k)
 
-per :func:`node_hops`, and the whole loop sensor → command. Each node's count of skipped stale
+per :data:`NODE_HOPS`, and the whole loop sensor → command. Each node's count of skipped stale
 samples and the mean wall time of its ROS-free core are read from the stats record it writes at
 shutdown (:mod:`thor_wbc.ros.node_stats`; the runner has it written next to the node's log).
 """
@@ -29,18 +29,15 @@ from thor_wbc.ros.node_stats import read_stats_record, section_mean_us
 NODES = ("sim_bridge", "state_estimator", "behavior", "wbc_controller")
 
 
-def node_hops(realtime: bool) -> tuple[tuple[str, str, str], ...]:
-    """(node, input topic, output topic) of each node's latency, keyed by the sensor stamp.
-
-    The controller's input is the behaviour's answer where it waits for it (lockstep), else the
-    estimate (real time: ``wait_for_behavior`` false in ``runner.REALTIME_OVERRIDES``; the
-    behaviour answers only at 100 Hz, and often after the command of the same sample).
-    """
-    from thor_wbc.ros.runner import REALTIME_OVERRIDES
-    waits = not realtime or REALTIME_OVERRIDES["wbc_controller"].get("wait_for_behavior") != "false"
-    return (("state_estimator", "/joint_states", "/state/robot"),
-            ("behavior", "/state/robot", "/behavior/status"),
-            ("wbc_controller", "/behavior/status" if waits else "/state/robot", "/joint_command"))
+NODE_HOPS: tuple[tuple[str, str, str], ...] = (
+    ("state_estimator", "/joint_states", "/state/robot"),
+    ("behavior", "/state/robot", "/behavior/status"),
+    ("wbc_controller", "/state/robot", "/joint_command"),
+)
+"""(node, input topic, output topic) of each node's latency, keyed by the sensor stamp. The
+behaviour and the controller both take the estimate: in lockstep the controller ticks a sample
+with the behaviour's answer to the previous one (``thor_wbc.controller.schedule``), in real time
+with the newest references."""
 
 
 def window_counts(sensor_ns: Iterable[int], command_ns: Iterable[int], first: int, last: int) -> tuple[int, int]:
@@ -126,11 +123,11 @@ def window_figures(probe: LoopProbe, window: Window) -> dict:
             "samples_per_s": n_samples / wall if wall > 0 else 0.0}
 
 
-def latency_figures(sent: dict[str, dict[int, int]], realtime: bool) -> dict[str, dict[str, float]]:
-    """Median and p99 latency [ms] of each node's hop (:func:`node_hops`) and of the whole loop."""
+def latency_figures(sent: dict[str, dict[int, int]]) -> dict[str, dict[str, float]]:
+    """Median and p99 latency [ms] of each node's hop (:data:`NODE_HOPS`) and of the whole loop."""
     stamps = sorted(set(sent[SENSOR]) & set(sent[COMMAND]))[WARMUP_COMMANDS:]
     out = {}
-    for name, a, b in (*node_hops(realtime), ("loop", SENSOR, COMMAND)):
+    for name, a, b in (*NODE_HOPS, ("loop", SENSOR, COMMAND)):
         v = np.array([sent[b][s] - sent[a][s] for s in stamps if s in sent[a] and s in sent[b]]) * 1e-6
         out[name] = {"median_ms": float(np.median(v)) if len(v) else math.nan,
                      "p99_ms": float(np.percentile(v, 99)) if len(v) else math.nan}
@@ -163,4 +160,4 @@ def measure(mode: str, seconds: float, domain: int, rate_hz: float | None = None
         os.sched_setaffinity(0, own_cpus)
     return {"mode": mode, "control_rate_hz": rate_hz, **window_figures(probe, window), "standing": probe.standing,
             "skipped": skipped, "core_ms": core_ms, "cpus": {n: sorted(c) for n, c in cpus.items()},
-            **latency_figures(probe.sent, mode == "realtime")}
+            **latency_figures(probe.sent)}

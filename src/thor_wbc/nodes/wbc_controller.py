@@ -16,6 +16,7 @@ from thor_msgs.msg import TaskReferences as TaskReferencesMsg
 
 from thor_wbc.controller.config import PARAM_DOCS as CONTROLLER_DOCS, ControllerConfig
 from thor_wbc.controller.controller import ControllerError, WholeBodyController, controller_dynamics
+from thor_wbc.controller.schedule import ReferenceSchedule
 from thor_wbc.params import NodeParams, ParamDoc
 from thor_wbc.references import DCM_FOLLOW_PLAN
 from thor_wbc.robot import JOINT_NAMES
@@ -33,9 +34,10 @@ from thor_wbc.wbc.config import PARAM_DOCS as QP_DOCS
 from thor_wbc.wbc.defaults import WEIGHT_DOCS
 
 PARAMS = NodeParams("wbc_controller", ("wbc_controller.yaml",), {**QP_DOCS, **WEIGHT_DOCS, **CONTROLLER_DOCS}, {
-    "wait_for_behavior": (True, ParamDoc("tick a state sample only after /behavior/status answered it (deterministic "
-                                         "lockstep); false: use the newest references at once (lower latency in "
-                                         "real time)", "bool")),
+    "wait_for_behavior": (True, ParamDoc("tick a state sample with the references /behavior/status answered the "
+                                         "previous sample with, once they are in (deterministic lockstep: the "
+                                         "behaviour steps beside the tick); false: use the newest references at once "
+                                         "(real time)", "bool")),
     "skip_stale": SKIP_STALE_OPTION,
     "diagnostics_period": period_option("publish /wbc/diagnostics only for a tick this much newer than the last "
                                         "published one (/joint_command: every tick)"),
@@ -60,9 +62,8 @@ class WbcControllerNode(Node):
         config = ControllerConfig.from_params(params)
         self.core = WholeBodyController(controller_dynamics(*config.contact_inset), config, params)
         self.read = EstimateFromMsg()
-        self.revision = -1
+        self.schedule = ReferenceSchedule()          # lockstep: which references tick which sample
         self.states: dict[int, bytes] = {}           # stamp → serialised state sample (read when ticked)
-        self.answered: dict[int, int] = {}           # stamp → reference revision the behaviour used
         self.last_tick = -1
         self.pub_cmd = self.create_publisher(JointCommand, itf.JOINT_COMMAND.name, qos(itf.JOINT_COMMAND.qos))
         self.pub_diag = self.create_publisher(ControllerDiagnostics, itf.WBC_DIAG.name, qos(itf.WBC_DIAG.qos))
@@ -89,8 +90,10 @@ class WbcControllerNode(Node):
         except (MessageError, ValueError) as exc:
             self.get_logger().error(f"references rejected: {exc}")
             return
-        self.core.set_references(refs)
-        self.revision = refs.revision
+        if self.wait_for_behavior:
+            self.schedule.add_references(refs)
+        else:
+            self.core.set_references(refs)
         self._try_ticks()
 
     def _on_plan(self, msg: DCMTrajectory) -> None:
@@ -103,7 +106,7 @@ class WbcControllerNode(Node):
 
     def _on_status(self, msg: BehaviorStatus) -> None:
         for m in (msg, *take_queued(self.sub_status)):
-            self.answered[stamp_to_ns(m.sensor_stamp)] = m.reference_revision
+            self.schedule.answer(stamp_to_ns(m.sensor_stamp), m.reference_revision)
         self._try_ticks()
 
     def _on_state(self, data: bytes) -> None:
@@ -113,16 +116,19 @@ class WbcControllerNode(Node):
 
     # -- ticking ---------------------------------------------------------------------------------
     def _ready(self, stamp: int) -> bool:
-        refs = self.core.references
-        if refs is None:
-            return False
         if not self.wait_for_behavior:
-            return True
-        revision = self.answered.get(stamp)
-        if revision is None or self.revision < revision:
+            return self.core.references is not None
+        revision = self.schedule.governing(stamp, self.last_tick)
+        refs = None if revision is None else self.schedule.ready(revision)
+        if refs is None:
             return False
         # the DCM plan the references follow (published before them, but on its own topic)
         return refs.dcm_mode != DCM_FOLLOW_PLAN or self.core.has_plan(refs.plan_id)
+
+    def _apply_references(self, stamp: int) -> None:
+        """Lockstep: hand the core the revisions up to the one that governs ``stamp``'s tick."""
+        for refs in self.schedule.release(self.schedule.governing(stamp, self.last_tick)):
+            self.core.set_references(refs)
 
     def _try_ticks(self) -> None:
         """Tick the ready samples in stamp order (``skip_stale``: only the newest ready one)."""
@@ -142,12 +148,13 @@ class WbcControllerNode(Node):
                 continue
             if not self._ready(stamp):
                 break
+            if self.wait_for_behavior:
+                self._apply_references(stamp)
             with self.stats.timed("tick"):
                 self._tick(stamp, self.states.pop(stamp))
             self.last_tick = stamp
             self.stats.answered += 1
-        for stamp in [s for s in self.answered if s <= self.last_tick]:
-            del self.answered[stamp]
+        self.schedule.forget_before(self.last_tick)
 
     def _tick(self, stamp: int, data: bytes) -> None:
         """One control tick on the serialised state sample ``data`` of ``stamp``."""

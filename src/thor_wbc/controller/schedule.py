@@ -1,0 +1,55 @@
+"""Which task references the controller ticks a state sample with, in lockstep.
+
+The behaviour and the controller both take the state sample ``t_k``. The controller ticks it
+with the references the behaviour answered for the sample before (``t_{k-1}``; the first
+sample with its own answer), so the behaviour's step runs beside the controller's tick instead
+of before it, and the result still does not depend on process timing. References are
+trajectories sampled at ``t_k`` (``thor_wbc.references``), so the lag is only that a decision
+the behaviour takes at ``t_{k-1}`` (a contact switch, safe mode) reaches the QP one control
+period later, as it does in real time when the controller takes the newest references.
+"""
+from __future__ import annotations
+
+from thor_wbc.references import TaskReferences
+
+
+class ReferenceSchedule:
+    """References by revision and the behaviour's answers by sensor stamp; releases each
+    revision, in order, once a tick needs it."""
+
+    def __init__(self) -> None:
+        self._refs: dict[int, TaskReferences] = {}   # received, not yet released
+        self._answered: dict[int, int] = {}          # sensor stamp [ns] → revision the behaviour answered with
+        self.applied = -1                           # the newest revision released
+        self._last: TaskReferences | None = None     # its references
+
+    def add_references(self, refs: TaskReferences) -> None:
+        if refs.revision > self.applied:
+            self._refs[refs.revision] = refs
+
+    def answer(self, stamp: int, revision: int) -> None:
+        """``/behavior/status`` answered sample ``stamp`` with ``revision`` in force."""
+        self._answered[stamp] = revision
+
+    def governing(self, stamp: int, last_tick: int) -> int | None:
+        """Revision the tick of ``stamp`` uses: the answer to ``last_tick`` (the previous tick),
+        or to ``stamp`` itself for the first tick; None until that answer is in."""
+        return self._answered.get(last_tick if last_tick >= 0 else stamp)
+
+    def ready(self, revision: int) -> TaskReferences | None:
+        """The references of ``revision`` once they are in (None until then)."""
+        return self._last if revision <= self.applied else self._refs.get(revision)
+
+    def release(self, revision: int) -> list[TaskReferences]:
+        """Every revision up to ``revision`` not released before, oldest first, to hand to the
+        core in order (a revision the behaviour replaced before answering is applied too)."""
+        out = [self._refs.pop(r) for r in sorted(self._refs) if r <= revision]
+        if out:
+            self._last = out[-1]
+            self.applied = out[-1].revision
+        return out
+
+    def forget_before(self, stamp: int) -> None:
+        """Drop the answers to samples before ``stamp`` (the last tick's answer is kept)."""
+        for s in [s for s in self._answered if s < stamp]:
+            del self._answered[s]
