@@ -6,6 +6,10 @@ figures. ``--list`` shows the available benchmarks.
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import importlib
 import sys

@@ -9,6 +9,10 @@ violation as ``file:line: module imports target (layer i -> layer j)`` and exits
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import ast
 import sys
 import tomllib

@@ -15,6 +15,10 @@ end the demo writes a Fig. 8-style PNG and an MP4.
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import math
 import os

@@ -12,4 +12,5 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # reliable writers repair lost samples within 0.1 s (see the file); a user's own profile wins
 export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-${FASTDDS_DEFAULT_PROFILES_FILE:-$_THOR_ROOT/params/fastdds_profile.xml}}"
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
+export THOR_STACK_ENV="$_THOR_ROOT"   # scripts/stack_env.py: this environment is in place
 unset _THOR_ROOT

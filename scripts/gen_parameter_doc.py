@@ -9,6 +9,10 @@ and a description, unit and range per parameter) gives one table per params file
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import importlib
 import sys

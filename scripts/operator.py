@@ -18,6 +18,10 @@ as exported, else the stack's default).
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import math
 import sys

@@ -9,6 +9,10 @@ ground) and with a measured DCM slightly off the nominal plan so the preview MPC
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import dataclasses
 from pathlib import Path

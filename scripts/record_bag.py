@@ -8,6 +8,10 @@ Uses sim time stamps when the graph publishes /clock. Exit code 4 when a loss wa
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import signal
 import sys

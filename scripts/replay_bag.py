@@ -8,6 +8,10 @@ Recorded /clock is replayed like any topic, so nodes on sim time follow the bag'
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import sys
 from pathlib import Path

@@ -11,6 +11,10 @@ as every entry point (localhost only).
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import sys
 

@@ -17,6 +17,10 @@ pinned to CPUs (``--cpus``, ``--no-pin``; ``runner.cpu_layout``). Exit codes: 0 
 """
 from __future__ import annotations
 
+from stack_env import ensure_stack_env
+
+ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
+
 import argparse
 import os
 import random

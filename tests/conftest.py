@@ -47,6 +47,18 @@ if "PYTEST_XDIST_WORKER" in os.environ:   # tests without the fixture (in-proces
     os.environ["ROS_DOMAIN_ID"] = str(_worker_domain_ids()[-1])
 
 
+def pytest_collection_modifyitems(config, items):
+    """On pytest-xdist workers the tests marked ``slow`` run first, longest first (the marker's
+    ``minutes``, as measured on a 2-core machine; default 1), so that the last test to start on
+    a worker is a short one and the workers finish together (xdist's work stealing takes the
+    tail of a busy worker's queue)."""
+    if "PYTEST_XDIST_WORKER" in os.environ:
+        def minutes(item) -> float:
+            slow = item.get_closest_marker("slow")
+            return 0.0 if slow is None else float(slow.kwargs.get("minutes", 1))
+        items.sort(key=minutes, reverse=True)   # stable: file order within equal hints
+
+
 @pytest.fixture
 def domain_id() -> int:
     value = next(_DOMAIN_IDS)

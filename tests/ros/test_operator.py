@@ -71,6 +71,7 @@ def _steps_seen(feedback) -> list[int]:
     return sorted({f.step_index for f in feedback if f.state.startswith("walk/swing")})
 
 
+@pytest.mark.slow(minutes=3)
 def test_walk_to_rejects_bad_goals_walks_cancels_and_preempts(stack, probe, capsys):
     stack(NODES, SEA, KEEP_OUT)
     watch = WalkWatch(probe)
@@ -129,6 +130,7 @@ def test_walk_to_rejects_bad_goals_walks_cancels_and_preempts(stack, probe, caps
     assert r.outcome == "rejected" and "safe" in r.reason, (r.outcome, r.reason)
 
 
+@pytest.mark.slow(minutes=4)
 def test_the_operator_cli_and_follow_waypoints(stack, probe, domain_id, capsys):
     stack(NODES, SEA)
     WalkWatch(probe).wait_standing()

@@ -39,6 +39,7 @@ def page_server(domain_id):
     proc.wait(timeout=10)
 
 
+@pytest.mark.slow
 def test_the_page_shows_the_robot_and_a_click_walks_it_there(stack, probe, page_server, tmp_path, capsys):
     from playwright.sync_api import sync_playwright
     from thor_msgs.msg import FootstepPlan

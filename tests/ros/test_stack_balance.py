@@ -52,6 +52,7 @@ def _push(probe, force_x: float, duration: float, force_y: float = 0.0) -> None:
     assert future.result().accepted, future.result().reason
 
 
+@pytest.mark.slow(minutes=5)
 @pytest.mark.parametrize("drive_mode", ["ideal", "sea"])
 def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe, capsys, drive_mode):
     from thor_msgs.msg import ControllerDiagnostics
@@ -86,6 +87,7 @@ def test_stands_30s_on_two_feet_30s_on_one_and_survives_a_25Ns_push(stack, probe
         print(f"\n[{drive_mode} drives, lockstep, 4 processes]\n  " + "\n  ".join(rows))
 
 
+@pytest.mark.slow
 def test_a_sideways_push_on_one_foot_is_caught_by_a_capture_step(stack, probe, capsys):
     """30 N s to the side of the lifted foot (SEA drives on CAN): more than standing on one foot
     survives (12.5-15 N s); the behaviour steps with the lifted foot and ends in double support."""
@@ -113,6 +115,7 @@ def _refused(probe, behavior: str) -> str:
     return res.reason
 
 
+@pytest.mark.slow
 def test_after_safe_mode_reset_robot_gets_the_robot_standing_again(stack, probe, capsys):
     """Safe damping drops the robot; the lockstep loop runs on while it lies there (the estimator
     answers with no DCM); stand_double is refused with the reason; scripts/reset_robot.py

@@ -28,6 +28,7 @@ def _reached(r, goal_tol: float = 0.05, yaw_tol: float = 3.0, foothold_tol: floa
     assert r.qp_fallbacks <= 0.001 * r.ticks, r.line("walk")
 
 
+@pytest.mark.slow(minutes=3)
 def test_the_papers_gait_walks_10_steps_to_its_goal(stack, probe, capsys):
     """Sec. 6.2: 3.5 s steps, 37.5 % double support, 0.175 m stride, 0.09 m apex (params/planner.yaml)."""
     stack(NODES, SEA)
@@ -41,6 +42,7 @@ def test_the_papers_gait_walks_10_steps_to_its_goal(stack, probe, capsys):
     assert r.toe_offs >= 1, "the paper's stride needs toe-off of the trailing foot"
 
 
+@pytest.mark.slow(minutes=8)
 def test_turns_90_degrees_steps_sideways_and_backwards_to_each_goal(stack, probe, capsys):
     """The paper's gait (with 1.2 s steps the turn ends 6 deg short: docs/experiments/walking.md)."""
     stack(NODES, SEA)
@@ -56,6 +58,7 @@ def test_turns_90_degrees_steps_sideways_and_backwards_to_each_goal(stack, probe
         watch.wait_standing()
 
 
+@pytest.mark.slow(minutes=2)
 def test_an_early_touchdown_on_a_3cm_block_and_pushes_in_single_support_are_survived(stack, probe, capsys):
     """The right foot's 2nd landing is on a 3 cm block the plan does not know; a 15 N s push from
     the side in the 4th step's swing and a 20 N s push from behind in the 6th are caught by moved

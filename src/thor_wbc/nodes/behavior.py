@@ -64,6 +64,7 @@ class BehaviorNode(Node):
         self.last_stamp: int | None = None          # sensor stamp [ns] of the last stepped sample
         self.last_state: bytes | None = None         # its serialised state (contact positions for references)
         self.held: int | None = None                 # stamp of a sample whose answer waits for a plan
+        self.waiting: list[tuple[int, bytes]] = []   # samples that came while one was held
         self.asked_at = 0.0                          # wall time of the pending replan request
         self.steps_msgs: dict[int, FootstepPlan] = {}
         self.dcm_msgs: dict[int, DCMTrajectory] = {}
@@ -95,8 +96,14 @@ class BehaviorNode(Node):
             batch = batch[-1:]
             stamps -= {self.last_stamp, batch[0][0]}  # start-up repeats
             self.stats.skipped += len(stamps)
+        self._on_samples(batch)
+
+    def _on_samples(self, batch: list[tuple[int, bytes]]) -> None:
+        """Step (or keep for later) state samples in stamp order."""
         for stamp, d in batch:
-            if self._due(stamp):
+            if self.held is not None and stamp != self.held:
+                self.waiting.append((stamp, d))   # stepped in order once the held sample is answered
+            elif self._due(stamp):
                 with self.stats.timed("state"):
                     self._step(stamp, d)
 
@@ -219,6 +226,8 @@ class BehaviorNode(Node):
         if self.held is not None and not self.core.awaiting_plan:
             stamp, self.held = self.held, None
             self._answer(stamp)
+            waiting, self.waiting = self.waiting, []
+            self._on_samples(waiting)
 
     # -- operator --------------------------------------------------------------------------------
     def _on_request(self, req: SetBehavior.Request, res: SetBehavior.Response) -> SetBehavior.Response:
