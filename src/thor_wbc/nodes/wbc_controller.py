@@ -35,8 +35,8 @@ from thor_wbc.wbc.defaults import WEIGHT_DOCS
 
 PARAMS = NodeParams("wbc_controller", ("wbc_controller.yaml",), {**QP_DOCS, **WEIGHT_DOCS, **CONTROLLER_DOCS}, {
     "wait_for_behavior": (True, ParamDoc("tick a state sample with the references /behavior/status answered the "
-                                         "previous sample with, once they are in (deterministic lockstep: the "
-                                         "behaviour steps beside the tick); false: use the newest references at once "
+                                         "previous sample with, once they are in (lockstep: independent of timing, "
+                                         "and the behaviour steps beside the tick); false: use the newest references at once "
                                          "(real time)", "bool")),
     "skip_stale": SKIP_STALE_OPTION,
     "diagnostics_period": period_option("publish /wbc/diagnostics only for a tick this much newer than the last "
