@@ -68,8 +68,15 @@ def test_killed_node_is_named_and_nothing_is_left(stack):
 
 
 def test_sigterm_stops_every_node_cleanly(stack):
-    run = stack(NODES)
+    """Every node exits, and none logs an error on the way (the shutdown summaries are logged
+    after the node is destroyed, so none is sent to /rosout on a context already shut down)."""
+    run = stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller,planner")
     pids = run.pids()
     run.proc.send_signal(signal.SIGTERM)
     assert run.wait(timeout=30) == 0, run.text()
     assert not [n for n, p in pids.items() if pid_alive(p)]
+    logs = {p.stem: p.read_text() for p in run.log_dir.glob("*.log")}
+    assert set(pids) <= set(logs), sorted(logs)
+    noisy = {n: t for n, t in logs.items() if "Failed to publish log message" in t}
+    assert not noisy, noisy
+    assert "wbc_controller: answered" in logs["wbc_controller"], logs["wbc_controller"][-500:]

@@ -241,9 +241,11 @@ class BehaviorNode(Node):
         return res
 
     def destroy_node(self) -> None:
-        self.get_logger().info(f"behavior: {self.stats.summary()}")
+        summary = f"behavior: {self.stats.summary()}"
         self.stats.write_record(self.get_name())
+        log = self.get_logger()
         super().destroy_node()
+        log.info(summary)   # after the node is gone: no rosout publish on a shut-down context
 
 
 def main() -> None:

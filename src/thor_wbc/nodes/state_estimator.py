@@ -277,11 +277,13 @@ class StateEstimatorNode(Node):
             self._pub_odom.publish(od)
 
     def destroy_node(self) -> None:
-        self.get_logger().info(f"{NAME}: {self.stats.summary()}; {self.dropped} incomplete dropped, "
-                               f"{self.rejected} rejected, {self.down_samples} with the robot down")
+        summary = (f"{NAME}: {self.stats.summary()}; {self.dropped} incomplete dropped, "
+                   f"{self.rejected} rejected, {self.down_samples} with the robot down")
         self.stats.write_record(self.get_name(), dropped=self.dropped, rejected=self.rejected,
                                 down_samples=self.down_samples)
+        log = self.get_logger()
         super().destroy_node()
+        log.info(summary)   # after the node is gone: no rosout publish on a shut-down context
 
 
 def main() -> None:

@@ -198,9 +198,11 @@ class WbcControllerNode(Node):
             self.pub_diag.publish(d)
 
     def destroy_node(self) -> None:
-        self.get_logger().info(f"wbc_controller: {self.stats.summary()}")
+        summary = f"wbc_controller: {self.stats.summary()}"
         self.stats.write_record(self.get_name())
+        log = self.get_logger()
         super().destroy_node()
+        log.info(summary)   # after the node is gone: no rosout publish on a shut-down context
 
 
 def main() -> None:
