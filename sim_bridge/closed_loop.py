@@ -190,7 +190,7 @@ class ClosedLoop:
         """
         inp = BehaviorInput.from_estimate(est)
         stepped = self._started
-        if not self._started:
+        if not stepped:
             self._apply(self.behavior.start(inp))
             self._started = True
             self.stats.com_start = self.sim.sample.com.copy()

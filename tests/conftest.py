@@ -42,9 +42,10 @@ def _worker_domain_ids() -> list[int]:
     return ids[start:] + ids[:start]
 
 
-_DOMAIN_IDS = itertools.cycle(_worker_domain_ids())
+_WORKER_IDS = _worker_domain_ids()
+_DOMAIN_IDS = itertools.cycle(_WORKER_IDS)
 if "PYTEST_XDIST_WORKER" in os.environ:   # tests without the fixture (in-process nodes) too
-    os.environ["ROS_DOMAIN_ID"] = str(_worker_domain_ids()[-1])
+    os.environ["ROS_DOMAIN_ID"] = str(_WORKER_IDS[-1])
 
 
 def pytest_collection_modifyitems(config, items):

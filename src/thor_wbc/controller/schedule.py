@@ -3,7 +3,7 @@
 The behaviour and the controller both take the state sample ``t_k``. The controller ticks it
 with the references the behaviour answered for the sample before (``t_{k-1}``; the first
 sample with its own answer), so the behaviour's step runs beside the controller's tick instead
-of before it, and the result still does not depend on process timing. References are
+of before it, and which references a tick uses still does not depend on process timing. References are
 trajectories sampled at ``t_k`` (``thor_wbc.references``), so the lag is only that a decision
 the behaviour takes at ``t_{k-1}`` (a contact switch, safe mode) reaches the QP one control
 period later, as it does in real time when the controller takes the newest references.
@@ -20,8 +20,12 @@ class ReferenceSchedule:
     def __init__(self) -> None:
         self._refs: dict[int, TaskReferences] = {}   # received, not yet released
         self._answered: dict[int, int] = {}          # sensor stamp [ns] → revision the behaviour answered with
-        self.applied = -1                           # the newest revision released
-        self._last: TaskReferences | None = None     # its references
+        self._last: TaskReferences | None = None     # the newest revision released
+
+    @property
+    def applied(self) -> int:
+        """The newest revision released (-1: none yet)."""
+        return -1 if self._last is None else self._last.revision
 
     def add_references(self, refs: TaskReferences) -> None:
         if refs.revision > self.applied:
@@ -46,7 +50,6 @@ class ReferenceSchedule:
         out = [self._refs.pop(r) for r in sorted(self._refs) if r <= revision]
         if out:
             self._last = out[-1]
-            self.applied = out[-1].revision
         return out
 
     def forget_before(self, stamp: int) -> None:
