@@ -56,3 +56,5 @@ behavior:
       knee_soft_limit: 0.08         # trailing knee pitch below this (its limit is 0: straight) starts toe-off [rad]
       ankle_soft_limit: -0.31       # trailing ankle pitch below this (its limit -0.35) starts toe-off [rad]
       toe_pitch_limit: 0.35         # the pivoting foot is kept from pitching further than this [rad]
+      ground_from_stance: true      # foothold height and swing sole tilt from the stance sole's plane, extended
+      max_ground_tilt: 0.2          # ... tilted at most this much [rad] (11.5 deg)

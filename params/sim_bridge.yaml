@@ -23,15 +23,22 @@ sim_bridge:
       max_catchup_periods: 5  # control periods stepped per timer tick at most when behind
       time_scale: 1.0         # sim s per wall s, (0, 1]: < 1 runs real time slowed for a slow machine
     terrain:
-      name: flat              # flat | slope | compliant | debris | block | low_friction
-      parameter: 0.0          # slope [deg], stiffness [N/m], debris or block height [m], friction [-]
-      seed: 1                 # debris layout
+      name: flat              # flat | slope | compliant | debris | block | low_friction | incline | balance_board | loose
+      parameter: 0.0          # slope/incline [deg], stiffness [N/m], debris or block height [m], friction [-],
+                              # board pivot depth [m], loose piece stiffness [N/m]
+      friction: 0.0           # mu of the floor and every terrain geom, any terrain (0: the model's, 1)
+      direction: 0.0          # incline: uphill towards [deg] (0: ahead +x, 180: downhill, 90: rising to the left)
+      seed: 1                 # debris layout, loose piece heights
       limits:                 # accepted parameter range per terrain (requests outside: rejected)
         slope: [-20.0, 20.0]
         compliant: [10000.0, 10000000.0]
         debris: [0.002, 0.08]
         block: [0.005, 0.08]
         low_friction: [0.02, 2.0]
+        incline: [-15.0, 15.0]
+        balance_board: [0.0, 0.3]
+        loose: [1000.0, 1000000.0]
+        friction: [0.05, 2.0]
       slope:
         start_x: 0.6          # [m] ramp starts ahead of the robot
         length: 3.0           # [m] along the incline
@@ -47,6 +54,20 @@ sim_bridge:
       block:                            # one box: the second foothold of a straight walk stands on it
         center: [0.375, -0.10]          # [m] x, y of its centre (under the right sole's 2nd landing, x 0.358)
         half_size: [0.175, 0.10]        # [m] half extent in x and y (the sole: 0.125 x 0.0625)
+      balance_board:                    # a board under both feet on a hinge `parameter` below its top
+        axis: x                         # x: it rolls (one foot rises as the other sinks) | y: it pitches
+        tilt_limit: 10.0                # [deg] either way
+        half_size: [0.3, 0.35]          # [m] x, y
+        thickness: 0.03                 # [m]
+        mass: 5.0                       # [kg]
+        damping: 2.0                    # [N m s/rad] hinge
+      loose:                            # sliding pieces sprung to their rest places (gravel-like)
+        region: [0.3, 2.3, -0.35, 0.35] # [m] x_min, x_max, y_min, y_max
+        piece_size: 0.1                 # [m] square pieces
+        max_shift: 0.02                 # [m] either way in x and y
+        damping: 50.0                   # [N s/m]
+        piece_mass: 0.3                 # [kg]
+        height_jitter: 0.01             # [m] rest heights of the tops, uniform in 0..this
     hand_load:
       left: 0.0               # [kg] mass added at site l_hand (built at start / reset)
       right: 0.0

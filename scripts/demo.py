@@ -5,6 +5,9 @@
     scripts/demo.py --scenario stand_push   # stand, one foot, 25 N s push, sideways push → capture step
     scripts/demo.py --scenario fall_reset   # a push too hard: it falls, lies there, is reset, stands
     scripts/demo.py --scenario hang         # the hanging robot under gravity compensation
+    scripts/demo.py --scenario terrain_walk --terrain compliant=2e4   # 10 paper-gait steps on soft ground
+    scripts/demo.py --scenario balance_board  # stand 30 s on a board that rotates about a pivot
+    scripts/demo.py --scenario deck         # 10 steps on a 5 deg, mu 0.4 deck with 2 kg in the right hand
     scripts/demo.py --out out/demo --no-video
 
 Every node is its own process (sim_bridge, state_estimator, planner, behavior,
@@ -26,87 +29,14 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
+from demo_scenarios import SCENARIOS, Step
+from sim_bridge.terrain import parse_terrain_spec
+from sim_bridge.core import scene_editor
 from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.runner import ProcessSpec, RunnerError, StackRunner, default_command, stop_processes
-
-STACK = ("sim_bridge", "state_estimator", "planner", "behavior", "wbc_controller")
-
-
-@dataclass(frozen=True)
-class Step:
-    """At sim time ``after`` seconds past the previous step (or once ``until`` holds), do ``action``."""
-
-    label: str
-    after: float
-    action: tuple = ()
-    until: str | None = None  # behaviour state ("state" or "behaviour/state") to wait for
-    timeout: float = 15.0
-
-
-WALK_GAIT = "1.2 s steps, 0.175 m"
-"""The walking scenario's gait (params/planner.yaml has the paper's 3.5 s steps; this one is faster)."""
-
-
-SCENARIOS = {
-    "walk": {
-        "nodes": STACK,
-        "overrides": {"planner": {"footsteps.step_duration": "1.2", "footsteps.final_double_support_duration": "0.45"}},
-        "steps": (
-            Step("stand in double support", 1.5),
-            Step("goal 2 m ahead (/goal_pose)", 0.0, ("goal", 2.0, 0.0, 0.0), until="walk/swing_left"),
-            Step("walk", 4.0),
-            Step("wait for a left swing", 0.0, until="walk/swing_left"),
-            Step("then for the right swing", 0.0, until="walk/swing_right"),
-            Step("mid swing", 0.3),
-            Step("push: 15 N s from the left at the pelvis (150 N for 0.1 s, -y)", 0.0,
-                 ("push", "pelvis", (0.0, 0.0, 0.0), (0.0, -150.0, 0.0), 0.1)),
-            Step("adjusted step and on to the goal", 0.0, until="stand/double_support", timeout=40.0),
-            Step("stand", 1.0),
-            Step("goal: turn 90 degrees to the left in place", 0.0, ("goal", 2.0, 0.0, 1.5708),
-                 until="walk/swing_left"),
-            Step("turn", 0.0, until="stand/double_support", timeout=40.0),
-            Step("stand", 1.5),
-        ),
-    },
-    "stand_push": {
-        "nodes": STACK, "overrides": {},
-        "steps": (
-            Step("stand in double support", 2.0),
-            Step("shift onto the left foot", 0.0, ("behavior", "stand_left"), until="single_support_left"),
-            Step("balance on one foot", 2.0),
-            Step("push: 25 N s at the back of the pelvis (250 N for 0.1 s, +x)", 0.0,
-                 ("push", "pelvis", (-0.1, 0.0, 0.0), (250.0, 0.0, 0.0), 0.1)),
-            Step("recover on one foot", 4.0),
-            Step("push: 30 N s from the left, towards the lifted foot (300 N for 0.1 s, -y)", 0.0,
-                 ("push", "pelvis", (0.0, 0.1, 0.0), (0.0, -300.0, 0.0), 0.1)),
-            Step("capture step, back in double support", 0.0, until="double_support"),
-            Step("stand", 2.0),
-        ),
-    },
-    "fall_reset": {
-        "nodes": STACK, "overrides": {},
-        "steps": (
-            Step("stand in double support", 2.0),
-            Step("push: 60 N s from the left (600 N for 0.1 s, -y), more than a stance can catch", 0.0,
-                 ("push", "pelvis", (0.0, 0.1, 0.0), (0.0, -600.0, 0.0), 0.1)),
-            Step("falls: behaviour to safe damping", 0.0, until="safe"),
-            Step("lie on the floor", 1.5),
-            Step("reset: /sim/reset, /state_estimator/reset, stand_double", 0.0, ("reset",),
-                 until="double_support"),
-            Step("stand again", 3.0),
-        ),
-    },
-    "hang": {
-        "nodes": ("sim_bridge", "state_estimator", "planner", "gravity_comp"),
-        "overrides": {"sim_bridge": {"fixed_base": "true"}},
-        "steps": (Step("hang under gravity compensation", 6.0),),
-    },
-}
-
 
 class Operator:
     """The demo's ROS side: sim-time clock, behaviour status, service clients."""
@@ -285,6 +215,9 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(sig, _interrupt)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="walk")
+    parser.add_argument("--terrain", default=None, metavar="NAME[=PARAM][,friction=MU][,direction=DEG][,seed=N]",
+                        help="the simulated terrain (default: the scenario's, else flat), e.g. compliant=2e4, "
+                             "incline=5,direction=90,friction=0.4 (docs/sim_bridge.md, Terrains)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
     parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--no-video", action="store_true", help="skip the off-screen MP4")
@@ -296,10 +229,17 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     scenario = SCENARIOS[args.scenario]
-    specs = [ProcessSpec(n, default_command(n), overrides=scenario["overrides"].get(n, {}))
-             for n in scenario["nodes"]]
+    overrides = {n: dict(o) for n, o in scenario["overrides"].items()}
+    terrain = args.terrain or scenario.get("terrain")
+    if terrain is not None:
+        try:
+            overrides.setdefault("sim_bridge", {}).update(parse_terrain_spec(terrain))
+        except ValueError as exc:
+            parser.error(str(exc))
+    specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in scenario["nodes"]]
     runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain, ready_timeout=90.0)
-    print(f"[demo] scenario '{args.scenario}' on ROS_DOMAIN_ID={domain}; output in {out}", flush=True)
+    print(f"[demo] scenario '{args.scenario}'{f' on terrain {terrain}' if terrain else ''} on "
+          f"ROS_DOMAIN_ID={domain}; output in {out}", flush=True)
     code, events, origin, op, bag = 0, {}, None, None, None
     try:
         runner.start()
@@ -329,13 +269,16 @@ def main(argv: list[str] | None = None) -> int:
             runner.stop()
             print(f"[demo] node logs: {out / 'logs'}")
     if bag is not None and code == 0:
-        artefacts(out, events, origin, args.scenario, video=not args.no_video)
+        artefacts(out, events, origin, args.scenario, video=not args.no_video,
+                  sim_params=overrides.get("sim_bridge", {}))
     print(f"[demo] {'done' if code == 0 else 'FAILED'}", flush=True)
     return code
 
 
-def artefacts(out: Path, events: dict[str, float], origin: float | None, scenario: str, video: bool) -> None:
-    """The PNG of the run (when a controller ran; time from the timeline's start ``origin``) and the MP4."""
+def artefacts(out: Path, events: dict[str, float], origin: float | None, scenario: str, video: bool,
+              sim_params: dict[str, str]) -> None:
+    """The PNG of the run (when a controller ran; time from the timeline's start ``origin``) and the MP4
+    (on the terrain and with the hand loads of the sim parameter overrides ``sim_params``)."""
     from thor_wbc.viz.run_plots import PlotError, plot_run
     from thor_wbc.viz.video import VideoError, render_video
 
@@ -345,7 +288,7 @@ def artefacts(out: Path, events: dict[str, float], origin: float | None, scenari
         print(f"[demo] plot: {png}", flush=True)
     except PlotError as exc:
         print(f"[demo] no plot: {exc}", flush=True)
-    if scenario == "walk":
+    if scenario in ("walk", "terrain_walk", "deck"):
         from thor_wbc.viz.walk_plots import plot_walk
         figures = plot_walk(out / "bag", out, origin=origin)
         for png in figures:
@@ -355,7 +298,7 @@ def artefacts(out: Path, events: dict[str, float], origin: float | None, scenari
     if video:
         print("[demo] rendering the video off-screen ...", flush=True)
         try:
-            mp4 = render_video(out / "bag", out / "run.mp4", origin=origin,
+            mp4 = render_video(out / "bag", out / "run.mp4", origin=origin, edit_spec=scene_editor(sim_params),
                                progress=lambda k, n: print(f"[demo]   frame {k}/{n}", flush=True) if k % 150 == 0
                                else None)
             print(f"[demo] video: {mp4}", flush=True)

@@ -57,6 +57,8 @@ def parser() -> argparse.ArgumentParser:
     t = sub.add_parser("terrain", help="set the simulated terrain (sim only)")
     t.add_argument("name")
     t.add_argument("parameter", type=float, nargs="?", default=0.0)
+    t.add_argument("--friction", type=float, default=0.0, help="μ of every ground geom (0: the model's)")
+    t.add_argument("--direction", type=float, default=0.0, help="incline: uphill towards [deg], 0 = +x")
     sub.add_parser("status", help="print the behaviour's and the planner's status")
     sv = sub.add_parser("serve", help="serve the live operator page on localhost")
     sv.add_argument("--port", type=int, default=8765, help="0: any free port (printed)")
@@ -115,8 +117,8 @@ def run(args, client, say) -> int:
         say(("accepted: " if res.accepted else "rejected: ") + res.reason)
         return 0 if res.accepted else 1
     if args.command == "terrain":
-        res = client.call(SetTerrain, "/sim/set_terrain", SetTerrain.Request(terrain=args.name,
-                                                                             parameter=args.parameter))
+        res = client.call(SetTerrain, "/sim/set_terrain", SetTerrain.Request(
+            terrain=args.name, parameter=args.parameter, friction=args.friction, direction=args.direction))
         say(("accepted: " if res.accepted else "rejected: ") + res.reason)
         return 0 if res.accepted else 1
     # a running stack streams its status at the control rate: discovery plus one sample take well under 2 s

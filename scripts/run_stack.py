@@ -30,6 +30,7 @@ import sys
 import time
 from pathlib import Path
 
+from sim_bridge.terrain import parse_terrain_spec
 from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.interfaces import NODES
@@ -74,6 +75,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="replace node NAME by COMMAND (same ROS args appended)")
     parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM=VALUE",
                         help="override one parameter of one node, e.g. sim_bridge:fixed_base=true")
+    parser.add_argument("--terrain", default=None, metavar="NAME[=PARAM][,friction=MU][,direction=DEG][,seed=N]",
+                        help="the simulated terrain, e.g. compliant=5e4, incline=5,direction=90,friction=0.4 "
+                             "(docs/sim_bridge.md, Terrains)")
     parser.add_argument("--realtime", action="store_true",
                         help="sim on the wall clock, nodes answer only the newest sample (runner.REALTIME_OVERRIDES)")
     parser.add_argument("--rate-hz", type=float, default=None,
@@ -108,6 +112,11 @@ def main(argv: list[str] | None = None) -> int:
         if missing:
             raise RunnerError(f"--swap names nodes not in --nodes: {missing}")
         overrides = timing_overrides(names, args.realtime, args.rate_hz, args.time_scale)
+        if args.terrain is not None:
+            try:
+                overrides.setdefault("sim_bridge", {}).update(parse_terrain_spec(args.terrain))
+            except ValueError as exc:
+                raise RunnerError(str(exc)) from None
         for node, params in parse_overrides(args.set).items():   # explicit --set wins
             overrides.setdefault(node, {}).update(params)
         stray = [n for n in overrides if n not in names]

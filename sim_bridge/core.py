@@ -16,12 +16,12 @@ from sim_bridge.actuation import CommandDecoder, DrivePath, IdealDrives, JointCo
 from sim_bridge.disturbances import Push, PushLimits
 from sim_bridge.errors import SimConfigError, SimRequestError
 from sim_bridge.lockstep import CommandWatchdog, LockstepGate
-from sim_bridge.model import ModelOptions, build_model, validate_hand_load
+from sim_bridge.model import ModelOptions, robot_mass, build_model, edit_scene, validate_hand_load
 from sim_bridge.physics import SimPhysics
 from sim_bridge.sensors import SensorConfig, SensorModel, SensorSample
 from sim_bridge.terrain import PARAM_DOCS as TERRAIN_DOCS, TerrainRequest, validate_terrain
 from thor_wbc.params import PARAMS_DIR, ParamDoc, field_docs, load_params, prefixed
-from thor_wbc.robot import JOINT_NAMES
+from thor_wbc.robot import JOINT_NAMES, MODEL_PATH
 
 DRIVE_MODES = ("ideal", "sea")
 
@@ -57,6 +57,25 @@ def default_params() -> dict[str, Any]:
     return load_params("sim_bridge")
 
 
+def scene_editor(overrides: dict[str, str]):
+    """A function that adds the terrain and hand loads of the sim parameters (``params/sim_bridge.yaml``
+    with ``overrides``, dotted names as the runner's, e.g. ``{"terrain.name": "loose"}``) to a model
+    spec: the video draws the scene the simulator ran. Moving terrain is drawn at rest.
+
+    Raises:
+        SimRequestError: an invalid terrain or hand load.
+    """
+    import yaml
+    p = default_params()
+    for key, text in overrides.items():
+        section, _, name = key.partition(".")
+        if section in ("terrain", "hand_load") and name:
+            p[section][name] = yaml.safe_load(str(text))
+    core_options = SimCore.model_options(p)
+    mass = robot_mass(MODEL_PATH)
+    return lambda spec: edit_scene(spec, core_options, mass)
+
+
 def default_drive_params() -> dict[str, Any]:
     """The ``sim_bridge`` section of ``params/drives.yaml`` (keys ``drives`` and ``can``)."""
     return load_params("sim_bridge", PARAMS_DIR / "drives.yaml")
@@ -86,15 +105,9 @@ class SimCore:
         self.drive_mode = str(params["drive_mode"])
         if self.drive_mode not in DRIVE_MODES:
             raise SimConfigError(f"drive_mode must be one of {DRIVE_MODES}, got '{self.drive_mode}'")
-        t = params["terrain"]
-        self.terrain_limits = t["limits"]
-        hl = params["hand_load"]
-        self.hand_load_max = float(hl["max"])
-        loads = tuple((side, validate_hand_load(side, hl[side], self.hand_load_max)) for side in ("left", "right"))
-        self.options = ModelOptions(
-            terrain=validate_terrain(str(t["name"]), float(t["parameter"]), self.terrain_limits),
-            fixed_base=bool(params["fixed_base"]), fixed_base_height=float(params["fixed_base_height"]),
-            hand_loads=loads, terrain_cfg=t, terrain_seed=int(t["seed"]))
+        self.terrain_limits = params["terrain"]["limits"]
+        self.hand_load_max = float(params["hand_load"]["max"])
+        self.options = self.model_options(params)
         p = params["push"]
         self.push_limits = PushLimits(float(p["max_force"]), float(p["max_duration"]), float(p["max_offset"]))
         self.sensor_cfg = SensorConfig.from_params(params["sensors"])
@@ -113,6 +126,20 @@ class SimCore:
         self._measure()
 
     # ------------------------------------------------------------------ construction
+    @staticmethod
+    def model_options(params: dict[str, Any]) -> ModelOptions:
+        """The validated model description of the ``sim_bridge`` parameters (terrain, base, hand loads).
+
+        Raises:
+            SimRequestError: an invalid terrain or hand load.
+        """
+        t, hl = params["terrain"], params["hand_load"]
+        loads = tuple((side, validate_hand_load(side, hl[side], float(hl["max"]))) for side in ("left", "right"))
+        return ModelOptions(
+            terrain=validate_terrain(str(t["name"]), t["parameter"], t["limits"], t["friction"], t["direction"]),
+            fixed_base=bool(params["fixed_base"]), fixed_base_height=float(params["fixed_base_height"]),
+            hand_loads=loads, terrain_cfg=t, terrain_seed=int(t["seed"]))
+
     def _make_drives(self) -> DrivePath:
         if self.drive_mode == "ideal":
             drives: DrivePath = IdealDrives(self.physics.tau_max, float(self.params["safe_damping"]))
@@ -198,9 +225,11 @@ class SimCore:
         """Queue a push starting with the next step (raises ``SimRequestError`` if invalid)."""
         return self.physics.pushes.request(body, point, force, duration)
 
-    def request_terrain(self, name: str, parameter: float) -> TerrainRequest:
-        """Validate a terrain; it is built at the next :meth:`reset`."""
-        terrain = validate_terrain(name, parameter, self.terrain_limits)
+    def request_terrain(self, name: str, parameter: float, friction: float = 0.0,
+                        direction: float = 0.0) -> TerrainRequest:
+        """Validate a terrain (see :func:`~sim_bridge.terrain.validate_terrain`); it is built at the
+        next :meth:`reset`."""
+        terrain = validate_terrain(name, parameter, self.terrain_limits, friction, direction)
         self._pending = replace(self._pending, terrain=terrain)
         return terrain
 
@@ -239,7 +268,7 @@ class SimCore:
         st.update(stale_commands=self.gate.stale, future_commands=self.gate.future,
                   command_timeouts=self.watchdog.timeouts,
                   command_age=float("nan") if age is None else age * 1e-9,
-                  terrain=f"{self.options.terrain.name}({self.options.terrain.parameter:g})",
+                  terrain=self.options.terrain.label(),
                   sim_time=self.time)
         return st
 

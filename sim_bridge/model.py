@@ -16,6 +16,7 @@ import numpy as np
 
 from sim_bridge.errors import SimConfigError, SimRequestError
 from sim_bridge.terrain import TerrainRequest, apply_terrain
+from sim_bridge.terrain_bodies import tilt_start
 from thor_wbc.robot import HAND_SITES, JOINT_NAMES, MODEL_PATH, PELVIS, STAND_KEYFRAME
 
 ROOT_JOINT = "root"
@@ -78,9 +79,27 @@ class BuiltModel:
     free_base: bool
 
 
-def _robot_mass(path: Path) -> float:
+def robot_mass(path: Path = MODEL_PATH) -> float:
+    """Total robot mass [kg] of the MJCF (the compliant ground conversion needs it)."""
     m = mujoco.MjModel.from_xml_path(str(path))
     return float(m.body_subtreemass[m.body(PELVIS).id])
+
+
+def edit_scene(spec: mujoco.MjSpec, options: ModelOptions, robot_mass: float) -> np.ndarray | None:
+    """Terrain and hand loads of ``options`` added to ``spec`` (the simulator's model and the video's);
+    returns the quaternion the start pose is tilted by (incline), else ``None``."""
+    tilt = apply_terrain(spec, options.terrain, options.terrain_cfg, robot_mass, spec.option.timestep,
+                         options.terrain_seed)
+    for side, mass in options.hand_loads:
+        if mass > 0.0:
+            site = spec.site(HAND_SITES[side])
+            load = site.parent.add_body()
+            load.name = f"{side}_hand_load"
+            load.pos = list(site.pos)
+            load.mass = mass
+            load.inertia = [1e-6 * mass] * 3  # a point mass (tiny isotropic inertia)
+            load.explicitinertial = True
+    return tilt
 
 
 def build_model(options: ModelOptions, path: Path = MODEL_PATH) -> BuiltModel:
@@ -95,17 +114,7 @@ def build_model(options: ModelOptions, path: Path = MODEL_PATH) -> BuiltModel:
     if key is None:
         raise SimConfigError(f"{path}: no keyframe '{STAND_KEYFRAME}'")
     stand = np.array(key.qpos, dtype=float)
-    apply_terrain(spec, options.terrain, options.terrain_cfg, _robot_mass(path),
-                  spec.option.timestep, options.terrain_seed)
-    for side, mass in options.hand_loads:
-        if mass > 0.0:
-            site = spec.site(HAND_SITES[side])
-            load = site.parent.add_body()
-            load.name = f"{side}_hand_load"
-            load.pos = list(site.pos)
-            load.mass = mass
-            load.inertia = [1e-6 * mass] * 3  # a point mass (tiny isotropic inertia)
-            load.explicitinertial = True
+    tilt = edit_scene(spec, options, robot_mass(path))
     if options.fixed_base:
         root = spec.joint(ROOT_JOINT)
         if root is None:
@@ -114,7 +123,12 @@ def build_model(options: ModelOptions, path: Path = MODEL_PATH) -> BuiltModel:
         spec.body(PELVIS).pos = [float(stand[0]), float(stand[1]), float(options.fixed_base_height)]
         stand = stand[7:]
         key.qpos = stand
+    if tilt is not None and not options.fixed_base:
+        stand = tilt_start(stand, tilt)
+        key.qpos = stand
     model = spec.compile()
+    if model.nq > len(stand):          # moving terrain's joints follow the robot's: at their rest places
+        stand = np.concatenate([stand, model.qpos0[len(stand):]])
     try:
         qpos_adr = np.array([model.jnt_qposadr[model.joint(j).id] for j in JOINT_NAMES])
         dof_adr = np.array([model.jnt_dofadr[model.joint(j).id] for j in JOINT_NAMES])

@@ -123,7 +123,7 @@ class SimBridgeNode(Node):
         self.get_logger().info(
             f"sim_bridge up: mode {self.mode}"
             f"{f' x{self._time_scale:g}' if self.mode == 'realtime' else ''}, drives {self.core.drive_mode}, "
-            f"{1 / self.core.period:g} Hz, terrain {self.core.options.terrain.name}, "
+            f"{1 / self.core.period:g} Hz, terrain {self.core.options.terrain.label()}, "
             f"fixed_base {self.core.options.fixed_base}")
 
     # ------------------------------------------------------------------ messages
@@ -322,11 +322,11 @@ class SimBridgeNode(Node):
 
     def _on_terrain(self, req, resp):
         try:
-            t = self.core.request_terrain(req.terrain, req.parameter)
+            t = self.core.request_terrain(req.terrain, req.parameter, req.friction, req.direction)
         except SimRequestError as exc:
             resp.accepted, resp.reason = False, str(exc)
         else:
-            resp.accepted, resp.reason = True, f"terrain {t.name}({t.parameter:g}) at the next /sim/reset"
+            resp.accepted, resp.reason = True, f"terrain {t.label()} at the next /sim/reset"
         self.get_logger().info(f"/sim/set_terrain: {resp.reason}")
         return resp
 
@@ -341,7 +341,7 @@ class SimBridgeNode(Node):
             self._wall0, self._ticks0 = time.monotonic(), self.core.tick
         resp.success = True
         resp.message = (f"reset to the standing keyframe at t={self.core.time:.4f} s, terrain "
-                        f"{self.core.options.terrain.name}({self.core.options.terrain.parameter:g})")
+                        f"{self.core.options.terrain.label()}")
         self.get_logger().info(f"/sim/reset: {resp.message}")
         return resp
 

@@ -12,7 +12,15 @@ compliant      vertical stiffness [N/m]     floor contact softness (``solref`` t
 debris         max box height [m]           seeded random static boxes ahead of the robot
 block          height [m]                   one box at ``block.center`` (a step up under a foothold)
 low_friction   Coulomb friction mu [-]      floor friction
+incline        angle [deg]                  the whole ground tilted, rising towards ``direction``;
+                                            the robot starts on it, soles flat
+balance_board  pivot depth [m]              a board under both feet on a hinge below its top
+loose          piece stiffness [N/m]        sliding pieces ahead, sprung to their rest places
 =============  ===========================  =================================================
+
+Every terrain also takes ``friction`` (μ of the floor and of every terrain geom; 0: the model's)
+and ``direction`` (the incline's uphill direction [deg], 0 = +x, 90 = +y; ignored by the others).
+Moving terrain (board, loose pieces) and the tilted start are in :mod:`sim_bridge.terrain_bodies`.
 
 Compliant ground: ``parameter`` is the stiffness of the whole robot on the ground,
 ``k = m_robot omega^2``; MuJoCo's contact spring (``solref = (timeconst, dampratio)``,
@@ -30,22 +38,33 @@ import mujoco
 import numpy as np
 
 from sim_bridge.errors import SimConfigError, SimRequestError
+from sim_bridge.terrain_bodies import add_balance_board, add_loose_pieces, uphill_rotation
 from thor_wbc.params import ParamDoc
 
-TERRAINS: tuple[str, ...] = ("flat", "slope", "compliant", "debris", "block", "low_friction")
+TERRAINS: tuple[str, ...] = ("flat", "slope", "compliant", "debris", "block", "low_friction", "incline",
+                             "balance_board", "loose")
 FLOOR_GEOM = "floor"
 
 PARAM_DOCS: dict[str, ParamDoc] = {
     "name": ParamDoc("terrain built at start (/sim/set_terrain requests another, built at the next /sim/reset)",
                      "enum: " + "|".join(TERRAINS)),
-    "parameter": ParamDoc("its parameter: slope angle (+ = uphill) [deg], compliant ground stiffness [N/m], "
-                          "debris or block height [m], floor friction μ [-]; ignored for flat", "deg, N/m, m or -"),
-    "seed": ParamDoc("seed of the debris layout", "-"),
+    "parameter": ParamDoc("its parameter: slope or incline angle (+ = uphill) [deg], compliant ground stiffness "
+                          "[N/m], debris or block height [m], floor friction μ [-], balance board pivot depth [m], "
+                          "loose piece stiffness [N/m]; ignored for flat", "deg, N/m, m or -"),
+    "friction": ParamDoc("Coulomb μ of the floor and every terrain geom, with any terrain (0: the model's, 1)", "-",
+                         ge=0),
+    "direction": ParamDoc("incline only: the direction the ground rises towards (0 = +x: uphill ahead, 180: "
+                          "downhill, 90: rising to the robot's left)", "deg"),
+    "seed": ParamDoc("seed of the debris layout and of the loose pieces' heights", "-"),
     "limits.slope": ParamDoc("[min, max] accepted slope angle (at start and by /sim/set_terrain)", "deg"),
     "limits.compliant": ParamDoc("[min, max] accepted ground stiffness k = m_robot ω²", "N/m", gt=0),
     "limits.debris": ParamDoc("[min, max] accepted largest debris box height", "m", ge=0),
     "limits.block": ParamDoc("[min, max] accepted block height", "m", ge=0),
     "limits.low_friction": ParamDoc("[min, max] accepted floor friction coefficient μ", "-", ge=0),
+    "limits.incline": ParamDoc("[min, max] accepted incline angle", "deg"),
+    "limits.balance_board": ParamDoc("[min, max] accepted depth of the board's pivot below its top", "m", ge=0),
+    "limits.loose": ParamDoc("[min, max] accepted stiffness of a loose piece's spring", "N/m", gt=0),
+    "limits.friction": ParamDoc("[min, max] accepted friction (besides 0: the model's)", "-", gt=0),
     "slope.start_x": ParamDoc("the ramp starts this far ahead of the origin (x)", "m"),
     "slope.length": ParamDoc("ramp length along the incline", "m", gt=0),
     "slope.thickness": ParamDoc("thickness of the ramp and plateau boxes", "m", gt=0),
@@ -59,6 +78,19 @@ PARAM_DOCS: dict[str, ParamDoc] = {
     "block.center": ParamDoc("x, y of the block's centre (under the right sole's second landing of a straight "
                              "walk)", "m"),
     "block.half_size": ParamDoc("half extent of the block in x and y", "m", gt=0),
+    "balance_board.axis": ParamDoc("hinge axis: x (the board rolls, one foot rises as the other sinks) or y "
+                                   "(it pitches)", "enum: x|y"),
+    "balance_board.tilt_limit": ParamDoc("the board turns at most this far either way (joint range)", "deg", gt=0),
+    "balance_board.half_size": ParamDoc("half extent of the board in x and y", "m", gt=0),
+    "balance_board.thickness": ParamDoc("board thickness", "m", gt=0),
+    "balance_board.mass": ParamDoc("board mass", "kg", gt=0),
+    "balance_board.damping": ParamDoc("viscous damping of the hinge", "N m s/rad", ge=0),
+    "loose.region": ParamDoc("x_min, x_max, y_min, y_max covered by loose pieces", "m"),
+    "loose.piece_size": ParamDoc("edge of a square piece (a sole covers about 2 x 1 of 0.1 m)", "m", gt=0),
+    "loose.max_shift": ParamDoc("a piece slides at most this far from its rest place in x and y", "m", gt=0),
+    "loose.damping": ParamDoc("viscous damping of a piece's slide", "N s/m", ge=0),
+    "loose.piece_mass": ParamDoc("mass of a piece", "kg", gt=0),
+    "loose.height_jitter": ParamDoc("rest heights of the pieces' tops, uniform in 0..this (seeded)", "m", ge=0),
 }
 """The ``terrain`` parameters (relative names): :func:`validate_terrain` and :func:`apply_terrain` read them."""
 
@@ -70,44 +102,69 @@ class TerrainRequest:
     Attributes:
         name: one of :data:`TERRAINS`.
         parameter: slope angle [deg], stiffness [N/m], debris or block height [m] or friction [-].
+        friction: μ of all ground geoms (0: the model's).
+        direction: incline's uphill direction [deg] (0 for every other terrain).
     """
 
     name: str = "flat"
     parameter: float = 0.0
+    friction: float = 0.0
+    direction: float = 0.0
+
+    def label(self) -> str:
+        """Short text for logs and status, e.g. ``incline(5, direction 90, μ 0.4)``."""
+        extra = ([f"direction {self.direction:g}"] if self.name == "incline" else []) + (
+            [f"μ {self.friction:g}"] if self.friction > 0.0 else [])
+        return f"{self.name}({', '.join([f'{self.parameter:g}'] + extra)})"
 
 
-def validate_terrain(name: str, parameter: float, limits: dict[str, Any]) -> TerrainRequest:
+def _number(value: Any, what: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise SimRequestError(f"terrain {what} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise SimRequestError(f"terrain {what} must be finite, got {x}")
+    return x
+
+
+def validate_terrain(name: str, parameter: float, limits: dict[str, Any], friction: float = 0.0,
+                     direction: float = 0.0) -> TerrainRequest:
     """Check a terrain request against ``limits`` (params ``terrain.limits``).
 
     Args:
         name: terrain name.
         parameter: its parameter (ignored for ``flat``).
-        limits: ``{terrain: [min, max]}`` allowed parameter range.
+        limits: ``{terrain: [min, max]}`` allowed parameter range, and ``friction``'s.
+        friction: μ of all ground geoms, 0 for the model's.
+        direction: the incline's uphill direction [deg] (ignored by the other terrains).
 
     Raises:
-        SimRequestError: unknown name, non-finite or out-of-range parameter.
+        SimRequestError: unknown name, non-finite or out-of-range parameter, friction or direction.
     """
     if name not in TERRAINS:
         raise SimRequestError(f"unknown terrain '{name}' (choose from {', '.join(TERRAINS)})")
-    try:
-        value = float(parameter)
-    except (TypeError, ValueError):
-        raise SimRequestError(f"terrain parameter must be a number, got {parameter!r}") from None
-    if not math.isfinite(value):
-        raise SimRequestError(f"terrain parameter must be finite, got {value}")
+    value, mu = _number(parameter, "parameter"), _number(friction, "friction")
+    psi = _number(direction, "direction")
+    if mu != 0.0:
+        lo, hi = (float(x) for x in limits["friction"])
+        if not lo <= mu <= hi:
+            raise SimRequestError(f"terrain friction {mu:g} outside the allowed range [{lo:g}, {hi:g}] (0: the model's)")
     if name == "flat":
-        return TerrainRequest("flat", 0.0)
+        return TerrainRequest("flat", 0.0, mu)
     lo, hi = (float(x) for x in limits[name])
     if not lo <= value <= hi:
         raise SimRequestError(f"{name} parameter {value:g} outside the allowed range [{lo:g}, {hi:g}]")
-    return TerrainRequest(name, value)
+    return TerrainRequest(name, value, mu, (psi + 180.0) % 360.0 - 180.0 if name == "incline" else 0.0)
 
 
 def _style_floor(geom: Any, floor: Any) -> None:
-    """Give a new terrain geom the contact filtering and material of the floor plane."""
+    """Give a new terrain geom the contact filtering, friction, softness and colour of the floor."""
     geom.contype = floor.contype
     geom.conaffinity = floor.conaffinity
     geom.rgba = floor.rgba
+    geom.friction = list(floor.friction)
+    geom.solref, geom.solimp = list(floor.solref), list(floor.solimp)
     geom.priority = 1
 
 
@@ -125,7 +182,7 @@ def _add_box(world: Any, floor: Any, name: str, center: np.ndarray, half: np.nda
 
 
 def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, Any],
-                  robot_mass: float, timestep: float, seed: int) -> None:
+                  robot_mass: float, timestep: float, seed: int) -> np.ndarray | None:
     """Edit ``spec`` in place to build the requested terrain.
 
     Args:
@@ -134,7 +191,10 @@ def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, A
         cfg: params ``terrain`` section (slope / compliant / debris geometry settings).
         robot_mass: total robot mass [kg] (for the compliant ground conversion).
         timestep: physics time step [s] (MuJoCo needs ``timeconst >= 2 timestep``).
-        seed: random seed of the debris layout.
+        seed: random seed of the debris layout and the loose pieces.
+
+    Returns:
+        The (4,) quaternion the robot's start pose is to be tilted by (incline), else ``None``.
 
     Raises:
         SimConfigError: the floor geom is missing.
@@ -144,8 +204,20 @@ def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, A
     if floor is None:
         raise SimConfigError(f"model has no geom '{FLOOR_GEOM}'")
     floor.priority = 1
+    if request.friction > 0.0 or request.name == "low_friction":
+        friction = list(floor.friction)
+        friction[0] = request.friction if request.friction > 0.0 else request.parameter
+        floor.friction = friction
     world = spec.worldbody
-    if request.name == "slope":
+    if request.name == "incline":
+        quat = uphill_rotation(request.parameter, request.direction)
+        floor.quat = [float(v) for v in quat]
+        return quat
+    if request.name == "balance_board":
+        add_balance_board(world, floor, request.parameter, cfg["balance_board"])
+    elif request.name == "loose":
+        add_loose_pieces(world, floor, request.parameter, cfg["loose"], seed)
+    elif request.name == "slope":
         s = cfg["slope"]
         theta = math.radians(request.parameter)
         x0, length, thick = float(s["start_x"]), float(s["length"]), float(s["thickness"])
@@ -195,7 +267,39 @@ def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, A
         hx, hy = (float(v) for v in b["half_size"])
         _add_box(world, floor, "terrain_block", np.array([cx, cy, 0.5 * request.parameter]),
                  np.array([hx, hy, 0.5 * request.parameter]))
-    elif request.name == "low_friction":
-        friction = list(floor.friction)
-        friction[0] = request.parameter
-        floor.friction = friction
+    return None
+
+
+SPEC_KEYS = ("friction", "direction", "seed")
+"""Keys a terrain spec may set besides the name and its parameter (:func:`parse_terrain_spec`)."""
+
+
+def parse_terrain_spec(text: str) -> dict[str, str]:
+    """``NAME[=PARAMETER][,friction=MU][,direction=DEG][,seed=N]`` → ``terrain.*`` parameter overrides.
+
+    E.g. ``incline=5,direction=90,friction=0.4`` or ``debris=0.03,seed=2`` (the ``--terrain``
+    option of ``scripts/run_stack.py`` and ``scripts/demo.py``). Values are checked by the
+    sim_bridge at start like any parameter.
+
+    Raises:
+        ValueError: unknown terrain or key, or a value that is not a number.
+    """
+    head, *rest = [part.strip() for part in text.split(",")]
+    name, _, parameter = head.partition("=")
+    if name not in TERRAINS:
+        raise ValueError(f"--terrain: unknown terrain '{name}' (choose from {', '.join(TERRAINS)})")
+    out = {"terrain.name": name, "terrain.parameter": parameter or "0.0"}
+    for part in rest:
+        key, sep, value = part.partition("=")
+        if key not in SPEC_KEYS or not sep:
+            raise ValueError(f"--terrain: expected KEY=VALUE with KEY one of {', '.join(SPEC_KEYS)}, got {part!r}")
+        out[f"terrain.{key}"] = value
+    for key, value in list(out.items())[1:]:       # ROS parameters: doubles, and an integer seed
+        try:
+            number = float(value)
+        except ValueError:
+            raise ValueError(f"--terrain: {key.split('.')[1]} must be a number, got {value!r}") from None
+        if key == "terrain.seed" and number != int(number):
+            raise ValueError(f"--terrain: seed must be an integer, got {value!r}")
+        out[key] = str(int(number)) if key == "terrain.seed" else repr(number)
+    return out

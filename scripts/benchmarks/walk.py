@@ -118,7 +118,8 @@ def _sea_speed():
 class _Watch:
     """Figures gathered every tick from the goal on (call it after each :meth:`ClosedLoop.step`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, on_tick=None) -> None:
+        self.on_tick = on_tick
         self.bank = _sea_speed()
         self.dcm_sq, self.dcm_n = 0.0, 0
         self.peak_qd, self.peak_joint, self.peak_rate = 0.0, "", 0.0
@@ -142,6 +143,8 @@ class _Watch:
             self.dcm_n += 1
         if len(b.walk.landings) != self.landings:
             self.landings, self.last_landing_t = len(b.walk.landings), loop.sim.time
+        if self.on_tick is not None:
+            self.on_tick(loop)
 
 
 def stance_centre(loop: ClosedLoop) -> tuple[float, float, float]:
@@ -183,20 +186,24 @@ def _walk(loop: ClosedLoop, watch: _Watch, t0: float, timeout: float, steps: int
             log(f"    {loop.sim.time - t0:6.1f} s sim: {len(b.walk.landings)}/{steps} steps, {b.state}")
 
 
-def walk_run(drive: str, step_duration: float, stride: float, steps: int, log) -> dict:
-    """One walk of ``steps`` steps with this gait; its run record (never raises)."""
+def walk_run(drive: str, step_duration: float, stride: float, steps: int, log,
+             sim_overrides: dict | None = None, on_tick=None) -> dict:
+    """One walk of ``steps`` steps with this gait; its run record (never raises).
+
+    ``sim_overrides`` replace sections of the sim parameters (e.g. ``terrain``); ``on_tick(loop)``
+    is called after every tick from the goal on."""
     rec = blank_run(drive, step_duration, stride)
     wall = time.perf_counter()
     loop = None
     try:
-        loop = ClosedLoop(drive, planner_params=gait_params(step_duration, stride))
+        loop = ClosedLoop(drive, sim_overrides=sim_overrides, planner_params=gait_params(step_duration, stride))
         loop.run(SETTLE)
         if loop.stats.fell:
             raise RuntimeError("fell while standing before the walk")
         x0, y0, _ = stance_centre(loop)
         goal = (x0 + stride * (steps - 1), y0, 0.0)
         t0, ticks0, qp0 = loop.sim.time, loop.stats.ticks, loop.stats.qp_fallback_ticks
-        watch = _Watch()
+        watch = _Watch(on_tick)
         loop.walk_to(*goal)
         reason = _walk(loop, watch, t0, steps * step_duration + TIMEOUT_MARGIN, steps, log)
         walk, st = loop.behavior.walk, loop.stats

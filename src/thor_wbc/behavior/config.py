@@ -61,6 +61,12 @@ class WalkConfig:
         "trailing ankle pitch below this in double support starts toe-off (the ankle's limit is -0.35)", "rad"))
     toe_pitch_limit: float = field(metadata=doc(
         "the pivoting foot is kept from pitching further than this", "rad", ge=0))
+    ground_from_stance: bool = field(metadata=doc(
+        "a foothold's height and the swing sole's tilt come from the stance sole's plane, extended (the "
+        "ground goes on as under the stance foot: slopes, inclines); false: the plan's height, a level sole",
+        "bool"))
+    max_ground_tilt: float = field(metadata=doc(
+        "the swing sole is tilted at most this far to match the stance sole's plane", "rad", ge=0, le=0.5))
 
 
 @dataclass(frozen=True)

@@ -51,3 +51,36 @@ def mean_yaw(a: float, b: float) -> float:
 def wrap(angle: float) -> float:
     """``angle`` in [-π, π)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def sole_normal(contact_positions: Vector, side: str) -> Vector:
+    """Unit normal (world, pointing up) of the plane through one sole's 4 corners (least squares)."""
+    c = corners(contact_positions, side)
+    _, _, vt = np.linalg.svd(c - c.mean(axis=0))
+    n = vt[2]
+    return n if n[2] >= 0.0 else -n
+
+
+def tilt_towards(normal: Vector, max_tilt: float) -> Vector:
+    """(3, 3) smallest rotation taking world z to ``normal``, its angle limited to ``max_tilt`` [rad]."""
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, normal)
+    s = float(np.linalg.norm(axis))
+    angle = min(math.atan2(s, float(normal[2])), max_tilt)
+    if s < 1e-12 or angle <= 0.0:
+        return np.eye(3)
+    k = axis / s
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
+def on_stance_plane(contact_positions: Vector, stance: str, x: float, y: float, yaw: float,
+                    max_tilt: float) -> tuple[float, Vector]:
+    """Height [m] and sole orientation (x, y, z, w) of a foothold at (x, y) with heading ``yaw``
+    on the plane of the stance sole, extended: the ground is expected to go on as it is under the
+    stance foot (a slope stays a slope). The tilt is limited to ``max_tilt``."""
+    R_tilt = tilt_towards(sole_normal(contact_positions, stance), max_tilt)
+    n = R_tilt[:, 2]
+    c = corners(contact_positions, stance).mean(axis=0)
+    z = float(c[2] - (n[0] * (x - c[0]) + n[1] * (y - c[1])) / n[2])
+    return z, matrix_to_quat(R_tilt @ yaw_rotation(yaw))

@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from thor_wbc.behavior.config import BehaviorConfig
-from thor_wbc.behavior.geometry import corners, foot_pose, mean_yaw, wrap, yaw_quat
+from thor_wbc.behavior.geometry import corners, foot_pose, mean_yaw, on_stance_plane, wrap, yaw_quat
 from thor_wbc.behavior.interface import (Behavior, BehaviorInput, Outcome, Phase, ReferenceBoard, RequestResult,
                                          WalkProgress)
 from thor_wbc.behavior.primitives import SwingResult, SwingStep, apex_swing, shifted
@@ -281,13 +281,16 @@ class WalkBehavior(Behavior):
         cfg, t = self.config, self.t
         side = step.side
         start, yaw = foot_pose(inp.contact_positions, side)
-        target = np.array([step.x, step.y, step.z - cfg.touchdown_depth])
+        z, landing = step.z, yaw_quat(step.yaw)
+        if cfg.walk.ground_from_stance:
+            z, landing = on_stance_plane(inp.contact_positions, OTHER[side], step.x, step.y, step.yaw,
+                                         cfg.walk.max_ground_tilt)
+        target = np.array([step.x, step.y, z - cfg.touchdown_depth])
         duration = step.single_support_duration
         quat = sole_quat(inp.contact_positions, side) if self.refs.toe_off_side == side else yaw_quat(yaw)
         self._target = step.pose
         path = apex_swing(start, target, t, duration, step.swing_apex_height, cfg.walk.swing_horizontal_fraction)
-        self._swing = SwingStep(self.board, cfg, side, path,
-                                MinJerkOrientation.move(quat, yaw_quat(step.yaw), t, duration),
+        self._swing = SwingStep(self.board, cfg, side, path, MinJerkOrientation.move(quat, landing, t, duration),
                                 cfg.walk.touchdown_min_fraction)
         self._swing.begin(toe_off_side="", toe_pitch_limit=0.0)
         self._adjust_refused = False

@@ -156,9 +156,12 @@ def _caption(image: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(img)
 
 
-def _video_model(mujoco):
-    """The simulator's MJCF with a checker floor, a sky and a second light (looks only)."""
+def _video_model(mujoco, edit_spec=None):
+    """The simulator's MJCF with a checker floor, a sky and a second light (looks only); ``edit_spec``
+    adds the scene the run had (terrain, hand loads) before compiling."""
     spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
+    if edit_spec is not None:
+        edit_spec(spec)
     spec.add_texture(name="video_sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                      builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.55, 0.7, 0.9], rgb2=[0.1, 0.12, 0.18],
                      width=256, height=256)
@@ -176,10 +179,12 @@ def _video_model(mujoco):
 
 
 def render_video(bag: Path, out: Path, fps: float = 30.0, width: int = 640, height: int = 480,
-                 progress=None, origin: float | None = None) -> Path:
+                 progress=None, origin: float | None = None, edit_spec=None) -> Path:
     """Write ``out`` (MP4) from ``bag``; returns the path.
 
     ``origin``: sim time [s] the caption's ``t`` counts from (default: only the sim time is shown).
+    ``edit_spec``: called with the model spec before it is compiled, to draw the run's terrain and
+    hand loads (``sim_bridge.core.scene_editor``); default: flat ground.
 
     Raises:
         VideoError: missing topics, or MuJoCo cannot open an off-screen GL context.
@@ -192,7 +197,7 @@ def render_video(bag: Path, out: Path, fps: float = 30.0, width: int = 640, heig
     over = _overlay_series(Path(bag))
     half = np.abs(Kinematics().corners[:, :2]).max(axis=0)    # sole half length and width [m]
     anchors: dict = {}
-    model = _video_model(mujoco)
+    model = _video_model(mujoco, edit_spec)
     data = mujoco.MjData(model)
     qadr = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
                      for n in JOINT_NAMES])
