@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-BENCHMARKS: tuple[str, ...] = ("bag", "wbc", "dcm", "drive", "can", "sim", "push", "loop", "walk")
+BENCHMARKS: tuple[str, ...] = ("bag", "wbc", "dcm", "drive", "can", "sim", "push", "loop", "walk", "terrain")
 
 
 @dataclass

@@ -112,3 +112,26 @@ def test_terrain_specs_become_parameter_overrides():
                      ("debris=0.03,seed=1.5", "integer")):
         with pytest.raises(ValueError, match=why):
             parse_terrain_spec(bad)
+
+
+@pytest.mark.slow
+def test_the_robot_stands_30_s_on_the_balance_board_with_sea_drives():
+    """The board (pivot 0.1 m below the soles) rolls onto a stop; the robot stands on it, upright."""
+    from sim_bridge.closed_loop import ClosedLoop
+    from sim_bridge.core import default_params as sim_params
+
+    terrain = sim_params()["terrain"]
+    terrain.update(name="balance_board", parameter=0.1)
+    loop = ClosedLoop("sea", sim_overrides={"terrain": terrain})
+    try:
+        m, d = loop.sim.physics.model, loop.sim.physics.data
+        hinge = m.jnt_qposadr[m.joint("terrain_board_hinge").id]
+        roll = []
+        for _ in range(30):
+            st = loop.run(1.0)
+            roll.append(abs(float(d.qpos[hinge])))
+        assert not st.fell and loop.behavior.status.ok, loop.behavior.status.message
+        assert loop.behavior.state == "double_support"
+        assert max(roll) > math.radians(2.0), "the board did not move: the test is vacuous"
+    finally:
+        loop.close()

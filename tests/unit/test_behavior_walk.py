@@ -245,3 +245,24 @@ def test_a_dcm_error_the_stance_sole_can_take_back_moves_no_landing_point():
     robot.dcm_offset = np.array([0.0, -0.06, 0.0])                              # 2 cm past the lateral reach
     robot.run(0.02)
     assert robot.sup.walk.adjustments == 1 and "landing point moved" in robot.sup.status.message
+
+
+def test_a_foothold_on_the_stance_soles_plane_extended():
+    """Slopes go on as under the stance foot: height and tilt of the landing from the stance sole."""
+    import math
+
+    from thor_wbc.behavior.geometry import on_stance_plane
+    from thor_wbc.robot import CONTACT_NAMES
+    from thor_wbc.trajectories import quat_to_matrix
+
+    slope = math.radians(5.0)                                   # rising along +x
+    corners = np.array([[0.125 if "toe" in n else -0.125, 0.03 if "inner" in n else 0.09, 0.0] for n in CONTACT_NAMES])
+    corners[4:, 1] *= -1.0
+    corners[:, 2] = corners[:, 0] * math.tan(slope)
+    z, quat = on_stance_plane(corners, "right", 0.3, 0.1, 0.0, max_tilt=0.2)
+    assert z == pytest.approx(0.3 * math.tan(slope), abs=1e-9)
+    R = quat_to_matrix(quat)
+    assert R[:, 2] @ np.array([-math.sin(slope), 0.0, math.cos(slope)]) == pytest.approx(1.0, abs=1e-9)
+    assert math.atan2(R[1, 0], R[0, 0]) == pytest.approx(0.0, abs=1e-9), "heading unchanged"
+    z, quat = on_stance_plane(corners, "right", 0.3, 0.1, 0.0, max_tilt=math.radians(2.0))
+    assert math.acos(quat_to_matrix(quat)[2, 2]) == pytest.approx(math.radians(2.0), abs=1e-9), "tilt limited"

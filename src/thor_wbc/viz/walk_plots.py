@@ -297,13 +297,20 @@ def _fig12(plt, run: dict, path: Path) -> None:
     _save(plt, fig, path)
 
 
-def _fig14(plt, run: dict, path: Path) -> None:
-    """Fig. 14: norm of the horizontal error between the QP's CoP and the F/T-measured CoP."""
+def cop_error(run: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Fig. 14's series: ‖CoP of the QP's forces − CoP measured by the sole F/T‖ (horizontal) at the
+    diagnostics' times; (t, err [m], NaN where no sole is loaded)."""
     _need(run, "optimised CoP", "diag")
     t, cop = measured_cop(run)
     d = run["diag"]
     meas = np.array([np.interp(d["t"], t, cop[:, k], left=np.nan, right=np.nan) for k in range(2)]).T
-    err = np.linalg.norm(d["cop"] - meas, axis=1)
+    return d["t"], np.linalg.norm(d["cop"] - meas, axis=1)
+
+
+def _fig14(plt, run: dict, path: Path) -> None:
+    """Fig. 14: norm of the horizontal error between the QP's CoP and the F/T-measured CoP."""
+    _, err = cop_error(run)
+    d = run["diag"]
     if not np.isfinite(err).any():
         raise PlotError("no sample with a loaded sole: no measured CoP")
     fig, ax = plt.subplots(figsize=(12, 4))
