@@ -37,6 +37,11 @@ behavior:
       replan_window: 0.04           # the re-plan at the end of the lift averages the targets planned over this long before it [s]
       landing_offset: 0.05          # the swing sole lands this far beyond the predicted DCM, along its travel [m]
       max_steps: 6                  # capture steps in a row without standing settled: then safe mode (falling)
+    hands:                          # operator hand targets (Sec. 6.4; thor_wbc.behavior.hands, /operator/hand_target/*)
+      max_speed: 0.2                # peak palm speed on the way to a new target [m/s]
+      max_angular_speed: 1.0        # peak palm angular speed [rad/s]
+      min_duration: 0.5             # shortest move [s]
+      workspace: [0.0, 0.75, -0.7, 0.7, -0.5, 0.6]   # accepted targets: x, y, z (min, max) from the pelvis, heading frame [m]
     walk:                           # the walk behaviour (Fig. 4; thor_wbc.behavior.walk, docs/walking.md)
       walk_on_plan: true            # a plan for a new goal (/goal_pose -> planner) starts the walk from standing
       touchdown_min_fraction: 0.5   # heel strike accepted only after this fraction of the single support

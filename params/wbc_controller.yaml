@@ -24,6 +24,10 @@ wbc_controller:
         # swing it forward or back and delay a capture step (docs/controller.md); moving: Table 2
         swing_foot_hover_linear: [1000.0, 30.0, 30.0]
         swing_foot_hover_angular: [30.0, 30.0, 30.0]
+        # not in Table 2: a hand with a Cartesian target (/operator/hand_target/*, Sec. 6.4 "large
+        # weights to the upper body acceleration objectives" for aiming a hose); 0 when it has none
+        hand_linear: [1000.0, 1000.0, 1000.0]
+        hand_angular: [100.0, 100.0, 100.0]
         pelvis_linear: [0.0, 0.0, 0.0]                # Table 2 has only the pelvis angular task
         pelvis_angular: [30.0, 30.0, 30.0]            # Table 2 omega_pelvis
       regularization:
@@ -86,6 +90,16 @@ wbc_controller:
       kp_angular: [100.0, 100.0, 300.0]
       ki_angular: [100.0, 100.0, 400.0]
       kd_angular: [10.0, 10.0, 30.0]
+      integral_limit_linear: 0.02       # [m s]
+      integral_limit_angular: 0.05      # [rad s]
+    hands:                              # Eq. (22) at the palm sites for a hand with a Cartesian target (Sec. 6.4)
+      frames: {left: l_hand, right: r_hand}
+      kp_linear: [150.0, 150.0, 150.0]  # like the swing foot's
+      ki_linear: [100.0, 100.0, 100.0]  # integral action takes out an unmodelled hand load (a hose)
+      kd_linear: [25.0, 25.0, 25.0]
+      kp_angular: [100.0, 100.0, 100.0]
+      ki_angular: [50.0, 50.0, 50.0]
+      kd_angular: [20.0, 20.0, 20.0]
       integral_limit_linear: 0.02       # [m s]
       integral_limit_angular: 0.05      # [rad s]
     joints:                             # Eq. (21) joint PD per task group, Table 2

@@ -69,6 +69,8 @@ class Operator:
         self.Push, self.SetBehavior = Push, SetBehavior
         from geometry_msgs.msg import PoseStamped
         self.goal = self.node.create_publisher(PoseStamped, "/goal_pose", qos("status"))
+        self.hand = {side: self.node.create_publisher(PoseStamped, f"/operator/hand_target/{side}", qos("status"))
+                     for side in ("left", "right")}
         self.PoseStamped = PoseStamped
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -97,6 +99,14 @@ class Operator:
             msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
             self.goal.publish(msg)
             return f"goal ({x:.2f}, {y:.2f}, yaw {math.degrees(yaw):.0f} deg) sent"
+        if kind == "hand":
+            _, side, (x, y, z) = action
+            msg = self.PoseStamped()
+            msg.header.frame_id = "pelvis"
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(x), float(y), float(z)
+            msg.pose.orientation.w = 0.0                      # all zeros: keep the palm's orientation
+            self.hand[side].publish(msg)
+            return f"{side} palm target ({x:.2f}, {y:.2f}, {z:.2f}) m, pelvis frame, sent"
         if kind == "reset":
             try:
                 return reset_robot(self.node, self.spin, say=lambda line: print(f"[demo]     {line}", flush=True))

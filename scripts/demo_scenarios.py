@@ -12,6 +12,9 @@ PAPER_STRIDE = 0.175
 TERRAIN_STEPS = 10
 TERRAIN_GOAL = PAPER_STRIDE * (TERRAIN_STEPS - 1)
 """10 steps straight ahead, the last squaring the feet up [m]."""
+AIM_SWEEP = ((0.39, -0.29, 0.025), (0.39, -0.14, 0.025), (0.39, -0.14, 0.175), (0.39, -0.29, 0.175), (0.49, -0.24, 0.075))
+"""The deck's aiming sweep: right palm targets in the pelvis frame [m], 10-20 cm apart (the palm
+hangs at about (0.14, -0.29, -0.13) at the start)."""
 
 
 @dataclass(frozen=True)
@@ -101,6 +104,9 @@ SCENARIOS = {
                  0.0, ("goal", TERRAIN_GOAL, 0.0, 0.0), until="walk/double_support"),
             Step("walk across the deck", 0.0, until="stand/double_support", timeout=3.5 * TERRAIN_STEPS + 20.0),
             Step("stand", 2.0),
+            *(Step(f"aim: right palm to ({x:.2f}, {y:.2f}, {z:.2f}) m in the pelvis frame", 2.5,
+                   ("hand", "right", (x, y, z))) for x, y, z in AIM_SWEEP),
+            Step("release the hand", 2.0, ("behavior", "release_hands")),
         ),
     },
     "hang": {

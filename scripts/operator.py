@@ -9,6 +9,8 @@ and terrain in simulation, and the status.
     scripts/operator.py stand | stand-left | stand-right | stop
     scripts/operator.py push 0 -150 0 --duration 0.1 --body pelvis
     scripts/operator.py terrain block 0.03
+    scripts/operator.py hand right 0.45 -0.25 0.1 --frame pelvis   # palm target [m]; --rpy R P Y [deg]
+    scripts/operator.py release-hands
     scripts/operator.py status
     scripts/operator.py serve [--port 8765]           # the live operator page: http://127.0.0.1:8765/
 
@@ -29,7 +31,8 @@ from pathlib import Path
 
 from thor_wbc.ros.env import apply_local_ros_defaults
 
-REQUESTS = {"stand": "stand_double", "stand-left": "stand_left", "stand-right": "stand_right", "stop": "stop"}
+REQUESTS = {"stand": "stand_double", "stand-left": "stand_left", "stand-right": "stand_right", "stop": "stop",
+            "release-hands": "release_hands"}
 STATUS_WAIT = 2.0
 """Seconds `status` waits for the behaviour's streamed status before it says no stack runs."""
 
@@ -59,6 +62,13 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("parameter", type=float, nargs="?", default=0.0)
     t.add_argument("--friction", type=float, default=0.0, help="μ of every ground geom (0: the model's)")
     t.add_argument("--direction", type=float, default=0.0, help="incline: uphill towards [deg], 0 = +x")
+    h = sub.add_parser("hand", help="a palm pose target for one hand (upper-body teleoperation, Sec. 6.4)")
+    h.add_argument("side", choices=("left", "right"))
+    for axis in ("x", "y", "z"):
+        h.add_argument(axis, type=float, help="[m]")
+    h.add_argument("--frame", choices=("pelvis", "world"), default="pelvis")
+    h.add_argument("--rpy", type=float, nargs=3, default=None, metavar=("R", "P", "Y"),
+                   help="palm orientation, roll pitch yaw [deg] in that frame (default: keep the hand's)")
     sub.add_parser("status", help="print the behaviour's and the planner's status")
     sv = sub.add_parser("serve", help="serve the live operator page on localhost")
     sv.add_argument("--port", type=int, default=8765, help="0: any free port (printed)")
@@ -116,6 +126,14 @@ def run(args, client, say) -> int:
         res = client.call(Push, "/sim/push", req)
         say(("accepted: " if res.accepted else "rejected: ") + res.reason)
         return 0 if res.accepted else 1
+    if args.command == "hand":
+        import numpy as np
+        import pinocchio as pin
+        quat = np.zeros(4) if args.rpy is None else pin.Quaternion(pin.rpy.rpyToMatrix(*np.radians(args.rpy))).coeffs()
+        client.hand_target(args.side, args.frame, (args.x, args.y, args.z), quat)
+        b = client.latest(BehaviorStatus, "/behavior/status", "stream", timeout=STATUS_WAIT)
+        say(f"sent; behaviour: {b.message}")
+        return 0
     if args.command == "terrain":
         res = client.call(SetTerrain, "/sim/set_terrain", SetTerrain.Request(
             terrain=args.name, parameter=args.parameter, friction=args.friction, direction=args.direction))

@@ -27,3 +27,8 @@ float64[] joint_positions                 # len(joint_times) x len(joint_names),
 bool safe                                 # true: the controller sends MODE_DAMPING
 string toe_off_side                       # "", "left", "right": that foot pivots about its toe contacts (Sec. 4.2)
 float64 toe_pitch_limit                   # the pivoting foot is kept from pitching further than this [rad]
+string[] hand_sides                       # hands tracked in Cartesian space at their palm sites (eq. 22, Sec. 6.4)
+uint32[] hand_waypoints                   # waypoints per hand, in the order of hand_sides
+float64[] hand_times                      # their times, hand after hand [s]
+geometry_msgs/Point[] hand_positions      # palm-site positions [m]
+geometry_msgs/Quaternion[] hand_orientations  # palm-site orientations

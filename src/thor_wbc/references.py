@@ -15,7 +15,8 @@ import numpy as np
 from thor_wbc.robot import CONTACT_NAMES, CONTACT_SITES, SIDES, UPPER_BODY_JOINTS, support_phase
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
 
-__all__ = ["DCM_FOLLOW_PLAN", "DCM_FREE", "DCM_HOLD", "DCM_MODES", "ReferenceError", "SIDES", "TaskReferences",
+__all__ = ["DCM_FOLLOW_PLAN", "DCM_FREE", "DCM_HOLD", "DCM_MODES", "HandTarget", "ReferenceError", "SIDES",
+           "TaskReferences",
            "UPPER_BODY_JOINTS", "phase_of"]
 
 DCM_HOLD = "hold"
@@ -33,6 +34,21 @@ DCM_MODES = (DCM_HOLD, DCM_FOLLOW_PLAN, DCM_FREE)
 
 class ReferenceError(ValueError):
     """Inconsistent task references (unknown contact or side, wrong sizes, missing trajectory)."""
+
+
+@dataclass(frozen=True)
+class HandTarget:
+    """A hand tracked in Cartesian space (Eq. 22 at the palm site, Sec. 6.4: aiming a hose).
+
+    Attributes:
+        side: "left" or "right".
+        position: (3,) palm-site position trajectory [m] (world).
+        orientation: palm-site orientation trajectory (world).
+    """
+
+    side: str
+    position: MinJerkTrajectory
+    orientation: MinJerkOrientation
 
 
 def phase_of(contacts: tuple[str, ...]) -> int:
@@ -61,6 +77,8 @@ class TaskReferences:
         toe_off_side: "left"/"right" while that foot pivots about its toe contacts (Sec. 4.2
             reactive toe-off: only its toe points are contacts), else "".
         toe_pitch_limit: the pivoting foot is kept from pitching further than this [rad].
+        hands: the hands tracked in Cartesian space (:class:`HandTarget`, at most one per side);
+            a hand not listed follows :attr:`upper_body` like the other joints.
     """
 
     revision: int
@@ -76,6 +94,7 @@ class TaskReferences:
     plan_id: int = 0
     toe_off_side: str = ""
     toe_pitch_limit: float = 0.0
+    hands: tuple[HandTarget, ...] = ()
 
     def __post_init__(self) -> None:
         unknown = [c for c in self.contacts if c not in CONTACT_NAMES]
@@ -104,6 +123,16 @@ class TaskReferences:
             mine = {c for c in self.contacts if c in CONTACT_SITES[self.toe_off_side]}
             if mine != toes:
                 raise ReferenceError(f"a foot in toe-off has exactly its toe contacts {sorted(toes)}, got {sorted(mine)}")
+
+        sides = [h.side for h in self.hands]
+        if any(side not in SIDES for side in sides) or len(set(sides)) != len(sides):
+            raise ReferenceError(f"hands must be distinct sides of {SIDES}, got {sides}")
+        if any(h.position.dim != 3 for h in self.hands):
+            raise ReferenceError("a hand target needs a 3-D position trajectory")
+
+    def hand(self, side: str) -> HandTarget | None:
+        """The Cartesian target of hand ``side``, if it has one."""
+        return next((h for h in self.hands if h.side == side), None)
 
     @property
     def phase(self) -> int:

@@ -16,6 +16,18 @@ class BehaviorConfigError(ValueError):
 
 
 @dataclass(frozen=True)
+class HandConfig:
+    """Hand-target settings (the ``hands`` block of ``params/behavior.yaml``)."""
+
+    max_speed: float = field(metadata=doc("peak palm speed on the way to a new target", "m/s", gt=0))
+    max_angular_speed: float = field(metadata=doc("peak palm angular speed on the way to a new target", "rad/s", gt=0))
+    min_duration: float = field(metadata=doc("shortest move to a new target", "s", gt=0))
+    workspace: tuple[float, ...] = field(metadata=doc(
+        "x_min, x_max, y_min, y_max, z_min, z_max of accepted targets relative to the pelvis, in its heading "
+        "frame (x forward, z up)", "m"))
+
+
+@dataclass(frozen=True)
 class WalkConfig:
     """Walk-behaviour settings (the ``walk`` block of ``params/behavior.yaml``); each field's
     meaning, unit and range is its :func:`~thor_wbc.params.doc` metadata (docs/parameters.md)."""
@@ -107,6 +119,7 @@ class BehaviorConfig:
         "stand_double leaves safe mode only with the pelvis tilted at most this", "rad", gt=0))
     capture: CaptureConfig
     walk: WalkConfig
+    hands: HandConfig
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None = None,
@@ -128,11 +141,16 @@ class BehaviorConfig:
             w = dict(p.pop("walk"))
             flags = {name: bool(w.pop(name)) for name in ("walk_on_plan", "toe_off")}
             walk = WalkConfig(**flags, **{f.name: float(w[f.name]) for f in fields(WalkConfig) if f.name not in flags})
+            h = dict(p.pop("hands"))
+            hands = HandConfig(workspace=tuple(float(v) for v in h.pop("workspace")),
+                               **{f.name: float(h[f.name]) for f in fields(HandConfig) if f.name != "workspace"})
+            if len(hands.workspace) != 6 or any(lo >= hi for lo, hi in zip(hands.workspace[::2], hands.workspace[1::2])):
+                raise BehaviorConfigError(f"behavior.hands.workspace must be 3 (min, max) pairs, got {hands.workspace}")
             values = {f.name: p[f.name] for f in fields(cls)
-                      if not f.name.startswith("stance_offset") and f.name not in ("capture", "walk")}
+                      if not f.name.startswith("stance_offset") and f.name not in ("capture", "walk", "hands")}
         except KeyError as exc:
             raise BehaviorConfigError(f"behavior params: missing key {exc}") from None
-        cfg = cls(stance_offset_x=offset[0], stance_offset_y=offset[1], capture=capture, walk=walk,
+        cfg = cls(stance_offset_x=offset[0], stance_offset_y=offset[1], capture=capture, walk=walk, hands=hands,
                   **{k: (int(v) if k == "invalid_estimate_ticks" else float(v)) for k, v in values.items()})
         cfg._validate()
         return cfg
@@ -140,7 +158,7 @@ class BehaviorConfig:
     def _validate(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name not in ("capture", "walk") and not math.isfinite(v):
+            if f.name not in ("capture", "walk", "hands") and not math.isfinite(v):
                 raise BehaviorConfigError(f"behavior.{f.name} must be finite, got {v}")
         positive = ("weight_shift_duration", "lift_duration", "lower_duration", "touchdown_force",
                     "max_dcm_error", "hover_height", "settle_timeout", "touchdown_timeout", "recover_max_tilt",
@@ -199,5 +217,6 @@ PARAM_DOCS: dict[str, ParamDoc] = {
                               "(stance_offset_x, stance_offset_y)", "m"),
     **field_docs(CaptureConfig, "capture."),
     **field_docs(WalkConfig, "walk."),
+    **field_docs(HandConfig, "hands."),
 }
 """Description, unit and range of every parameter of section ``behavior``."""

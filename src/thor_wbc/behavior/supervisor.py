@@ -25,6 +25,7 @@ from thor_wbc.behavior.capture import support_distance
 from thor_wbc.behavior.config import BehaviorConfig
 from thor_wbc.behavior.interface import (Behavior, BehaviorInput, BehaviorStatus, Outcome, ReferenceBoard,
                                          RequestResult)
+from thor_wbc.behavior.hands import HandTeleop
 from thor_wbc.behavior.stand import STAND_REQUESTS, StandBehavior, StandPhase
 from thor_wbc.behavior.walk import WALK_REQUESTS, WalkBehavior
 from thor_wbc.references import TaskReferences
@@ -32,7 +33,7 @@ from thor_wbc.trajectories import quat_to_matrix
 
 BEHAVIORS: dict[str, type[Behavior]] = {"stand": StandBehavior, "walk": WalkBehavior}
 """The behaviours a supervisor can run, by name (a new behaviour registers here)."""
-REQUESTS = ("safe", *STAND_REQUESTS, *WALK_REQUESTS)
+REQUESTS = ("safe", *STAND_REQUESTS, *WALK_REQUESTS, "release_hands")
 """Every ``SetBehavior`` name the supervisor knows."""
 
 
@@ -66,6 +67,7 @@ class Supervisor:
         self.board = ReferenceBoard()
         self.budget = StepBudget(config.capture.max_steps)
         self.stand = StandBehavior(config, self.board, upper_body_posture, budget=self.budget.spend)
+        self.hands = HandTeleop(config.hands, self.board)
         self.walk = WalkBehavior(config, self.board, budget=self.budget.spend)
         self.active: Behavior = self.stand
         self.safe = False
@@ -194,6 +196,8 @@ class Supervisor:
             if name == "stand_double":
                 return self._recover(name)
             return self._reject(name, "in safe mode: only stand_double (once the robot stands again) leaves it")
+        if name == "release_hands":
+            return self.hands.release()
         if name in self.active.requests:
             return self.active.request(name)
         if name == "walk":
@@ -202,6 +206,18 @@ class Supervisor:
             return self._walk(self._goal_plan, self._last)
         return self._reject(name, f"{name!r} is not taken while the {self.active.name} behaviour is in "
                                   f"'{self.active.state}'")
+
+    def request_hand(self, side: str, frame: str, position, quat) -> RequestResult:
+        """An operator's hand target (:class:`~thor_wbc.behavior.hands.HandTeleop`), taken at the
+        last state sample; refused before the start and in safe mode."""
+        if self.refs is None or self._last is None:
+            return RequestResult(False, "behaviour not started (no valid state estimate yet)")
+        if self.safe:
+            return RequestResult(False, "in safe mode: no hand targets")
+        result = self.hands.request(side, frame, position, quat, self._last)
+        if not result.accepted:
+            self.active.message = self._message = f"rejected {result.reason}"
+        return result
 
     def _reject(self, name: str, why: str) -> RequestResult:
         self.active.message = self._message = f"rejected {name!r}: {why}"

@@ -59,6 +59,8 @@ class ControllerConfig:
         pelvis: gains of the pelvis orientation (Eq. 22 angular, Table 2).
         swing_frames: {"left": frame, "right": frame} of the swing-foot task.
         swing_linear, swing_angular: gains of Eq. (22) for the swing foot.
+        hand_frames: {"left": frame, "right": frame} of the hand tasks (palm sites).
+        hand_linear, hand_angular: gains of Eq. (22) for a hand with a Cartesian target (Sec. 6.4).
         joint_kp, joint_kd: {"waist"|"arms"|"neck": gain} of Eq. (21) [1/s², 1/s].
         damping: (n,) b_q of the command per joint [Nm s/rad]; stiffness: (n,) k_q [Nm/rad].
         contact_inset: (along, across) the foot [m]: virtual contact points inside the sole corners.
@@ -71,6 +73,9 @@ class ControllerConfig:
     swing_frames: dict[str, str]
     swing_linear: PIDGains
     swing_angular: PIDGains
+    hand_frames: dict[str, str]
+    hand_linear: PIDGains
+    hand_angular: PIDGains
     joint_kp: dict[str, float]
     joint_kd: dict[str, float]
     notch_hz: float = field(metadata=doc(
@@ -108,6 +113,7 @@ class ControllerConfig:
             dcm["dt"] = dt
             pel = p["pelvis"]
             sw = p["swing_foot"]
+            hd = p["hands"]
             joints = p["joints"]
             of = p["output_filters"]
             cmd = p["command"]
@@ -118,6 +124,10 @@ class ControllerConfig:
                            _axes(sw, "kd_linear", "swing_foot"), _axes(sw, "integral_limit_linear", "swing_foot"))
             ang = PIDGains(_axes(sw, "kp_angular", "swing_foot"), _axes(sw, "ki_angular", "swing_foot"),
                            _axes(sw, "kd_angular", "swing_foot"), _axes(sw, "integral_limit_angular", "swing_foot"))
+            hand_lin = PIDGains(_axes(hd, "kp_linear", "hands"), _axes(hd, "ki_linear", "hands"),
+                                _axes(hd, "kd_linear", "hands"), _axes(hd, "integral_limit_linear", "hands"))
+            hand_ang = PIDGains(_axes(hd, "kp_angular", "hands"), _axes(hd, "ki_angular", "hands"),
+                                _axes(hd, "kd_angular", "hands"), _axes(hd, "integral_limit_angular", "hands"))
             try:
                 damping = per_joint(dict(cmd["damping"]), JOINT_NAMES, "command damping")
             except DriveConfigError as exc:
@@ -127,6 +137,8 @@ class ControllerConfig:
                 dt=dt, dcm=dcm, pelvis_frame=str(pel["frame"]), pelvis=pelvis,
                 swing_frames={"left": str(sw["frames"]["left"]), "right": str(sw["frames"]["right"])},
                 swing_linear=lin, swing_angular=ang,
+                hand_frames={"left": str(hd["frames"]["left"]), "right": str(hd["frames"]["right"])},
+                hand_linear=hand_lin, hand_angular=hand_ang,
                 joint_kp={g: float(joints[g]["kp"]) for g in ("waist", "arms", "neck")},
                 joint_kd={g: float(joints[g]["kd"]) for g in ("waist", "arms", "neck")},
                 notch_hz=float(of["torque_notch_hz"]), notch_q=float(of["torque_notch_q"]),
@@ -168,6 +180,16 @@ PARAM_DOCS: dict[str, ParamDoc] = {
                 ("150, 150, 200", "100, 100, 100", "20, 20, 20")),
     **_pid_docs("swing_foot.", "_angular", "swing-foot orientation", "K_R", "B_R", "rad s",
                 ("100, 100, 100", "100, 100, 100", "10, 10, 20")),
+    **_pid_docs("hands.", "_linear", "hand position (Sec. 6.4: not in Table 2)", "K_r", "B_r", "m s", ("-", "-", "-")),
+    **_pid_docs("hands.", "_angular", "hand orientation (Sec. 6.4: not in Table 2)", "K_R", "B_R", "rad s",
+                ("-", "-", "-")),
+    "hands.frames.left": ParamDoc("frame of the left hand task (palm site)", "string"),
+    "hands.frames.right": ParamDoc("frame of the right hand task (palm site)", "string"),
+    "qp.weights.hand_linear": ParamDoc(
+        "weight per axis of a hand's acceleration while it has a Cartesian target (Sec. 6.4: large upper-body "
+        "weights for accurate aiming; not in Table 2)", "s⁴/m²", ge=0),
+    "qp.weights.hand_angular": ParamDoc(
+        "weight per axis of a hand's angular acceleration while it has a Cartesian target", "s⁴/rad²", ge=0),
     "swing_foot.frames.left": ParamDoc("frame of the left swing-foot task", "string"),
     "swing_foot.frames.right": ParamDoc("frame of the right swing-foot task", "string"),
     "command.damping.*": ParamDoc(

@@ -5,7 +5,8 @@ One :meth:`WholeBodyController.tick`:
 1. DCM PI law, Eq. (19), and momentum rate, Eq. (20) (:class:`~thor_wbc.dynamics.dcm.DCMTracker`):
    l̇_d = m(ω² − ω̇)(x − r_vrp), k̇_d = 0 → ``momentum_rate`` task (weights 10 / 1, Table 2);
 2. pelvis orientation PID, Eq. (22) angular part → ``pelvis`` task (linear rows weight 0);
-3. upper-body joint PD, Eq. (21) → ``waist``, ``arms``, ``neck`` tasks;
+3. upper-body joint PD, Eq. (21) → ``waist``, ``arms``, ``neck`` tasks; a hand with a Cartesian
+   target (Sec. 6.4) also gets its ``hand[<frame>]`` task (:class:`~thor_wbc.controller.hands.HandTracker`);
 4. swing foot PID, Eq. (22), when a foot is lifted → ``swing[<frame>]`` task (weight 1000
    while its reference moves or presses it down, ``swing_foot_hover_*`` while it is held at rest in
    the air), the other swing task weighted 0; contact points get the automatic no-slip task (1e4).
@@ -32,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from thor_wbc.controller.config import ControllerConfig, ControllerConfigError
+from thor_wbc.controller.hands import HandTracker
 from thor_wbc.controller.laws import OrientationPID, PositionPID
 from thor_wbc.controller.outputs import (MODE_DAMPING, MODE_IMPEDANCE, STATUS_FAILED, STATUS_INACCURATE,
                                          STATUS_INFEASIBLE, STATUS_OK, ControllerDiagnostics, JointCommand)
@@ -105,7 +107,8 @@ class WholeBodyController:
         frames = config.swing_frames
         self.qp = WholeBodyQP(dyn, WbcConfig.from_params(qp_params),
                               default_tasks(dyn, qp_params, swing_feet=(frames["left"], frames["right"]),
-                                            pelvis=config.pelvis_frame),
+                                            pelvis=config.pelvis_frame,
+                                            hands=(config.hand_frames["left"], config.hand_frames["right"])),
                               backend=backend)
         w = qp_params["qp"]["weights"]
         self._virtual = {c: (c + VIRTUAL_SUFFIX if dyn.model.existFrame(c + VIRTUAL_SUFFIX) else c)
@@ -116,6 +119,7 @@ class WholeBodyController:
         self._swing_task = {side: self.qp.task(f"swing[{frames[side]}]") for side in SIDES}
         for task in self._swing_task.values():
             task.weights = 0.0
+        self.hands = HandTracker(dyn, self.qp, config, np.r_[w["hand_linear"], w["hand_angular"]])
         self._momentum = self.qp.task("momentum_rate")
         self._pelvis_task = self.qp.task("pelvis")
         # Eq. (21) tasks: which of the 18 upper-body joints feed which task, with their gains
@@ -186,6 +190,7 @@ class WholeBodyController:
             self._swing_hovering = self._toe_held = False
             self.swing_lin.reset()
             self.swing_ang.reset()
+        self.hands.set_references(refs, fresh)
         if fresh:
             self.tracker.reset()
             self.pelvis_pid.reset()
@@ -290,6 +295,7 @@ class WholeBodyController:
         qdd_d = qdd_r + self._kp_upper * (q_r - est.joint_position[up]) + self._kd_upper * (qd_r - est.joint_velocity[up])
         for task, sel in self._joint_tasks:
             task.set_target(qdd_d[sel])
+        self.hands.update(est, refs, t)             # hands with a Cartesian target, Eq. (22)
         # 4. swing foot, Eq. (22); a foot in toe-off only once it pitches beyond its limit
         if refs.toe_off_side:
             self._limit_toe_pitch(est, refs)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from thor_msgs.msg import (BehaviorStatus, ContactState, DCMTrajectory, FootstepPlan, ReplanRequest, RobotState,
@@ -81,6 +82,10 @@ class BehaviorNode(Node):
         self.create_subscription(DCMTrajectory, itf.DCM_TRAJECTORY.name, self._on_dcm, qos(itf.DCM_TRAJECTORY.qos))
         self.create_subscription(BehaviorStatus, itf.PLANNER_STATUS.name, self._on_planner_status,
                                  qos(itf.PLANNER_STATUS.qos))
+        for topic in itf.HAND_TARGETS:
+            side = topic.name.rsplit("/", 1)[1]
+            self.create_subscription(PoseStamped, topic.name, lambda msg, side=side: self._on_hand_target(side, msg),
+                                     qos(topic.qos))
         self.create_service(SetBehavior, "/behavior/set", self._on_request)
         self.create_timer(0.5, self._check_plan_timeout)
         self.refs_msg = TaskReferences()
@@ -239,6 +244,15 @@ class BehaviorNode(Node):
         else:
             self.get_logger().warning(f"request '{req.behavior}': rejected: {result.reason}")
         return res
+
+    def _on_hand_target(self, side: str, msg: PoseStamped) -> None:
+        """An operator hand target (taken at the last stepped sample; the references go out with the next)."""
+        p, o = msg.pose.position, msg.pose.orientation
+        result = self.core.request_hand(side, msg.header.frame_id, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+        if result.accepted:
+            self.get_logger().info(f"hand target: accepted: {result.reason}")
+        else:
+            self.get_logger().warning(f"hand target: rejected: {result.reason}")
 
     def destroy_node(self) -> None:
         summary = f"behavior: {self.stats.summary()}"

@@ -123,7 +123,12 @@ BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "str
                         "answers every state sample it steps (all in lockstep, once its replan is answered) with "
                         "its sensor_stamp and the reference revision in force")
 REFERENCES = Topic("/behavior/references", "thor_msgs/msg/TaskReferences", "latched", "on change",
-                   "task references (contacts, DCM, pelvis, swing foot, upper body) sampled by time")
+                   "task references (contacts, DCM, pelvis, swing foot, upper body, hand targets) sampled by time")
+HAND_TARGETS = tuple(
+    Topic(f"/operator/hand_target/{side}", "geometry_msgs/msg/PoseStamped", "status", "on demand",
+          f"{side} palm-site pose target (Sec. 6.4), frame_id world or pelvis; checked against the workspace, "
+          "reached along a rate-limited minimum-jerk path; /behavior/set release_hands drops it")
+    for side in ("left", "right"))
 WBC_DIAG = Topic("/wbc/diagnostics", "thor_msgs/msg/ControllerDiagnostics", "stream",
                  decimated("wbc_controller", "diagnostics_period", 100),
                  "QP status, timing, admissible accelerations/forces, DCM/VRP/CoP")
@@ -181,10 +186,10 @@ BEHAVIOR = NodeInterface(
     summary="stand (Sec. 4.1: double/single support, capture steps) and walk (Sec. 4.2, Fig. 4: the planner's "
             "footsteps, heel strike from the sole F/T, toe-off, step adjustment) behaviours under one supervisor",
     publishes=(CONTACTS, REFERENCES, BEHAVIOR_STATUS, REPLAN_REQUEST),
-    subscribes=(ROBOT_STATE, FOOTSTEPS, DCM_TRAJECTORY, PLANNER_STATUS),
+    subscribes=(ROBOT_STATE, FOOTSTEPS, DCM_TRAJECTORY, PLANNER_STATUS, *HAND_TARGETS),
     services=(Service("/behavior/set", "thor_msgs/srv/SetBehavior",
-                      "stand_double / stand_left / stand_right / walk / stop / safe; rejected with a reason when "
-                      "unsafe"),),
+                      "stand_double / stand_left / stand_right / walk / stop / safe / release_hands; rejected with a "
+                      "reason when unsafe"),),
     ready_topic="/behavior/references",
 )
 

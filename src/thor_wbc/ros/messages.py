@@ -269,7 +269,32 @@ def references_to_msg(refs: TaskReferences, msg: TaskReferencesMsg | None = None
     m.joint_positions = refs.upper_body.points.reshape(-1).tolist()
     m.safe = bool(refs.safe)
     m.toe_off_side, m.toe_pitch_limit = refs.toe_off_side, float(refs.toe_pitch_limit)
+    m.hand_sides, m.hand_waypoints, m.hand_times, m.hand_positions, m.hand_orientations = [], [], [], [], []
+    for h in refs.hands:       # position and orientation share their waypoint times (HandTeleop makes them so)
+        if not np.array_equal(h.position.times, h.orientation.times):
+            raise MessageError(f"hand {h.side}: position and orientation waypoints must share their times")
+        m.hand_sides.append(h.side)
+        m.hand_waypoints.append(len(h.position.times))
+        m.hand_times.extend(h.position.times.tolist())
+        m.hand_positions.extend(_points(h.position.points))
+        m.hand_orientations.extend(_quats(h.orientation.quats))
     return m
+
+
+def _hands_from_msg(m: TaskReferencesMsg) -> tuple:
+    from thor_wbc.references import HandTarget
+    n = [int(k) for k in m.hand_waypoints]
+    if len(n) != len(m.hand_sides) or not (sum(n) == len(m.hand_times) == len(m.hand_positions)
+                                            == len(m.hand_orientations)) or any(k < 1 for k in n):
+        raise MessageError("hand_sides, hand_waypoints, hand_times, hand_positions and hand_orientations do not fit")
+    out, start = [], 0
+    for side, k in zip(m.hand_sides, n):
+        sl = slice(start, start + k)
+        times = np.array(m.hand_times[sl])
+        out.append(HandTarget(side, MinJerkTrajectory(times, np.array([_xyz(p) for p in m.hand_positions[sl]])),
+                              MinJerkOrientation(times, np.array([(q.x, q.y, q.z, q.w) for q in m.hand_orientations[sl]]))))
+        start += k
+    return tuple(out)
 
 
 def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
@@ -303,7 +328,8 @@ def references_from_msg(m: TaskReferencesMsg) -> TaskReferences:
             [(q.x, q.y, q.z, q.w) for q in m.pelvis_orientations])),
         upper_body=MinJerkTrajectory(np.array(m.joint_times), np.array(m.joint_positions).reshape(n_t, n_j)),
         swing_side=m.swing_side, swing_position=swing_pos, swing_orientation=swing_rot, safe=bool(m.safe),
-        plan_id=int(m.dcm_plan_id), toe_off_side=m.toe_off_side, toe_pitch_limit=float(m.toe_pitch_limit))
+        plan_id=int(m.dcm_plan_id), toe_off_side=m.toe_off_side, toe_pitch_limit=float(m.toe_pitch_limit),
+        hands=_hands_from_msg(m))
 
 
 def dcm_trajectory_from_msg(m) -> DCMTrajectory:

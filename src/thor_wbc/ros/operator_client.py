@@ -131,6 +131,30 @@ class OperatorClient:
         finally:
             self.node.destroy_client(client)
 
+    def hand_target(self, side: str, frame: str, position, quat_xyzw) -> None:
+        """Publish a hand pose target on ``/operator/hand_target/<side>`` once the behaviour listens
+        (its answer is in behavior.log and /behavior/status); :class:`OperatorError` when nobody does."""
+        from geometry_msgs.msg import PoseStamped
+
+        from thor_wbc.ros.qos import qos
+        pub = self.node.create_publisher(PoseStamped, f"/operator/hand_target/{side}", qos("status"))
+        try:
+            deadline = time.monotonic() + SERVER_TIMEOUT
+            while pub.get_subscription_count() == 0:
+                if time.monotonic() > deadline:
+                    raise OperatorError(f"nobody subscribes to /operator/hand_target/{side}: is the stack running?")
+                self.spin()
+            msg = PoseStamped()
+            msg.header.frame_id = frame
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in position)
+            o = msg.pose.orientation
+            o.x, o.y, o.z, o.w = (float(v) for v in quat_xyzw)
+            pub.publish(msg)
+            for _ in range(5):
+                self.spin()
+        finally:
+            self.node.destroy_publisher(pub)
+
     def latest(self, msg_type, topic: str, qos_name: str, timeout: float = SERVER_TIMEOUT):
         """The next message on ``topic`` (a latched one at once)."""
         from thor_wbc.ros.qos import qos

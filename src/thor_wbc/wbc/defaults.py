@@ -55,7 +55,7 @@ def joint_indices(joint_names: Sequence[str], fragments: Sequence[str]) -> list[
 
 
 def default_tasks(dyn, params: dict[str, Any], swing_feet: Sequence[str] = (),
-                  pelvis: str = "pelvis") -> list[Task]:
+                  pelvis: str = "pelvis", hands: Sequence[str] = ()) -> list[Task]:
     """Momentum rate, joint groups (arms, waist, neck), pelvis and optional swing-foot tasks.
 
     Args:
@@ -64,6 +64,8 @@ def default_tasks(dyn, params: dict[str, Any], swing_feet: Sequence[str] = (),
         swing_feet: frames that get a 6-row swing-foot acceleration task (named
             ``swing[<frame>]``), e.g. ``("l_sole_center",)`` in right single support.
         pelvis: pelvis frame for the pelvis task (named ``pelvis``).
+        hands: frames that get a 6-row hand acceleration task (named ``hand[<frame>]``, weights
+            ``qp.weights.hand_*``).
     """
     w = params["qp"]["weights"]
     tasks: list[Task] = [MomentumRateTask(np.r_[w["linear_momentum"], w["angular_momentum"]])]
@@ -75,6 +77,8 @@ def default_tasks(dyn, params: dict[str, Any], swing_feet: Sequence[str] = (),
     for frame in swing_feet:
         tasks.append(FrameAccelerationTask(
             frame, np.r_[w["swing_foot_linear"], w["swing_foot_angular"]], name=f"swing[{frame}]"))
+    for frame in hands:
+        tasks.append(FrameAccelerationTask(frame, np.r_[w["hand_linear"], w["hand_angular"]], name=f"hand[{frame}]"))
     return tasks
 
 

@@ -1,0 +1,106 @@
+"""Upper-body Cartesian teleoperation (Sec. 6.4): an operator's hand pose target, checked and
+rate-limited, becomes a :class:`~thor_wbc.references.HandTarget` of the references.
+
+A target is a palm-site pose in the world frame or in the pelvis frame (then expressed in the world
+with the pelvis pose of the moment it arrives); an all-zero orientation keeps the hand's. It is refused when not finite, in an unknown frame,
+or outside the ``workspace`` box (pelvis heading frame, relative to the pelvis). The hand moves to
+it along a minimum-jerk path from where its reference is (from the measured hand pose for its
+first target) whose duration keeps the peak speeds under ``max_speed`` / ``max_angular_speed``.
+Targets persist through stand and walk; ``release_hands``, safe mode and a restart drop them (the
+arms then follow their joint posture again, Eq. 21).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from thor_wbc.behavior.config import HandConfig
+from thor_wbc.behavior.geometry import yaw_of
+from thor_wbc.behavior.interface import BehaviorInput, ReferenceBoard, RequestResult
+from thor_wbc.references import SIDES, HandTarget
+from thor_wbc.robot import HAND_SITES
+from thor_wbc.behavior.primitives import MIN_JERK_PEAK_SPEED
+from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, quat_to_matrix, yaw_rotation
+
+FRAMES = ("world", "pelvis")
+
+
+class HandTeleop:
+    """Hand targets on the shared references (see the module docstring).
+
+    Args:
+        config: :class:`HandConfig`.
+        board: the references (hands are published there).
+        dynamics: robot dynamics for the measured hand pose (built from the MJCF when omitted).
+    """
+
+    def __init__(self, config: HandConfig, board: ReferenceBoard, dynamics=None) -> None:
+        self.config, self.board = config, board
+        self._dyn = dynamics
+        self.requests = 0
+
+    def _measured(self, inp: BehaviorInput, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """Palm-site position and orientation (x, y, z, w) from the estimate (kinematics)."""
+        if self._dyn is None:
+            from thor_wbc.dynamics.model import RobotDynamics
+            self._dyn = RobotDynamics.from_mjcf()
+        dyn = self._dyn
+        q = np.r_[inp.pelvis_position, inp.pelvis_quat, inp.joint_position]
+        data = dyn.model.createData()
+        pin.forwardKinematics(dyn.model, data, q)
+        fid = dyn.frame_id(HAND_SITES[side])
+        pin.updateFramePlacement(dyn.model, data, fid)
+        frame = data.oMf[fid]
+        return frame.translation.copy(), pin.Quaternion(frame.rotation).coeffs().copy()
+
+    def request(self, side: str, frame: str, position, quat, inp: BehaviorInput) -> RequestResult:
+        """A new target for hand ``side`` at ``inp.t`` (nothing changes when it is refused)."""
+        what = f"hand target ({side}, {frame!r})"
+        if side not in SIDES:
+            return RequestResult(False, f"{what}: unknown hand (choose from {', '.join(SIDES)})")
+        if frame not in FRAMES:
+            return RequestResult(False, f"{what}: frame must be one of {', '.join(FRAMES)}")
+        p, q = np.asarray(position, dtype=float), np.asarray(quat, dtype=float)
+        if p.shape != (3,) or q.shape != (4,) or not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+            return RequestResult(False, f"{what}: position and orientation must be finite")
+        keep = not np.any(q)                        # (0, 0, 0, 0): keep the hand's orientation
+        if not keep and not 0.5 < np.linalg.norm(q) < 1.5:
+            return RequestResult(False, f"{what}: orientation is not a unit quaternion (norm {np.linalg.norm(q):.3g}; "
+                                        "all zeros keeps the hand's orientation)")
+        if inp.pelvis_position is None or not inp.valid:
+            return RequestResult(False, f"{what}: no valid state estimate")
+        R_pelvis = quat_to_matrix(inp.pelvis_quat)
+        if frame == "pelvis":
+            p = inp.pelvis_position + R_pelvis @ p
+            if not keep:
+                q = pin.Quaternion(R_pelvis @ quat_to_matrix(q / np.linalg.norm(q))).coeffs()
+        rel = yaw_rotation(yaw_of(inp.pelvis_quat)).T @ (p - inp.pelvis_position)
+        box = np.array(self.config.workspace).reshape(3, 2)
+        if np.any(rel < box[:, 0]) or np.any(rel > box[:, 1]):
+            return RequestResult(False, f"{what}: ({rel[0]:.3f}, {rel[1]:.3f}, {rel[2]:.3f}) m from the pelvis is "
+                                        f"outside the workspace {self.config.workspace}")
+        t = inp.t
+        old = self.board.refs.hand(side)
+        if old is not None:
+            p0, _, _ = old.position.sample(t)
+            R0, _, _ = old.orientation.sample(t)
+            q0 = pin.Quaternion(R0).coeffs()
+        else:
+            p0, q0 = self._measured(inp, side)
+        q = q0 if keep else q / np.linalg.norm(q)
+        angle = float(np.linalg.norm(pin.log3(quat_to_matrix(q) @ quat_to_matrix(q0).T)))
+        cfg = self.config
+        duration = max(cfg.min_duration, MIN_JERK_PEAK_SPEED * float(np.linalg.norm(p - p0)) / cfg.max_speed,
+                       MIN_JERK_PEAK_SPEED * angle / cfg.max_angular_speed)
+        target = HandTarget(side, MinJerkTrajectory.move(p0, p, t, duration), MinJerkOrientation.move(q0, q, t, duration))
+        hands = tuple(h for h in self.board.refs.hands if h.side != side) + (target,)
+        self.board.publish(hands=tuple(sorted(hands, key=lambda h: SIDES.index(h.side))))
+        self.requests += 1
+        return RequestResult(True, f"{what}: to ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) in {duration:.2f} s")
+
+    def release(self) -> RequestResult:
+        """Both hands back to their joint posture."""
+        if not self.board.refs.hands:
+            return RequestResult(True, "no hand target to release")
+        self.board.publish(hands=())
+        return RequestResult(True, "hands released: the arms follow their joint posture")
