@@ -28,6 +28,7 @@ bool safe                                 # true: the controller sends MODE_DAMP
 string toe_off_side                       # "", "left", "right": that foot pivots about its toe contacts (Sec. 4.2)
 float64 toe_pitch_limit                   # the pivoting foot is kept from pitching further than this [rad]
 string[] hand_sides                       # hands tracked in Cartesian space at their palm sites (eq. 22, Sec. 6.4)
+string[] hand_frames                      # per hand: "world", or "pelvis": relative to the pelvis heading frame
 uint32[] hand_waypoints                   # waypoints per hand, in the order of hand_sides
 float64[] hand_times                      # their times, hand after hand [s]
 geometry_msgs/Point[] hand_positions      # palm-site positions [m]

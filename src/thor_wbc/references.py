@@ -15,7 +15,7 @@ import numpy as np
 from thor_wbc.robot import CONTACT_NAMES, CONTACT_SITES, SIDES, UPPER_BODY_JOINTS, support_phase
 from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory
 
-__all__ = ["DCM_FOLLOW_PLAN", "DCM_FREE", "DCM_HOLD", "DCM_MODES", "HandTarget", "ReferenceError", "SIDES",
+__all__ = ["DCM_FOLLOW_PLAN", "DCM_FREE", "DCM_HOLD", "DCM_MODES", "HAND_FRAMES", "HandTarget", "ReferenceError", "SIDES",
            "TaskReferences",
            "UPPER_BODY_JOINTS", "phase_of"]
 
@@ -32,6 +32,10 @@ r_r's height, tracked as in :data:`DCM_HOLD`."""
 DCM_MODES = (DCM_HOLD, DCM_FOLLOW_PLAN, DCM_FREE)
 
 
+HAND_FRAMES = ("world", "pelvis")
+"""Frames a hand target is given in (:class:`HandTarget`)."""
+
+
 class ReferenceError(ValueError):
     """Inconsistent task references (unknown contact or side, wrong sizes, missing trajectory)."""
 
@@ -42,13 +46,17 @@ class HandTarget:
 
     Attributes:
         side: "left" or "right".
-        position: (3,) palm-site position trajectory [m] (world).
-        orientation: palm-site orientation trajectory (world).
+        position: (3,) palm-site position trajectory [m].
+        orientation: palm-site orientation trajectory.
+        frame: ``world``, or ``pelvis``: both trajectories are relative to the pelvis heading frame
+            (origin at the pelvis, x along its heading, z up), so the target moves with the body
+            (carrying while walking).
     """
 
     side: str
     position: MinJerkTrajectory
     orientation: MinJerkOrientation
+    frame: str = "world"
 
 
 def phase_of(contacts: tuple[str, ...]) -> int:
@@ -129,6 +137,8 @@ class TaskReferences:
             raise ReferenceError(f"hands must be distinct sides of {SIDES}, got {sides}")
         if any(h.position.dim != 3 for h in self.hands):
             raise ReferenceError("a hand target needs a 3-D position trajectory")
+        if any(h.frame not in HAND_FRAMES for h in self.hands):
+            raise ReferenceError(f"a hand target's frame must be one of {HAND_FRAMES}")
 
     def hand(self, side: str) -> HandTarget | None:
         """The Cartesian target of hand ``side``, if it has one."""

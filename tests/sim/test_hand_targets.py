@@ -11,9 +11,10 @@ import pytest
 
 from sim_bridge.closed_loop import ClosedLoop
 from sim_bridge.core import default_params
+from thor_wbc.trajectories import yaw_rotation
 
 SWEEP = ((0.25, 0.0, 0.15), (0.25, 0.15, 0.15), (0.25, 0.15, 0.30), (0.25, 0.0, 0.30), (0.35, 0.05, 0.20))
-"""Palm targets relative to the palm's start position, pelvis frame [m] (10-20 cm apart)."""
+"""Palm targets relative to the palm's start position, pelvis heading frame [m] (10-20 cm apart)."""
 
 
 def _pose(position, quat_xyzw) -> pin.SE3:
@@ -31,19 +32,22 @@ def test_the_hand_tracks_five_targets_within_2cm_on_the_deck_with_a_2kg_load():
         loop.run(1.5)
         m, d = loop.sim.physics.model, loop.sim.physics.data
         hand, est = m.site("r_hand").id, loop.estimator.estimate
-        palm0 = None
+
+        def truth_of_est() -> pin.SE3:      # the estimator's world is the stack's; the truth's differs by its start
+            return _pose(d.qpos[:3], np.r_[d.qpos[4:7], d.qpos[3]]) * _pose(est.pelvis_position, est.pelvis_quat).inverse()
+
+        def heading() -> np.ndarray:
+            R = pin.Quaternion(np.asarray(est.pelvis_quat)).toRotationMatrix()
+            return yaw_rotation(float(np.arctan2(R[1, 0], R[0, 0])))
+
+        palm0 = heading().T @ (truth_of_est().inverse() * d.site_xpos[hand] - est.pelvis_position)
         errors = []
         for offset in SWEEP:
-            # the estimator's world is the stack's; the truth's differs by where the estimate started
-            truth_of_est = _pose(d.qpos[:3], np.r_[d.qpos[4:7], d.qpos[3]]) * _pose(est.pelvis_position, est.pelvis_quat).inverse()
-            R_pelvis = pin.Quaternion(np.asarray(est.pelvis_quat)).toRotationMatrix()
-            if palm0 is None:
-                palm0 = R_pelvis.T @ (truth_of_est.inverse() * d.site_xpos[hand] - est.pelvis_position)
             result = loop.behavior.request_hand("right", "pelvis", palm0 + np.array(offset), np.zeros(4))
             assert result.accepted, result.reason
-            target = truth_of_est * (est.pelvis_position + R_pelvis @ (palm0 + np.array(offset)))
             loop.run(2.5)
             assert not loop.stats.fell
+            target = truth_of_est() * (est.pelvis_position + heading() @ (palm0 + np.array(offset)))
             errors.append(float(np.linalg.norm(d.site_xpos[hand] - target)))
         print(f"\n[hands] palm errors after each move (true, cm): {[round(100 * e, 2) for e in errors]}")
         assert max(errors) < 0.02, errors

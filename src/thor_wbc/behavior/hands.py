@@ -1,8 +1,9 @@
 """Upper-body Cartesian teleoperation (Sec. 6.4): an operator's hand pose target, checked and
 rate-limited, becomes a :class:`~thor_wbc.references.HandTarget` of the references.
 
-A target is a palm-site pose in the world frame or in the pelvis frame (then expressed in the world
-with the pelvis pose of the moment it arrives); an all-zero orientation keeps the hand's. It is refused when not finite, in an unknown frame,
+A target is a palm-site pose in the world frame, or in the pelvis heading frame (origin at the
+pelvis, x along its heading, z up): such a target moves with the body, for carrying while walking.
+An all-zero orientation keeps the hand's. It is refused when not finite, in an unknown frame,
 or outside the ``workspace`` box (pelvis heading frame, relative to the pelvis). The hand moves to
 it along a minimum-jerk path from where its reference is (from the measured hand pose for its
 first target) whose duration keeps the peak speeds under ``max_speed`` / ``max_angular_speed``.
@@ -17,13 +18,10 @@ import pinocchio as pin
 from thor_wbc.behavior.config import HandConfig
 from thor_wbc.behavior.geometry import yaw_of
 from thor_wbc.behavior.interface import BehaviorInput, ReferenceBoard, RequestResult
-from thor_wbc.references import SIDES, HandTarget
+from thor_wbc.references import HAND_FRAMES as FRAMES, SIDES, HandTarget
 from thor_wbc.robot import HAND_SITES
 from thor_wbc.behavior.primitives import MIN_JERK_PEAK_SPEED
-from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, quat_to_matrix, yaw_rotation
-
-FRAMES = ("world", "pelvis")
-
+from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, matrix_to_quat, quat_to_matrix, yaw_rotation
 
 class HandTeleop:
     """Hand targets on the shared references (see the module docstring).
@@ -69,30 +67,36 @@ class HandTeleop:
                                         "all zeros keeps the hand's orientation)")
         if inp.pelvis_position is None or not inp.valid:
             return RequestResult(False, f"{what}: no valid state estimate")
-        R_pelvis = quat_to_matrix(inp.pelvis_quat)
-        if frame == "pelvis":
-            p = inp.pelvis_position + R_pelvis @ p
-            if not keep:
-                q = pin.Quaternion(R_pelvis @ quat_to_matrix(q / np.linalg.norm(q))).coeffs()
-        rel = yaw_rotation(yaw_of(inp.pelvis_quat)).T @ (p - inp.pelvis_position)
+        H = yaw_rotation(yaw_of(inp.pelvis_quat))         # the pelvis heading frame
+        origin = inp.pelvis_position
+
+        def to_frame(p_w, R_w):                            # world → the target's frame
+            return (H.T @ (p_w - origin), H.T @ R_w) if frame == "pelvis" else (p_w, R_w)
+
+        def from_frame(p_f, R_f, f):                       # frame f → world
+            return (origin + H @ p_f, H @ R_f) if f == "pelvis" else (p_f, R_f)
+
+        rel = p if frame == "pelvis" else H.T @ (p - origin)
         box = np.array(self.config.workspace).reshape(3, 2)
         if np.any(rel < box[:, 0]) or np.any(rel > box[:, 1]):
             return RequestResult(False, f"{what}: ({rel[0]:.3f}, {rel[1]:.3f}, {rel[2]:.3f}) m from the pelvis is "
                                         f"outside the workspace {self.config.workspace}")
         t = inp.t
         old = self.board.refs.hand(side)
-        if old is not None:
+        if old is not None:                               # from where its reference is now
             p0, _, _ = old.position.sample(t)
             R0, _, _ = old.orientation.sample(t)
-            q0 = pin.Quaternion(R0).coeffs()
+            p0, R0 = to_frame(*from_frame(p0, R0, old.frame))
         else:
-            p0, q0 = self._measured(inp, side)
-        q = q0 if keep else q / np.linalg.norm(q)
-        angle = float(np.linalg.norm(pin.log3(quat_to_matrix(q) @ quat_to_matrix(q0).T)))
+            p_m, q_m = self._measured(inp, side)
+            p0, R0 = to_frame(p_m, quat_to_matrix(q_m))
+        R = R0 if keep else quat_to_matrix(q / np.linalg.norm(q))
+        angle = float(np.linalg.norm(pin.log3(R @ R0.T)))
         cfg = self.config
         duration = max(cfg.min_duration, MIN_JERK_PEAK_SPEED * float(np.linalg.norm(p - p0)) / cfg.max_speed,
                        MIN_JERK_PEAK_SPEED * angle / cfg.max_angular_speed)
-        target = HandTarget(side, MinJerkTrajectory.move(p0, p, t, duration), MinJerkOrientation.move(q0, q, t, duration))
+        target = HandTarget(side, MinJerkTrajectory.move(p0, p, t, duration),
+                            MinJerkOrientation.move(matrix_to_quat(R0), matrix_to_quat(R), t, duration), frame)
         hands = tuple(h for h in self.board.refs.hands if h.side != side) + (target,)
         self.board.publish(hands=tuple(sorted(hands, key=lambda h: SIDES.index(h.side))))
         self.requests += 1

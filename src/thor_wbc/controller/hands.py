@@ -3,7 +3,8 @@
 A hand with a :class:`~thor_wbc.references.HandTarget` in the references gets its ``hand[<frame>]``
 task of the QP with the large ``qp.weights.hand_*`` weights and a PID on position and orientation
 (integral action against an unmodelled hand load); a hand without one has weight 0 and its arm
-follows the upper-body joint references (Eq. 21) like the rest.
+follows the upper-body joint references (Eq. 21) like the rest. A target in the ``pelvis`` frame
+is carried into the world at every tick with the estimated pelvis position, velocity and heading.
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pinocchio as pin
 
 from thor_wbc.controller.laws import OrientationPID, PositionPID
 from thor_wbc.references import SIDES, TaskReferences
+from thor_wbc.trajectories import quat_to_matrix, yaw_rotation
 
 
 class HandTracker:
@@ -62,6 +64,11 @@ class HandTracker:
             twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             p_r, v_r, a_r = hand.position.sample(t)
             R_r, w_r, dw_r = hand.orientation.sample(t)
+            if hand.frame == "pelvis":      # the pelvis heading frame, carried with the body
+                R = quat_to_matrix(est.pelvis_quat)
+                H = yaw_rotation(float(np.arctan2(R[1, 0], R[0, 0])))
+                p_r, v_r, a_r = est.pelvis_position + H @ p_r, est.pelvis_linear_velocity + H @ v_r, H @ a_r
+                R_r, w_r, dw_r = H @ R_r, H @ w_r, H @ dw_r
             self._target[:3] = self.lin[hand.side].update(p_r, v_r, a_r, frame.translation, twist.linear)
             self._target[3:] = self.ang[hand.side].update(R_r, w_r, dw_r, frame.rotation, twist.angular)
             self.tasks[hand.side].set_target(self._target)

@@ -269,11 +269,13 @@ def references_to_msg(refs: TaskReferences, msg: TaskReferencesMsg | None = None
     m.joint_positions = refs.upper_body.points.reshape(-1).tolist()
     m.safe = bool(refs.safe)
     m.toe_off_side, m.toe_pitch_limit = refs.toe_off_side, float(refs.toe_pitch_limit)
-    m.hand_sides, m.hand_waypoints, m.hand_times, m.hand_positions, m.hand_orientations = [], [], [], [], []
+    m.hand_sides, m.hand_frames, m.hand_waypoints, m.hand_times = [], [], [], []
+    m.hand_positions, m.hand_orientations = [], []
     for h in refs.hands:       # position and orientation share their waypoint times (HandTeleop makes them so)
         if not np.array_equal(h.position.times, h.orientation.times):
             raise MessageError(f"hand {h.side}: position and orientation waypoints must share their times")
         m.hand_sides.append(h.side)
+        m.hand_frames.append(h.frame)
         m.hand_waypoints.append(len(h.position.times))
         m.hand_times.extend(h.position.times.tolist())
         m.hand_positions.extend(_points(h.position.points))
@@ -284,15 +286,17 @@ def references_to_msg(refs: TaskReferences, msg: TaskReferencesMsg | None = None
 def _hands_from_msg(m: TaskReferencesMsg) -> tuple:
     from thor_wbc.references import HandTarget
     n = [int(k) for k in m.hand_waypoints]
-    if len(n) != len(m.hand_sides) or not (sum(n) == len(m.hand_times) == len(m.hand_positions)
+    if len(n) != len(m.hand_sides) or len(m.hand_frames) != len(n) or not (sum(n) == len(m.hand_times) == len(m.hand_positions)
                                             == len(m.hand_orientations)) or any(k < 1 for k in n):
-        raise MessageError("hand_sides, hand_waypoints, hand_times, hand_positions and hand_orientations do not fit")
+        raise MessageError("hand_sides, hand_frames, hand_waypoints, hand_times, hand_positions and hand_orientations "
+                           "do not fit")
     out, start = [], 0
-    for side, k in zip(m.hand_sides, n):
+    for side, frame, k in zip(m.hand_sides, m.hand_frames, n):
         sl = slice(start, start + k)
         times = np.array(m.hand_times[sl])
         out.append(HandTarget(side, MinJerkTrajectory(times, np.array([_xyz(p) for p in m.hand_positions[sl]])),
-                              MinJerkOrientation(times, np.array([(q.x, q.y, q.z, q.w) for q in m.hand_orientations[sl]]))))
+                              MinJerkOrientation(times, np.array([(q.x, q.y, q.z, q.w) for q in m.hand_orientations[sl]])),
+                              frame))
         start += k
     return tuple(out)
 
