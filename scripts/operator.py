@@ -62,6 +62,7 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("parameter", type=float, nargs="?", default=0.0)
     t.add_argument("--friction", type=float, default=0.0, help="μ of every ground geom (0: the model's)")
     t.add_argument("--direction", type=float, default=0.0, help="incline: uphill towards [deg], 0 = +x")
+    t.add_argument("--damping-ratio", type=float, default=0.0, help="compliant: the ground's damping ratio (0: params)")
     h = sub.add_parser("hand", help="a palm pose target for one hand (upper-body teleoperation, Sec. 6.4)")
     h.add_argument("side", choices=("left", "right"))
     for axis in ("x", "y", "z"):
@@ -136,7 +137,8 @@ def run(args, client, say) -> int:
         return 0
     if args.command == "terrain":
         res = client.call(SetTerrain, "/sim/set_terrain", SetTerrain.Request(
-            terrain=args.name, parameter=args.parameter, friction=args.friction, direction=args.direction))
+            terrain=args.name, parameter=args.parameter, friction=args.friction, direction=args.direction,
+            damping_ratio=args.damping_ratio))
         say(("accepted: " if res.accepted else "rejected: ") + res.reason)
         return 0 if res.accepted else 1
     # a running stack streams its status at the control rate: discovery plus one sample take well under 2 s

@@ -226,10 +226,10 @@ class SimCore:
         return self.physics.pushes.request(body, point, force, duration)
 
     def request_terrain(self, name: str, parameter: float, friction: float = 0.0,
-                        direction: float = 0.0) -> TerrainRequest:
+                        direction: float = 0.0, damping_ratio: float = 0.0) -> TerrainRequest:
         """Validate a terrain (see :func:`~sim_bridge.terrain.validate_terrain`); it is built at the
         next :meth:`reset`."""
-        terrain = validate_terrain(name, parameter, self.terrain_limits, friction, direction)
+        terrain = validate_terrain(name, parameter, self.terrain_limits, friction, direction, damping_ratio)
         self._pending = replace(self._pending, terrain=terrain)
         return terrain
 

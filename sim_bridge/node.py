@@ -322,7 +322,7 @@ class SimBridgeNode(Node):
 
     def _on_terrain(self, req, resp):
         try:
-            t = self.core.request_terrain(req.terrain, req.parameter, req.friction, req.direction)
+            t = self.core.request_terrain(req.terrain, req.parameter, req.friction, req.direction, req.damping_ratio)
         except SimRequestError as exc:
             resp.accepted, resp.reason = False, str(exc)
         else:

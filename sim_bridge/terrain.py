@@ -104,17 +104,20 @@ class TerrainRequest:
         parameter: slope angle [deg], stiffness [N/m], debris or block height [m] or friction [-].
         friction: μ of all ground geoms (0: the model's).
         direction: incline's uphill direction [deg] (0 for every other terrain).
+        damping_ratio: compliant ground's damping ratio (0: ``compliant.damping_ratio`` of the params).
     """
 
     name: str = "flat"
     parameter: float = 0.0
     friction: float = 0.0
     direction: float = 0.0
+    damping_ratio: float = 0.0
 
     def label(self) -> str:
         """Short text for logs and status, e.g. ``incline(5, direction 90, μ 0.4)``."""
         extra = ([f"direction {self.direction:g}"] if self.name == "incline" else []) + (
-            [f"μ {self.friction:g}"] if self.friction > 0.0 else [])
+            [f"μ {self.friction:g}"] if self.friction > 0.0 else []) + (
+            [f"damping ratio {self.damping_ratio:g}"] if self.damping_ratio > 0.0 else [])
         return f"{self.name}({', '.join([f'{self.parameter:g}'] + extra)})"
 
 
@@ -129,7 +132,7 @@ def _number(value: Any, what: str) -> float:
 
 
 def validate_terrain(name: str, parameter: float, limits: dict[str, Any], friction: float = 0.0,
-                     direction: float = 0.0) -> TerrainRequest:
+                     direction: float = 0.0, damping_ratio: float = 0.0) -> TerrainRequest:
     """Check a terrain request against ``limits`` (params ``terrain.limits``).
 
     Args:
@@ -138,6 +141,7 @@ def validate_terrain(name: str, parameter: float, limits: dict[str, Any], fricti
         limits: ``{terrain: [min, max]}`` allowed parameter range, and ``friction``'s.
         friction: μ of all ground geoms, 0 for the model's.
         direction: the incline's uphill direction [deg] (ignored by the other terrains).
+        damping_ratio: the compliant ground's damping ratio, 0 for the parameter file's (others: ignored).
 
     Raises:
         SimRequestError: unknown name, non-finite or out-of-range parameter, friction or direction.
@@ -145,7 +149,9 @@ def validate_terrain(name: str, parameter: float, limits: dict[str, Any], fricti
     if name not in TERRAINS:
         raise SimRequestError(f"unknown terrain '{name}' (choose from {', '.join(TERRAINS)})")
     value, mu = _number(parameter, "parameter"), _number(friction, "friction")
-    psi = _number(direction, "direction")
+    psi, zeta = _number(direction, "direction"), _number(damping_ratio, "damping ratio")
+    if zeta < 0.0 or zeta > 10.0:
+        raise SimRequestError(f"terrain damping ratio {zeta:g} outside [0, 10] (0: the parameter file's)")
     if mu != 0.0:
         lo, hi = (float(x) for x in limits["friction"])
         if not lo <= mu <= hi:
@@ -155,7 +161,8 @@ def validate_terrain(name: str, parameter: float, limits: dict[str, Any], fricti
     lo, hi = (float(x) for x in limits[name])
     if not lo <= value <= hi:
         raise SimRequestError(f"{name} parameter {value:g} outside the allowed range [{lo:g}, {hi:g}]")
-    return TerrainRequest(name, value, mu, (psi + 180.0) % 360.0 - 180.0 if name == "incline" else 0.0)
+    return TerrainRequest(name, value, mu, (psi + 180.0) % 360.0 - 180.0 if name == "incline" else 0.0,
+                          zeta if name == "compliant" else 0.0)
 
 
 def _style_floor(geom: Any, floor: Any) -> None:
@@ -241,7 +248,8 @@ def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, A
                      np.array([0.5 * plateau, half_w, 0.5 * (thick - rise)]))
     elif request.name == "compliant":
         c = cfg["compliant"]
-        dampratio, dmax = float(c["damping_ratio"]), float(floor.solimp[1])
+        dampratio = request.damping_ratio if request.damping_ratio > 0.0 else float(c["damping_ratio"])
+        dmax = float(floor.solimp[1])
         omega = math.sqrt(request.parameter / robot_mass)
         timeconst = 1.0 / (dmax * dampratio * omega)
         if timeconst < 2.0 * timestep:
@@ -270,14 +278,17 @@ def apply_terrain(spec: mujoco.MjSpec, request: TerrainRequest, cfg: dict[str, A
     return None
 
 
-SPEC_KEYS = ("friction", "direction", "seed")
-"""Keys a terrain spec may set besides the name and its parameter (:func:`parse_terrain_spec`)."""
+SPEC_KEYS = {"friction": "terrain.friction", "direction": "terrain.direction", "seed": "terrain.seed",
+             "damping": "terrain.compliant.damping_ratio"}
+"""Keys a terrain spec may set besides the name and its parameter, and the parameter each sets
+(:func:`parse_terrain_spec`)."""
 
 
 def parse_terrain_spec(text: str) -> dict[str, str]:
-    """``NAME[=PARAMETER][,friction=MU][,direction=DEG][,seed=N]`` → ``terrain.*`` parameter overrides.
+    """``NAME[=PARAMETER][,friction=MU][,direction=DEG][,seed=N][,damping=ZETA]`` → ``terrain.*``
+    parameter overrides (``damping``: the compliant ground's damping ratio).
 
-    E.g. ``incline=5,direction=90,friction=0.4`` or ``debris=0.03,seed=2`` (the ``--terrain``
+    E.g. ``incline=5,direction=90,friction=0.4``, ``compliant=1e4,damping=0.3`` or ``debris=0.03,seed=2`` (the ``--terrain``
     option of ``scripts/run_stack.py`` and ``scripts/demo.py``). Values are checked by the
     sim_bridge at start like any parameter.
 
@@ -293,12 +304,12 @@ def parse_terrain_spec(text: str) -> dict[str, str]:
         key, sep, value = part.partition("=")
         if key not in SPEC_KEYS or not sep:
             raise ValueError(f"--terrain: expected KEY=VALUE with KEY one of {', '.join(SPEC_KEYS)}, got {part!r}")
-        out[f"terrain.{key}"] = value
+        out[SPEC_KEYS[key]] = value
     for key, value in list(out.items())[1:]:       # ROS parameters: doubles, and an integer seed
         try:
             number = float(value)
         except ValueError:
-            raise ValueError(f"--terrain: {key.split('.')[1]} must be a number, got {value!r}") from None
+            raise ValueError(f"--terrain: {key.rsplit('.', 1)[1]} must be a number, got {value!r}") from None
         if key == "terrain.seed" and number != int(number):
             raise ValueError(f"--terrain: seed must be an integer, got {value!r}")
         out[key] = str(int(number)) if key == "terrain.seed" else repr(number)

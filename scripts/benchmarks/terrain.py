@@ -34,7 +34,7 @@ DESCRIPTION = "terrain: the paper's gait on compliant, loose, debris, sloped gro
 CASES: dict[str, tuple[str, tuple[str, ...]]] = {
     "flat": ("terrain_walk", ("flat",)),
     "compliant_stiff": ("terrain_walk", ("compliant=1e5",)),
-    "compliant_soft": ("terrain_walk", ("compliant=1e4",)),
+    "compliant_soft": ("terrain_walk", ("compliant=1e4,damping=0.3",)),
     "loose": ("terrain_walk", ("loose=2e4,seed=1", "loose=2e4,seed=2")),
     "debris": ("terrain_walk", ("debris=0.03,seed=1", "debris=0.03,seed=2", "debris=0.03,seed=3")),
     "slope_up": ("terrain_walk", ("slope=5,friction=0.4",)),
@@ -50,7 +50,8 @@ GOAL_TOLERANCE = 0.10
 RUN_TIMEOUT = 1200.0
 """Wall seconds a run may take before it is stopped and counted as failed."""
 SOFTNESS = (1e5, 5e4, 2e4, 1e4)
-"""Sweep: ground stiffnesses [N/m], stiff to soft (stops at the first that does not walk)."""
+"""Sweep: ground stiffnesses [N/m], stiff to soft, the parameter file's damping ratio (stops at the first
+that does not walk)."""
 SLOPES = (5.0, 8.0, 10.0, 12.0, 15.0)
 """Sweep: μ = 0.4 ramp angles [deg], uphill, gentle to steep (stops at the first that does not walk)."""
 CASE_KEYS = ("success", "runs", "cop_error_mean_m", "cop_error_p95_m", "cop_error_max_m", "foothold_error_max_m",

@@ -96,6 +96,7 @@ def test_loose_pieces_shift_under_a_tangential_load_against_their_springs():
 @pytest.mark.parametrize("name, parameter, terrain, reason", [
     ("incline", 30.0, {}, "outside"), ("balance_board", -0.1, {}, "outside"), ("loose", 1.0, {}, "outside"),
     ("flat", 0.0, {"friction": 0.01}, "friction"), ("incline", 5.0, {"direction": math.nan}, "finite"),
+    ("compliant", 1e4, {"damping_ratio": -1.0}, "damping ratio"),
 ])
 def test_invalid_terrain_settings_are_rejected(name, parameter, terrain, reason):
     core = SimCore(default_params())
@@ -107,6 +108,7 @@ def test_terrain_specs_become_parameter_overrides():
     assert parse_terrain_spec("incline=5,direction=90,friction=0.4") == {
         "terrain.name": "incline", "terrain.parameter": "5.0", "terrain.direction": "90.0", "terrain.friction": "0.4"}
     assert parse_terrain_spec("debris=0.03,seed=2")["terrain.seed"] == "2"
+    assert parse_terrain_spec("compliant=1e4,damping=0.3")["terrain.compliant.damping_ratio"] == "0.3"
     assert parse_terrain_spec("flat") == {"terrain.name": "flat", "terrain.parameter": "0.0"}
     for bad, why in (("lava", "unknown terrain"), ("slope=steep", "number"), ("slope=5,mu=0.4", "KEY=VALUE"),
                      ("debris=0.03,seed=1.5", "integer")):
