@@ -87,7 +87,8 @@ def _truth(bag: Path, store) -> tuple[dict[int, np.ndarray], dict[int, np.ndarra
 
 def _slip(status, poses, joints) -> tuple[float, float, float]:
     """(largest stance-sole slip during a swing [m] (NaN: no swing), largest true pelvis tilt [rad],
-    largest tilt of the line between the soles' centres in double support [rad]: a board's roll)."""
+    largest tilt of the line between the soles' centres in the double_support states [rad]: a board's
+    roll, a cross slope's)."""
     tilt = max((pelvis_tilt(p[3:]) for p in poses.values()), default=0.0)
     stamps = sorted(set(poses) & set(joints))
     if not stamps:
@@ -95,7 +96,11 @@ def _slip(status, poses, joints) -> tuple[float, float, float]:
     kin, t = Kinematics(), np.array(stamps) * 1e-9
     soles = np.array([kin(poses[s], joints[s])[0][:2] for s in stamps])      # (n, 2 soles, 3)
     d = soles[:, 0] - soles[:, 1]
-    support_tilt = float(np.max(np.abs(np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])))))
+    st_t = np.array([s[0] for s in status])
+    k = np.searchsorted(st_t, t, side="right") - 1              # the status in force at each sample
+    double = np.array([i >= 0 and status[i][2] == "double_support" for i in k])
+    tilt_ds = np.abs(np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])))[double]
+    support_tilt = float(np.max(tilt_ds)) if len(tilt_ds) else math.nan
     slip, swing_side, start = math.nan, "", None
     for ts, _, state, _ in status + [(math.inf, "", "", "")]:
         m = SWING.match(state)
