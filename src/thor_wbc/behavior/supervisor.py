@@ -215,8 +215,7 @@ class Supervisor:
         if self.safe:
             return RequestResult(False, "in safe mode: no hand targets")
         result = self.hands.request(side, frame, position, quat, self._last)
-        if not result.accepted:
-            self.active.message = self._message = f"rejected {result.reason}"
+        self.active.message = self._message = result.reason if result.accepted else f"rejected {result.reason}"
         return result
 
     def _reject(self, name: str, why: str) -> RequestResult:
