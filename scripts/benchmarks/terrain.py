@@ -28,6 +28,7 @@ import numpy as np
 
 from benchmarks import BenchResult
 from thor_wbc.params import REPO_ROOT
+from thor_wbc.ros.runner import stop_processes
 
 DESCRIPTION = "terrain: the paper's gait on compliant, loose, debris, sloped ground, a balance board, the deck"
 
@@ -83,14 +84,17 @@ def node_run(scenario: str, spec: str, out: Path, keep_bag: bool):
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 env=dict(os.environ), start_new_session=True)
         deadline = time.monotonic() + RUN_TIMEOUT
-        for line in proc.stdout:
-            log.write(line)
-            if line.startswith("[demo] t =") or "error" in line:
-                _log("    " + line.rstrip())
-            if time.monotonic() > deadline:
-                proc.kill()
-                why = f"stopped after {RUN_TIMEOUT:.0f} s wall"
-                break
+        try:
+            for line in proc.stdout:
+                log.write(line)
+                if line.startswith("[demo] t =") or "error" in line:
+                    _log("    " + line.rstrip())
+                if time.monotonic() > deadline:
+                    why = f"stopped after {RUN_TIMEOUT:.0f} s wall"
+                    break
+        finally:                      # a timeout or Ctrl-C: the demo stops its nodes and its recorder
+            if proc.poll() is None:
+                stop_processes([proc], timeout=30.0)
         code = proc.wait()
     if code != 0 and not why:
         why = f"demo exit {code} (a timeline step timed out: fell, safe mode or no walk); {out / 'demo.log'}"
