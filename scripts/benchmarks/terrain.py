@@ -228,9 +228,10 @@ def run(args) -> BenchResult:
              for n, c in cases.items()}
     if "compliant_soft" in cases and cases["compliant_soft"]["cop_error_p95_m"] is not None:
         p95 = cases["compliant_soft"]["cop_error_p95_m"]
-        goals["soft ground: CoP error beyond 5 cm (paper's grass)"] = (
-            cases["compliant_soft"]["cop_error_max_m"] > 0.05, f"p95 {100 * p95:.1f} cm, max "
-                                                                f"{100 * cases['compliant_soft']['cop_error_max_m']:.1f} cm")
+        flat = cases.get("flat", {}).get("cop_error_p95_m")
+        goals["soft ground: CoP error p95 beyond 5 cm (the paper's grass)"] = (
+            p95 > 0.05, f"p95 {100 * p95:.1f} cm" + (f" (flat: {100 * flat:.1f} cm)" if flat is not None else "")
+            + "; every terrain's largest errors, at the heel strikes, exceed 5 cm")
     if found:
         goals["softest ground / steepest slope that walk"] = (
             found["softest_ground_npm"] is not None,
