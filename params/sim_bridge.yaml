@@ -31,7 +31,7 @@ sim_bridge:
       seed: 1                 # debris layout, loose piece heights
       limits:                 # accepted parameter range per terrain (requests outside: rejected)
         slope: [-20.0, 20.0]
-        compliant: [10000.0, 10000000.0]
+        compliant: [2000.0, 10000000.0]
         debris: [0.002, 0.08]
         block: [0.005, 0.08]
         low_friction: [0.02, 2.0]

@@ -50,10 +50,10 @@ GOAL_TOLERANCE = 0.10
 """Final stance centre within this of the goal [m] for a successful walk."""
 RUN_TIMEOUT = 1200.0
 """Wall seconds a run may take before it is stopped and counted as failed."""
-SOFTNESS = (1e5, 5e4, 2e4, 1e4)
+SOFTNESS = (1e5, 5e4, 2e4, 1e4, 5e3, 3e3, 2e3)
 """Sweep: ground stiffnesses [N/m], stiff to soft, the parameter file's damping ratio (stops at the first
 that does not walk)."""
-SLOPES = (5.0, 8.0, 10.0, 12.0, 15.0)
+SLOPES = (5.0, 8.0, 10.0, 12.0, 15.0, 18.0, 20.0)
 """Sweep: μ = 0.4 ramp angles [deg], uphill, gentle to steep (stops at the first that does not walk)."""
 CASE_KEYS = ("success", "runs", "cop_error_mean_m", "cop_error_p95_m", "cop_error_max_m", "foothold_error_max_m",
              "slip_max_m", "goal_error_max_m", "support_tilt_max_deg")
