@@ -35,7 +35,7 @@ DESCRIPTION = "terrain: the paper's gait on compliant, loose, debris, sloped gro
 CASES: dict[str, tuple[str, tuple[str, ...]]] = {
     "flat": ("terrain_walk", ("flat",)),
     "compliant_stiff": ("terrain_walk", ("compliant=1e5",)),
-    "compliant_soft": ("terrain_walk", ("compliant=1e4,damping=0.3",)),
+    "compliant_soft": ("terrain_walk", ("compliant=1e4,damping=0.2",)),
     "loose": ("terrain_walk", ("loose=2e4,seed=1", "loose=2e4,seed=2")),
     "debris": ("terrain_walk", ("debris=0.03,seed=1", "debris=0.03,seed=2", "debris=0.03,seed=3")),
     "slope_up": ("terrain_walk", ("slope=5,friction=0.4",)),
@@ -56,7 +56,7 @@ that does not walk)."""
 SLOPES = (5.0, 8.0, 10.0, 12.0, 15.0, 18.0, 20.0)
 """Sweep: μ = 0.4 ramp angles [deg], uphill, gentle to steep (stops at the first that does not walk)."""
 CASE_KEYS = ("success", "runs", "cop_error_mean_m", "cop_error_p95_m", "cop_error_max_m", "foothold_error_max_m",
-             "slip_max_m", "goal_error_max_m", "support_tilt_max_deg")
+             "slip_max_m", "goal_error_max_m", "support_tilt_max_deg", "hand_error_max_m", "hand_targets")
 """Keys of every case in the JSON (a published contract)."""
 
 
@@ -142,6 +142,8 @@ def summarize_case(scenario: str, runs: list) -> dict:
         "slip_max_m": worst([r.slip_max for r in rs]),
         "goal_error_max_m": worst([r.goal_error for r in rs]) if scenario != "balance_board" else None,
         "support_tilt_max_deg": worst([math.degrees(r.support_tilt_max) for r in rs]),
+        "hand_error_max_m": worst([e for r in rs for e in r.hand_errors]),
+        "hand_targets": sum(len(r.hand_errors) for r in rs),
         "why": "; ".join(_ok(scenario, r, why) for r, why in runs if _ok(scenario, r, why)),
         "_cop": err,
     }
@@ -215,17 +217,23 @@ def run(args) -> BenchResult:
     found = {} if args.quick or args.no_sweep else sweep(_log)
     png = plot(cases, out / "terrain.png") if any(len(c["_cop"]) for c in cases.values()) else None
     figures = {n: {key: c[key] for key in CASE_KEYS} for n, c in cases.items()}
+
+    def cm(v):
+        return "-" if v is None else f"{100 * v:.1f}"
     figures.update(found)
     figures["wall_time_s"] = time.perf_counter() - start
     figures["png"] = str(png) if png else None
 
-    def cm(v):
-        return "-" if v is None else f"{100 * v:.1f}"
     rows = [[n, f"{c['success']:.0%} of {c['runs']}", cm(c["cop_error_mean_m"]), cm(c["cop_error_p95_m"]),
              cm(c["cop_error_max_m"]), cm(c["foothold_error_max_m"]), cm(c["slip_max_m"]), cm(c["goal_error_max_m"]),
              "-" if c["support_tilt_max_deg"] is None else f"{c['support_tilt_max_deg']:.1f}", c["why"] or "-"] for n, c in cases.items()]
     goals = {f"{n} {'stands' if CASES[n][0] == 'balance_board' else 'walks'}": (c["success"] == 1.0, c["why"] or "every run")
              for n, c in cases.items()}
+    if "deck_hose" in cases:
+        c = cases["deck_hose"]
+        goals["deck: the palm within 2 cm of each of the five aiming targets"] = (
+            c["hand_targets"] == 5 and c["hand_error_max_m"] is not None and c["hand_error_max_m"] <= 0.02,
+            f"{c['hand_targets']} targets reached, worst {cm(c['hand_error_max_m'])} cm")
     if "compliant_soft" in cases and cases["compliant_soft"]["cop_error_p95_m"] is not None:
         p95 = cases["compliant_soft"]["cop_error_p95_m"]
         flat = cases.get("flat", {}).get("cop_error_p95_m")

@@ -1,5 +1,6 @@
 """Figures of one terrain run from its bag (``scripts/demo.py`` records it): the walk's outcome and
-heel strikes from ``/behavior/status``, Fig. 14's CoP error, and the stance foot's slip.
+heel strikes from ``/behavior/status``, Fig. 14's CoP error, the stance foot's slip, and how close
+the palm came to each hand target.
 
 Slip is ground truth: the stance sole centre (true pelvis pose ``/ground_truth/odom`` through the
 encoders' joint angles in ``/state/robot``, MJCF kinematics) may move horizontally while the other
@@ -42,6 +43,7 @@ class RunFigures:
     cop_error: np.ndarray = field(default_factory=lambda: np.zeros(0))   # [m] over the walk (or the run)
     slip_max: float = math.nan            # [m]
     support_tilt_max: float = math.nan    # largest tilt of the line between the soles (a board's roll) [rad]
+    hand_errors: list = field(default_factory=list)     # true palm error at the end of each hand target [m]
     sim_seconds: float = 0.0
 
     @property
@@ -68,8 +70,9 @@ def _status(bag: Path, store) -> list[tuple[float, str, str, str]]:
     return out
 
 
-def _truth(bag: Path, store) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
-    """Ground-truth pelvis poses (x, y, z, qw, qx, qy, qz) and encoder angles by stamp [ns] (100 Hz)."""
+def _truth(bag: Path, store, estimated: dict | None = None) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
+    """Ground-truth pelvis poses (x, y, z, qw, qx, qy, qz) and encoder angles by stamp [ns] (100 Hz);
+    the estimated pelvis poses go into ``estimated`` (same layout) when it is given."""
     poses, joints = {}, {}
     for m in read_bag(bag, ["/ground_truth/odom", "/state/robot"]).messages:
         if m.topic not in ("/ground_truth/odom", "/state/robot") or cdr_stamp_ns(m.data) % SAMPLE_NS:
@@ -82,7 +85,74 @@ def _truth(bag: Path, store) -> tuple[dict[int, np.ndarray], dict[int, np.ndarra
         else:
             names = list(msg.joint_names)
             joints[stamp] = np.asarray(msg.position)[[names.index(n) for n in JOINT_NAMES]]
+            if estimated is not None:
+                p, o = msg.pelvis_pose.position, msg.pelvis_pose.orientation
+                estimated[stamp] = np.array([p.x, p.y, p.z, o.w, o.x, o.y, o.z])
     return poses, joints
+
+
+def _se3(pose: np.ndarray):
+    import pinocchio as pin
+    return pin.SE3(pin.Quaternion(pose[3], pose[4], pose[5], pose[6]).toRotationMatrix(), pose[:3].copy())
+
+
+def _hand_targets(bag: Path, store) -> list[tuple[str, str, np.ndarray, float, float]]:
+    """Each hand target of ``/behavior/references``: (side, frame, final palm position, time its move
+    ends [s], time it was replaced or dropped [s])."""
+    out, current = [], {}
+    for m in read_bag(bag, ["/behavior/references"]).messages:
+        if m.topic != "/behavior/references":
+            continue
+        msg = decode(m.data, m.type, store)
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        seen, start = {}, 0
+        for side, frame, k in zip(msg.hand_sides, msg.hand_frames, msg.hand_waypoints):
+            last = msg.hand_positions[start + k - 1]
+            seen[side] = (frame, np.array([last.x, last.y, last.z]), float(msg.hand_times[start + k - 1]))
+            start += k
+        for side in ("left", "right"):
+            old, new = current.get(side), seen.get(side)
+            if old is not None and (new is None or not np.allclose(old[1], new[1]) or old[0] != new[0]):
+                out.append((side, old[0], old[1], old[2], t))
+                current.pop(side)
+            if new is not None and side not in current:
+                current[side] = new
+    out += [(side, f, p, end, math.inf) for side, (f, p, end) in current.items()]
+    return out
+
+
+def hand_errors(bag: Path) -> list[float]:
+    """True palm error [m] at the end of each hand target's hold (just before the next target or the
+    release): the target, given to the stack in its own (estimated) world or pelvis heading frame,
+    is carried into the simulator's world with the estimate's offset from the truth at that time."""
+    import mujoco
+    from thor_wbc.robot import HAND_SITES, MODEL_PATH
+    from thor_wbc.trajectories import yaw_rotation
+    store = stack_typestore()
+    targets = _hand_targets(bag, store)
+    if not targets:
+        return []
+    est: dict[int, np.ndarray] = {}
+    poses, joints = _truth(bag, store, est)
+    stamps = np.array(sorted(set(poses) & set(joints) & set(est)))
+    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    data = mujoco.MjData(model)
+    qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES])
+    errors = []
+    for side, frame, p_rel, end, until in targets:
+        t_eval = min(until - 0.02, stamps[-1] * 1e-9)
+        if t_eval < end:
+            continue                                   # replaced before it was reached
+        s = int(stamps[np.searchsorted(stamps, int(t_eval * 1e9), side="right") - 1])
+        e = est[s]
+        R = _se3(e).rotation
+        H = yaw_rotation(math.atan2(R[1, 0], R[0, 0]))
+        target_est = e[:3] + H @ p_rel if frame == "pelvis" else p_rel
+        target = _se3(poses[s]) * _se3(e).inverse() * target_est
+        data.qpos[:7], data.qpos[qadr] = poses[s], joints[s]
+        mujoco.mj_kinematics(model, data)
+        errors.append(float(np.linalg.norm(data.site_xpos[model.site(HAND_SITES[side]).id] - target)))
+    return errors
 
 
 def _slip(status, poses, joints) -> tuple[float, float, float]:
@@ -141,4 +211,5 @@ def run_figures(bag: Path) -> RunFigures:
         err = err[(t >= min(walk_t)) & (t <= max(walk_t))]
     r.cop_error = err
     r.slip_max, r.tilt_max, r.support_tilt_max = _slip(status, *_truth(bag, store))
+    r.hand_errors = hand_errors(bag)
     return r
