@@ -13,8 +13,8 @@ TERRAIN_STEPS = 10
 TERRAIN_GOAL = PAPER_STRIDE * (TERRAIN_STEPS - 1)
 """10 steps straight ahead, the last squaring the feet up [m]."""
 AIM_SWEEP = ((0.39, -0.29, 0.025), (0.39, -0.14, 0.025), (0.39, -0.14, 0.175), (0.39, -0.29, 0.175), (0.49, -0.24, 0.075))
-"""The deck's aiming sweep: right palm targets in the pelvis frame [m], 10-20 cm apart (the palm
-hangs at about (0.14, -0.29, -0.13) at the start)."""
+"""The deck's aiming sweep: right palm targets in the pelvis heading frame [m], 10-20 cm apart (the
+palm hangs at about (0.14, -0.29, -0.13) before: the first move, 30 cm, gets 4 s, the others 2.5 s)."""
 
 
 @dataclass(frozen=True)
@@ -104,8 +104,8 @@ SCENARIOS = {
                  0.0, ("goal", TERRAIN_GOAL, 0.0, 0.0), until="walk/double_support"),
             Step("walk across the deck", 0.0, until="stand/double_support", timeout=3.5 * TERRAIN_STEPS + 20.0),
             Step("stand", 2.0),
-            *(Step(f"aim: right palm to ({x:.2f}, {y:.2f}, {z:.2f}) m in the pelvis frame", 2.5,
-                   ("hand", "right", (x, y, z))) for x, y, z in AIM_SWEEP),
+            *(Step(f"aim: right palm to ({x:.2f}, {y:.2f}, {z:.2f}) m in the pelvis frame", 2.5 if k else 4.0,
+                   ("hand", "right", (x, y, z))) for k, (x, y, z) in enumerate(AIM_SWEEP)),
             Step("release the hand", 2.0, ("behavior", "release_hands")),
         ),
     },
