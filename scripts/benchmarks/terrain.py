@@ -184,7 +184,8 @@ def plot(cases: dict, path: Path) -> Path:
     for k, (key, label) in enumerate((("slip_max_m", "stance slip max"), ("foothold_error_max_m", "foothold error max"))):
         b.bar(x + 0.4 * k - 0.2, [100 * (c[key] or 0.0) for c in cases.values()], 0.4, label=label)
     b.set_xticks(x, list(cases), rotation=30, ha="right"), b.set_ylabel("[cm]"), b.grid(alpha=0.3), b.legend(fontsize=8)
-    b.set_title("success: " + ", ".join(f"{n} {c['success']:.0%}" for n, c in cases.items()), fontsize=7)
+    failed = [f"{n} {c['success']:.0%}" for n, c in cases.items() if c["success"] < 1.0]
+    b.set_title("every run succeeded" if not failed else "success below 100 %: " + ", ".join(failed), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
