@@ -72,6 +72,7 @@ def test_every_scenario_step_is_one_the_operator_can_play(monkeypatch):
     import importlib.util
 
     from thor_wbc.behavior.stand import SETTLED_STATES
+    from thor_wbc.behavior.supervisor import REQUESTS
     from thor_wbc.behavior.walk import WalkPhase
     from thor_wbc.ros.interfaces import NODES
 
@@ -85,6 +86,7 @@ def test_every_scenario_step_is_one_the_operator_can_play(monkeypatch):
     for name, scenario in demo.SCENARIOS.items():
         assert set(scenario["nodes"]) <= set(NODES), name
         for step in scenario["steps"]:
-            assert not step.action or step.action[0] in ("behavior", "push", "reset", "goal"), (name, step)
+            assert not step.action or step.action[0] in ("behavior", "push", "reset", "goal", "hand"), (name, step)
+            assert step.action[:1] != ("behavior",) or step.action[1] in REQUESTS, (name, step)
             assert step.until is None or step.until in states, (name, step)
     assert any(s.action == ("reset",) for s in demo.SCENARIOS["fall_reset"]["steps"])
