@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(sig, _interrupt)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="walk")
-    parser.add_argument("--terrain", default=None, metavar="NAME[=PARAM][,friction=MU][,direction=DEG][,seed=N]",
+    parser.add_argument("--terrain", default=None, metavar="NAME[=PARAM][,friction=MU][,direction=DEG][,seed=N][,damping=ZETA]",
                         help="the simulated terrain (default: the scenario's, else flat), e.g. compliant=2e4, "
                              "incline=5,direction=90,friction=0.4 (docs/sim_bridge.md, Terrains)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")

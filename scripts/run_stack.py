@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="replace node NAME by COMMAND (same ROS args appended)")
     parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM=VALUE",
                         help="override one parameter of one node, e.g. sim_bridge:fixed_base=true")
-    parser.add_argument("--terrain", default=None, metavar="NAME[=PARAM][,friction=MU][,direction=DEG][,seed=N]",
+    parser.add_argument("--terrain", default=None, metavar="NAME[=PARAM][,friction=MU][,direction=DEG][,seed=N][,damping=ZETA]",
                         help="the simulated terrain, e.g. compliant=5e4, incline=5,direction=90,friction=0.4 "
                              "(docs/sim_bridge.md, Terrains)")
     parser.add_argument("--realtime", action="store_true",
