@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 
 from sim_bridge.errors import SimConfigError, SimRequestError
-from sim_bridge.terrain_bodies import add_balance_board, add_loose_pieces, uphill_rotation
+from sim_bridge.terrain_bodies import add_balance_board, add_loose_pieces, ground_box, uphill_rotation
 from thor_wbc.params import ParamDoc
 
 TERRAINS: tuple[str, ...] = ("flat", "slope", "compliant", "debris", "block", "low_friction", "incline",
@@ -165,26 +165,11 @@ def validate_terrain(name: str, parameter: float, limits: dict[str, Any], fricti
                           zeta if name == "compliant" else 0.0)
 
 
-def _style_floor(geom: Any, floor: Any) -> None:
-    """Give a new terrain geom the contact filtering, friction, softness and colour of the floor."""
-    geom.contype = floor.contype
-    geom.conaffinity = floor.conaffinity
-    geom.rgba = floor.rgba
-    geom.friction = list(floor.friction)
-    geom.solref, geom.solimp = list(floor.solref), list(floor.solimp)
-    geom.priority = 1
-
-
 def _add_box(world: Any, floor: Any, name: str, center: np.ndarray, half: np.ndarray,
              pitch: float = 0.0) -> Any:
-    geom = world.add_geom()
-    geom.name = name
-    geom.type = mujoco.mjtGeom.mjGEOM_BOX
-    geom.size = [float(h) for h in half]
-    geom.pos = [float(c) for c in center]
+    geom = ground_box(world, floor, name, half, center)
     # rotation about +y by -pitch so that a positive pitch raises the +x end
     geom.quat = [math.cos(-pitch / 2.0), 0.0, math.sin(-pitch / 2.0), 0.0]
-    _style_floor(geom, floor)
     return geom
 
 

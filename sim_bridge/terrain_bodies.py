@@ -43,13 +43,16 @@ def _box_inertia(body: Any, mass: float, half: np.ndarray) -> None:
     body.explicitinertial = True
 
 
-def _ground_geom(body: Any, floor: Any, name: str, half: np.ndarray, pos: np.ndarray) -> Any:
+def ground_box(body: Any, floor: Any, name: str, half: np.ndarray, pos: np.ndarray) -> Any:
+    """A box geom of ``body`` (half extents ``half`` at ``pos``) with the floor's contact filtering,
+    friction, softness and colour, and the floor's contact ``priority`` 1."""
     geom = body.add_geom()
     geom.name = name
     geom.type = mujoco.mjtGeom.mjGEOM_BOX
     geom.size = [float(h) for h in half]
     geom.pos = [float(p) for p in pos]
     geom.contype, geom.conaffinity = floor.contype, floor.conaffinity
+    geom.rgba = floor.rgba
     geom.friction = list(floor.friction)
     geom.solref, geom.solimp = list(floor.solref), list(floor.solimp)
     geom.priority = 1
@@ -75,7 +78,7 @@ def add_balance_board(world: Any, floor: Any, depth: float, cfg: dict[str, Any])
     hinge.range = [-limit, limit]
     hinge.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     hinge.damping = [float(cfg["damping"]), 0.0, 0.0]   # (linear, polynomial terms)
-    geom = _ground_geom(board, floor, "terrain_board", half, np.array([0.0, 0.0, depth - half[2]]))
+    geom = ground_box(board, floor, "terrain_board", half, np.array([0.0, 0.0, depth - half[2]]))
     _box_inertia(board, float(cfg["mass"]), half)
     board.ipos = [0.0, 0.0, depth - half[2]]
     geom.rgba = [0.55, 0.4, 0.25, 1.0]
@@ -112,7 +115,7 @@ def add_loose_pieces(world: Any, floor: Any, stiffness: float, cfg: dict[str, An
                 slide.stiffness = [float(stiffness), 0.0, 0.0]
                 slide.damping = [float(cfg["damping"]), 0.0, 0.0]
             half = np.array([0.5 * size - 0.002, 0.5 * size - 0.002, 0.5 * thick])
-            geom = _ground_geom(piece, floor, f"terrain_piece_{i}_{j}", half, np.zeros(3))
+            geom = ground_box(piece, floor, f"terrain_piece_{i}_{j}", half, np.zeros(3))
             _box_inertia(piece, float(cfg["piece_mass"]), half)
             shade = 0.45 + 0.25 * rng.uniform()
             geom.rgba = [shade, shade * 0.95, shade * 0.85, 1.0]
