@@ -32,6 +32,14 @@ WALK_GAIT = "1.2 s steps, 0.175 m"
 """The walking scenario's gait (params/planner.yaml has the paper's 3.5 s steps; this one is faster)."""
 
 
+def _terrain_walk(stand: str, walk: str) -> tuple[Step, ...]:
+    """Stand 1.5 s, then :data:`TERRAIN_STEPS` of the paper's gait straight ahead until standing again."""
+    return (Step(stand, 1.5),
+            Step(f"goal {TERRAIN_GOAL:.3f} m ahead: {TERRAIN_STEPS} steps of the paper's gait (3.5 s, 0.175 m)",
+                 0.0, ("goal", TERRAIN_GOAL, 0.0, 0.0), until="walk/double_support"),
+            Step(walk, 0.0, until="stand/double_support", timeout=3.5 * TERRAIN_STEPS + 20.0))
+
+
 SCENARIOS = {
     "walk": {
         "nodes": STACK,
@@ -83,13 +91,7 @@ SCENARIOS = {
     },
     "terrain_walk": {
         "nodes": STACK, "overrides": {"sim_bridge": SEA}, "terrain": "loose=2e4",
-        "steps": (
-            Step("stand in double support", 1.5),
-            Step(f"goal {TERRAIN_GOAL:.3f} m ahead: {TERRAIN_STEPS} steps of the paper's gait (3.5 s, 0.175 m)",
-                 0.0, ("goal", TERRAIN_GOAL, 0.0, 0.0), until="walk/double_support"),
-            Step("walk", 0.0, until="stand/double_support", timeout=3.5 * TERRAIN_STEPS + 20.0),
-            Step("stand", 1.5),
-        ),
+        "steps": (*_terrain_walk("stand in double support", "walk"), Step("stand", 1.5)),
     },
     "balance_board": {
         "nodes": STACK, "overrides": {"sim_bridge": SEA}, "terrain": "balance_board=0.1",
@@ -99,10 +101,7 @@ SCENARIOS = {
         "nodes": STACK, "overrides": {"sim_bridge": {**SEA, "hand_load.right": "2.0"}},
         "terrain": "incline=5,direction=45,friction=0.4",
         "steps": (
-            Step("stand on the 5 deg, mu 0.4 deck holding 2 kg in the right hand", 1.5),
-            Step(f"goal {TERRAIN_GOAL:.3f} m ahead: {TERRAIN_STEPS} steps of the paper's gait",
-                 0.0, ("goal", TERRAIN_GOAL, 0.0, 0.0), until="walk/double_support"),
-            Step("walk across the deck", 0.0, until="stand/double_support", timeout=3.5 * TERRAIN_STEPS + 20.0),
+            *_terrain_walk("stand on the 5 deg, mu 0.4 deck holding 2 kg in the right hand", "walk across the deck"),
             Step("stand", 2.0),
             *(Step(f"aim: right palm to ({x:.2f}, {y:.2f}, {z:.2f}) m in the pelvis frame", 2.5 if k else 4.0,
                    ("hand", "right", (x, y, z))) for k, (x, y, z) in enumerate(AIM_SWEEP)),
