@@ -126,7 +126,7 @@ class ClosedLoop:
         self.controller = WholeBodyController.from_params(path=controller_path)
         nominal = self.controller.dyn.q_nominal[7:]
         posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
-        self.behavior = Supervisor(BehaviorConfig.from_params(behavior_params), posture)
+        self.behavior = Supervisor(BehaviorConfig.from_params(behavior_params), posture, self.controller.dyn)
         pp = planner_params if planner_params is not None else load_params("planner")
         self.planner = PlannerSession(FootstepPlanner(FootstepParams.from_params(pp["footsteps"])),
                                       DCMPlanner(DCMPlannerParams.from_params(pp["dcm"])))

@@ -127,7 +127,7 @@ def hand_errors(bag: Path) -> list[float]:
     is carried into the simulator's world with the estimate's offset from the truth at that time."""
     import mujoco
     from thor_wbc.robot import HAND_SITES, MODEL_PATH
-    from thor_wbc.trajectories import yaw_rotation
+    from thor_wbc.trajectories import heading_rotation
     store = stack_typestore()
     targets = _hand_targets(bag, store)
     if not targets:
@@ -145,8 +145,7 @@ def hand_errors(bag: Path) -> list[float]:
             continue                                   # replaced before it was reached
         s = int(stamps[np.searchsorted(stamps, int(t_eval * 1e9), side="right") - 1])
         e = est[s]
-        R = _se3(e).rotation
-        H = yaw_rotation(math.atan2(R[1, 0], R[0, 0]))
+        H = heading_rotation(_se3(e).rotation)
         target_est = e[:3] + H @ p_rel if frame == "pelvis" else p_rel
         target = _se3(poses[s]) * _se3(e).inverse() * target_est
         data.qpos[:7], data.qpos[qadr] = poses[s], joints[s]

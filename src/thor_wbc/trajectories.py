@@ -189,6 +189,12 @@ def yaw_rotation(yaw: float) -> Vector:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def heading_rotation(R: ArrayLike) -> Vector:
+    """The heading frame of an orientation: the rotation about world z by its yaw (x along its heading, z up)."""
+    R = np.asarray(R, dtype=float)
+    return yaw_rotation(float(np.arctan2(R[1, 0], R[0, 0])))
+
+
 @dataclass(frozen=True)
 class MinJerkOrientation:
     """Piecewise minimum-jerk slerp between waypoint orientations.

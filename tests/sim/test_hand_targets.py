@@ -11,7 +11,7 @@ import pytest
 
 from sim_bridge.closed_loop import ClosedLoop
 from sim_bridge.core import default_params
-from thor_wbc.trajectories import yaw_rotation
+from thor_wbc.trajectories import heading_rotation
 
 SWEEP = ((0.25, 0.0, 0.15), (0.25, 0.15, 0.15), (0.25, 0.15, 0.30), (0.25, 0.0, 0.30), (0.35, 0.05, 0.20))
 """Palm targets relative to the palm's start position, pelvis heading frame [m] (10-20 cm apart)."""
@@ -37,8 +37,7 @@ def test_the_hand_tracks_five_targets_within_2cm_on_the_deck_with_a_2kg_load():
             return _pose(d.qpos[:3], np.r_[d.qpos[4:7], d.qpos[3]]) * _pose(est.pelvis_position, est.pelvis_quat).inverse()
 
         def heading() -> np.ndarray:
-            R = pin.Quaternion(np.asarray(est.pelvis_quat)).toRotationMatrix()
-            return yaw_rotation(float(np.arctan2(R[1, 0], R[0, 0])))
+            return heading_rotation(pin.Quaternion(np.asarray(est.pelvis_quat)).toRotationMatrix())
 
         palm0 = heading().T @ (truth_of_est().inverse() * d.site_xpos[hand] - est.pelvis_position)
         errors = []

@@ -22,9 +22,8 @@ def _standing(dyn) -> tuple[Supervisor, BehaviorInput]:
     corners = np.array([dyn.position(c) for c in CONTACT_NAMES])
     inp = BehaviorInput(1.0, True, np.r_[corners[:, :2].mean(axis=0), 0.9], 0.0, np.array([290.0, 290.0]), corners,
                         q[3:7].copy(), q[7:].copy(), pelvis_position=q[:3].copy())
-    beh = Supervisor(BehaviorConfig.from_params())
+    beh = Supervisor(BehaviorConfig.from_params(), dynamics=dyn)
     beh.start(inp)
-    beh.hands._dyn = dyn
     return beh, inp
 
 

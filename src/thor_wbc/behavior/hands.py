@@ -16,12 +16,12 @@ import numpy as np
 import pinocchio as pin
 
 from thor_wbc.behavior.config import HandConfig
-from thor_wbc.behavior.geometry import yaw_of
 from thor_wbc.behavior.interface import BehaviorInput, ReferenceBoard, RequestResult
 from thor_wbc.references import HAND_FRAMES as FRAMES, SIDES, HandTarget
 from thor_wbc.robot import HAND_SITES
 from thor_wbc.behavior.primitives import MIN_JERK_PEAK_SPEED
-from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, matrix_to_quat, quat_to_matrix, yaw_rotation
+from thor_wbc.trajectories import MinJerkOrientation, MinJerkTrajectory, heading_rotation, matrix_to_quat, \
+    quat_to_matrix
 
 class HandTeleop:
     """Hand targets on the shared references (see the module docstring).
@@ -35,7 +35,6 @@ class HandTeleop:
     def __init__(self, config: HandConfig, board: ReferenceBoard, dynamics=None) -> None:
         self.config, self.board = config, board
         self._dyn = dynamics
-        self.requests = 0
 
     def _measured(self, inp: BehaviorInput, side: str) -> tuple[np.ndarray, np.ndarray]:
         """Palm-site position and orientation (x, y, z, w) from the estimate (kinematics)."""
@@ -67,7 +66,7 @@ class HandTeleop:
                                         "all zeros keeps the hand's orientation)")
         if inp.pelvis_position is None or not inp.valid:
             return RequestResult(False, f"{what}: no valid state estimate")
-        H = yaw_rotation(yaw_of(inp.pelvis_quat))         # the pelvis heading frame
+        H = heading_rotation(quat_to_matrix(inp.pelvis_quat))   # the pelvis heading frame
         origin = inp.pelvis_position
 
         def to_frame(p_w, R_w):                            # world → the target's frame
@@ -99,7 +98,6 @@ class HandTeleop:
                             MinJerkOrientation.move(matrix_to_quat(R0), matrix_to_quat(R), t, duration), frame)
         hands = tuple(h for h in self.board.refs.hands if h.side != side) + (target,)
         self.board.publish(hands=tuple(sorted(hands, key=lambda h: SIDES.index(h.side))))
-        self.requests += 1
         return RequestResult(True, f"{what}: to ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) in {duration:.2f} s")
 
     def release(self) -> RequestResult:

@@ -60,14 +60,17 @@ class Supervisor:
     Args:
         config: :class:`BehaviorConfig`.
         upper_body_posture: (18,) upper-body joint targets [rad] (default: as measured at start).
+        dynamics: robot dynamics the hand targets measure the palm with (default: built from the
+            MJCF at the first hand target).
     """
 
-    def __init__(self, config: BehaviorConfig, upper_body_posture: Sequence[float] | None = None) -> None:
+    def __init__(self, config: BehaviorConfig, upper_body_posture: Sequence[float] | None = None,
+                 dynamics=None) -> None:
         self.config = config
         self.board = ReferenceBoard()
         self.budget = StepBudget(config.capture.max_steps)
         self.stand = StandBehavior(config, self.board, upper_body_posture, budget=self.budget.spend)
-        self.hands = HandTeleop(config.hands, self.board)
+        self.hands = HandTeleop(config.hands, self.board, dynamics)
         self.walk = WalkBehavior(config, self.board, budget=self.budget.spend)
         self.active: Behavior = self.stand
         self.safe = False

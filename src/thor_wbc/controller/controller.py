@@ -295,14 +295,16 @@ class WholeBodyController:
         qdd_d = qdd_r + self._kp_upper * (q_r - est.joint_position[up]) + self._kd_upper * (qd_r - est.joint_velocity[up])
         for task, sel in self._joint_tasks:
             task.set_target(qdd_d[sel])
-        self.hands.update(est, refs, t)             # hands with a Cartesian target, Eq. (22)
+        # the frames of the Cartesian tasks below: one forward kinematics pass for all of them
+        if refs.hands or refs.toe_off_side or refs.swing_side:
+            pin.forwardKinematics(self.dyn.model, self._fk, est.q, est.v)
+        self.hands.update(est, refs, t, self._fk)   # hands with a Cartesian target, Eq. (22)
         # 4. swing foot, Eq. (22); a foot in toe-off only once it pitches beyond its limit
         if refs.toe_off_side:
-            self._limit_toe_pitch(est, refs)
+            self._limit_toe_pitch(refs)
         if refs.swing_side:
             model, data = self.dyn.model, self._fk
             fid = self._swing_fid[refs.swing_side]
-            pin.forwardKinematics(model, data, est.q, est.v)
             pin.updateFramePlacement(model, data, fid)
             frame = data.oMf[fid]
             twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
@@ -321,11 +323,11 @@ class WholeBodyController:
                 task.weights = self._hover_weights if hovering else self._swing_weights
                 self._swing_hovering = hovering
 
-    def _limit_toe_pitch(self, est, refs: TaskReferences) -> None:
-        """Toe-off: hold the pivoting foot at ``toe_pitch_limit`` once it pitches beyond it."""
+    def _limit_toe_pitch(self, refs: TaskReferences) -> None:
+        """Toe-off: hold the pivoting foot at ``toe_pitch_limit`` once it pitches beyond it
+        (``self._fk`` holds this tick's forward kinematics)."""
         model, data = self.dyn.model, self._fk
         fid = self._swing_fid[refs.toe_off_side]
-        pin.forwardKinematics(model, data, est.q, est.v)
         pin.updateFramePlacement(model, data, fid)
         R = data.oMf[fid].rotation
         pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))         # toe down: heel lifted

@@ -13,7 +13,7 @@ import pinocchio as pin
 
 from thor_wbc.controller.laws import OrientationPID, PositionPID
 from thor_wbc.references import SIDES, TaskReferences
-from thor_wbc.trajectories import quat_to_matrix, yaw_rotation
+from thor_wbc.trajectories import heading_rotation, quat_to_matrix
 
 
 class HandTracker:
@@ -35,7 +35,6 @@ class HandTracker:
         self.ang = {side: OrientationPID(config.hand_angular, config.dt) for side in SIDES}
         self.active: set[str] = set()
         self._target = np.zeros(6)
-        self._data = dyn.model.createData()
         for task in self.tasks.values():
             task.weights = 0.0
 
@@ -51,12 +50,10 @@ class HandTracker:
                 self.tasks[side].weights = self.weights if on else 0.0
         self.active = sides
 
-    def update(self, est, refs: TaskReferences, t: float) -> None:
-        """Task targets of the hands with a target at time ``t``."""
-        if not refs.hands:
-            return
-        model, data = self.dyn.model, self._data
-        pin.forwardKinematics(model, data, est.q, est.v)
+    def update(self, est, refs: TaskReferences, t: float, data) -> None:
+        """Task targets of the hands with a target at time ``t``; ``data`` (pinocchio) holds the
+        forward kinematics of ``est`` (the controller computes it once per tick for every frame task)."""
+        model = self.dyn.model
         for hand in refs.hands:
             fid = self.fid[hand.side]
             pin.updateFramePlacement(model, data, fid)
@@ -65,8 +62,7 @@ class HandTracker:
             p_r, v_r, a_r = hand.position.sample(t)
             R_r, w_r, dw_r = hand.orientation.sample(t)
             if hand.frame == "pelvis":      # the pelvis heading frame, carried with the body
-                R = quat_to_matrix(est.pelvis_quat)
-                H = yaw_rotation(float(np.arctan2(R[1, 0], R[0, 0])))
+                H = heading_rotation(quat_to_matrix(est.pelvis_quat))
                 p_r, v_r, a_r = est.pelvis_position + H @ p_r, est.pelvis_linear_velocity + H @ v_r, H @ a_r
                 R_r, w_r, dw_r = H @ R_r, H @ w_r, H @ dw_r
             self._target[:3] = self.lin[hand.side].update(p_r, v_r, a_r, frame.translation, twist.linear)

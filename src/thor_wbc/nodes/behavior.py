@@ -56,9 +56,9 @@ class BehaviorNode(Node):
         self.step_gate = declare_period(self, PARAMS, "step_period")
         self.hold_for_plan = bool(declare_option(self, PARAMS, "hold_for_plan"))
         self.plan_timeout = float(declare_option(self, PARAMS, "plan_timeout"))
-        nominal = RobotDynamics.from_mjcf().q_nominal[7:]
-        posture = nominal[[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
-        self.core = Supervisor(BehaviorConfig.from_params(params), posture)
+        dynamics = RobotDynamics.from_mjcf()
+        posture = dynamics.q_nominal[7:][[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
+        self.core = Supervisor(BehaviorConfig.from_params(params), posture, dynamics)
         self.read = EstimateFromMsg()
         self.revision = -1
         self.started = False
