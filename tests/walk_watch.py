@@ -4,14 +4,11 @@
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 
+from thor_wbc.behavior.walk import HEEL_STRIKE_MESSAGE as HEEL_STRIKE, WALK_DONE_MESSAGE as WALK_DONE
 from thor_wbc.evaluation import rms_from_squares
 from thor_wbc.ros.convert import stamp_to_ns
-
-HEEL_STRIKE = re.compile(r"heel strike of the (left|right) foot at \(([-\d.]+), ([-\d.]+)\), ([\d.]+) cm from its target")
-WALK_DONE = re.compile(r"walk done: (\d+) steps, stance centre ([\d.]+) cm and ([-+\d.]+) deg from the goal")
 
 
 @dataclass

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from thor_wbc.behavior.walk import HEEL_STRIKE_MESSAGE as HEEL_STRIKE, WALK_DONE_MESSAGE as WALK_DONE
 from thor_wbc.evaluation import FALL_TILT, pelvis_tilt
 from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.bag import read_bag
@@ -23,8 +24,6 @@ from thor_wbc.ros.typestore import decode, stack_typestore
 from thor_wbc.viz.run_plots import PlotError
 from thor_wbc.viz.walk_plots import Kinematics, cop_error, load_walk
 
-HEEL_STRIKE = re.compile(r"heel strike of the (left|right) foot at \(([-\d.]+), ([-\d.]+)\), ([\d.]+) cm from its target")
-WALK_DONE = re.compile(r"walk done: (\d+) steps, stance centre ([\d.]+) cm and ([-+\d.]+) deg from the goal")
 SWING = re.compile(r"^swing_(left|right)$")
 SAMPLE_NS = 10_000_000
 """Ground truth and joint angles are read at 100 Hz (every 10 ms stamp) for the slip."""
@@ -121,19 +120,17 @@ def _hand_targets(bag: Path, store) -> list[tuple[str, str, np.ndarray, float, f
     return out
 
 
-def hand_errors(bag: Path) -> list[float]:
+def hand_errors(targets, poses: dict, joints: dict, est: dict) -> list[float]:
     """True palm error [m] at the end of each hand target's hold (just before the next target or the
     release): the target, given to the stack in its own (estimated) world or pelvis heading frame,
-    is carried into the simulator's world with the estimate's offset from the truth at that time."""
+    is carried into the simulator's world with the estimate's offset from the truth at that time.
+    ``targets`` as :func:`_hand_targets` reads them; true and estimated pelvis poses and joint angles
+    by stamp as :func:`_truth` reads them."""
     import mujoco
     from thor_wbc.robot import HAND_SITES, MODEL_PATH
     from thor_wbc.trajectories import heading_rotation
-    store = stack_typestore()
-    targets = _hand_targets(bag, store)
     if not targets:
         return []
-    est: dict[int, np.ndarray] = {}
-    poses, joints = _truth(bag, store, est)
     stamps = np.array(sorted(set(poses) & set(joints) & set(est)))
     model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
     data = mujoco.MjData(model)
@@ -209,6 +206,8 @@ def run_figures(bag: Path) -> RunFigures:
     if walk_t:                                            # Fig. 14 covers the walk
         err = err[(t >= min(walk_t)) & (t <= max(walk_t))]
     r.cop_error = err
-    r.slip_max, r.tilt_max, r.support_tilt_max = _slip(status, *_truth(bag, store))
-    r.hand_errors = hand_errors(bag)
+    est: dict[int, np.ndarray] = {}
+    poses, joints = _truth(bag, store, est)            # one read of the truth and the estimate for both
+    r.slip_max, r.tilt_max, r.support_tilt_max = _slip(status, poses, joints)
+    r.hand_errors = hand_errors(_hand_targets(bag, store), poses, joints, est)
     return r

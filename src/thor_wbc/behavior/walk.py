@@ -32,6 +32,7 @@ next landing: a square-up step, then the final transfer.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
@@ -48,6 +49,11 @@ from thor_wbc.trajectories import MinJerkOrientation, matrix_to_quat
 
 Vector = np.ndarray
 WALK_REQUESTS = ("walk", "stop")
+HEEL_STRIKE_MESSAGE = re.compile(
+    r"heel strike of the (left|right) foot at \(([-\d.]+), ([-\d.]+)\), ([\d.]+) cm from its target")
+"""The status message of a landing: side, landed x, y [m], distance from its target [cm]."""
+WALK_DONE_MESSAGE = re.compile(r"walk done: (\d+) steps, stance centre ([\d.]+) cm and ([-+\d.]+) deg from the goal")
+"""The status message of a finished walk: steps, stance centre's distance [cm] and heading [deg] from the goal."""
 _KNEE = {s: JOINT_NAMES.index(f"{s[0]}_knee_pitch") for s in ("left", "right")}
 _ANKLE = {s: JOINT_NAMES.index(f"{s[0]}_ankle_pitch") for s in ("left", "right")}
 
