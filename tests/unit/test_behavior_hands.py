@@ -56,10 +56,10 @@ def test_a_target_is_reached_rate_limited_and_kept_until_released(dyn):
     assert duration >= max(cfg.min_duration, 1.875 * np.linalg.norm(p1 - p0) / cfg.max_speed) - 1e-9
     speeds = [np.linalg.norm(hand.position.sample(t)[1]) for t in np.linspace(1.0, 1.0 + duration, 200)]
     assert max(speeds) <= cfg.max_speed + 1e-9
-    np.testing.assert_allclose(hand.orientation.quats[0], hand.orientation.quats[-1], atol=1e-12), "kept orientation"
+    np.testing.assert_allclose(hand.orientation.quats[0], hand.orientation.quats[-1], atol=1e-12, err_msg="kept orientation")
     r2 = beh.request_hand("right", "pelvis", (0.45, -0.10, 0.1), (0, 0, 0, 0))
     assert r2.accepted and len(beh.refs.hands) == 1
-    np.testing.assert_allclose(beh.refs.hands[0].position.points[0], p0, atol=1e-12), "from where the reference is"
+    np.testing.assert_allclose(beh.refs.hands[0].position.points[0], p0, atol=1e-12, err_msg="from where the reference is")
     assert beh.request("release_hands").accepted and beh.refs.hands == ()
     beh.request("safe")
     assert not beh.request_hand("right", "pelvis", (0.45, -0.25, 0.1), (0, 0, 0, 0)).accepted
