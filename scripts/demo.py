@@ -23,7 +23,6 @@ from stack_env import ensure_stack_env
 ensure_stack_env(__name__)   # run directly: re-executed in the stack's environment (scripts/env.sh)
 
 import argparse
-import math
 import os
 import signal
 import subprocess
@@ -31,112 +30,13 @@ import sys
 import time
 from pathlib import Path
 
-from demo_scenarios import SCENARIOS, Step
+from demo_operator import Operator, run_timeline
+from demo_scenarios import SCENARIOS
 from sim_bridge.terrain import parse_terrain_spec
 from sim_bridge.core import scene_editor
 from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.runner import ProcessSpec, RunnerError, StackRunner, default_command, stop_processes
-
-class Operator:
-    """The demo's ROS side: sim-time clock, behaviour status, service clients."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.parameter import Parameter
-        from rosgraph_msgs.msg import Clock
-        from thor_msgs.msg import BehaviorStatus
-        from thor_msgs.srv import Push, SetBehavior
-
-        from thor_wbc.ros.qos import qos
-
-        from rclpy.signals import SignalHandlerOptions
-
-        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # main() handles SIGINT/SIGTERM
-        self.rclpy = rclpy
-        self.node = rclpy.create_node("demo_operator")
-        self.node.set_parameters([Parameter("use_sim_time", value=True)])
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.sim_time = 0.0
-        self.state = ""
-        self.behavior = ""
-        self.node.create_subscription(Clock, "/clock", self._on_clock, qos("stream"))
-        self.node.create_subscription(BehaviorStatus, "/behavior/status", self._on_status, qos("stream"))
-        self.set_behavior = self.node.create_client(SetBehavior, "/behavior/set")
-        self.push = self.node.create_client(Push, "/sim/push")
-        self.Push, self.SetBehavior = Push, SetBehavior
-        from geometry_msgs.msg import PoseStamped
-        self.goal = self.node.create_publisher(PoseStamped, "/goal_pose", qos("status"))
-        self.hand = {side: self.node.create_publisher(PoseStamped, f"/operator/hand_target/{side}", qos("status"))
-                     for side in ("left", "right")}
-        self.PoseStamped = PoseStamped
-    def _on_clock(self, msg) -> None:
-        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
-
-    def _on_status(self, msg) -> None:
-        self.state, self.behavior = msg.state, msg.behavior
-
-    def in_state(self, until: str) -> bool:
-        """``until`` is a state ("double_support") or a behaviour's state ("walk/double_support")."""
-        return until in (self.state, f"{self.behavior}/{self.state}")
-
-    def spin(self, seconds: float = 0.05) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
-
-    def call(self, action: tuple) -> str:
-        from geometry_msgs.msg import Point, Vector3
-
-        from thor_wbc.ros.recovery import ResetError, reset_robot
-        kind = action[0]
-        if kind == "goal":
-            _, x, y, yaw = action
-            msg = self.PoseStamped()
-            msg.header.frame_id = "world"
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(self.sim_time * 1e9), 1_000_000_000)
-            msg.pose.position.x, msg.pose.position.y = float(x), float(y)
-            msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-            self.goal.publish(msg)
-            return f"goal ({x:.2f}, {y:.2f}, yaw {math.degrees(yaw):.0f} deg) sent"
-        if kind == "hand":
-            _, side, (x, y, z) = action
-            msg = self.PoseStamped()
-            msg.header.frame_id = "pelvis"
-            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(x), float(y), float(z)
-            msg.pose.orientation.w = 0.0                      # all zeros: keep the palm's orientation
-            self.hand[side].publish(msg)
-            return f"{side} palm target ({x:.2f}, {y:.2f}, {z:.2f}) m, pelvis frame, sent"
-        if kind == "reset":
-            try:
-                return reset_robot(self.node, self.spin, say=lambda line: print(f"[demo]     {line}", flush=True))
-            except ResetError as exc:
-                raise RuntimeError(str(exc)) from None
-        if kind == "behavior":
-            client, req = self.set_behavior, self.SetBehavior.Request(behavior=action[1])
-        else:
-            _, body, point, force, duration = action
-            client, req = self.push, self.Push.Request(body=body, point=Point(x=point[0], y=point[1], z=point[2]),
-                                                       force=Vector3(x=force[0], y=force[1], z=force[2]),
-                                                       duration=duration)
-        if not client.wait_for_service(timeout_sec=10.0):
-            raise RuntimeError(f"service {client.srv_name} is not available")
-        future = client.call_async(req)
-        deadline = time.monotonic() + 10.0
-        while not future.done() and time.monotonic() < deadline:
-            self.spin()
-        if not future.done():
-            raise RuntimeError(f"{client.srv_name} did not answer")
-        res = future.result()
-        if not res.accepted:
-            raise RuntimeError(f"{client.srv_name} rejected {action[1:]}: {res.reason}")
-        return res.reason
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown()
-
 
 class BagProcess:
     """``scripts/record_bag.py`` as its own process (lossless at 5000 msg/s, bench.py bag).
@@ -154,12 +54,13 @@ class BagProcess:
     def lines(self) -> list[str]:
         return self.log.read_text().splitlines() if self.log.exists() else []
 
-    def wait_recording(self, topics: int, timeout: float = 30.0) -> None:
-        """Until the recorder has subscribed to ``topics`` topics (or fail with its log)."""
+    def wait_recording(self, topics: set[str], timeout: float = 30.0) -> None:
+        """Until the recorder has subscribed to every one of ``topics`` (or fail with its log)."""
         deadline = time.monotonic() + timeout
-        while sum(line.startswith("[record] +") for line in self.lines()) < topics:
+        while missing := topics - {line.split()[-1] for line in self.lines() if line.startswith("[record] +")}:
             if self.proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError("the bag recorder did not start:\n" + "\n".join(self.lines()[-20:]))
+                raise RuntimeError(f"the bag recorder did not subscribe to {sorted(missing)}:\n"
+                                   + "\n".join(self.lines()[-20:]))
             time.sleep(0.1)
 
     def stop(self) -> tuple[bool, list[str]]:
@@ -168,45 +69,6 @@ class BagProcess:
         code = stop_processes([self.proc], timeout=30.0)[0]
         report = [line for line in self.lines() if not line.startswith("[record] +")]
         return code == 0, report
-
-
-def run_timeline(op: Operator, runner, steps: tuple[Step, ...]) -> tuple[dict[str, float], float]:
-    """Play the steps on sim time; print progress; return the time of each step from the start
-    (events) and the sim time of the start [s]."""
-    events: dict[str, float] = {}
-    t_wall0, next_report = time.monotonic(), 0.0
-    while op.sim_time <= 0.0:
-        op.spin()
-        runner.check()
-    t0 = op.sim_time
-    print(f"[demo] the timeline starts at sim time {t0:.3f} s; t and sim t below count from there "
-          "(the nodes' replies quote the sim time itself)", flush=True)
-    for k, step in enumerate(steps, 1):
-        start = op.sim_time
-        if step.action:
-            reply = op.call(step.action)
-            print(f"[demo] t = {op.sim_time - t0:6.2f} s  {step.label}: {reply}", flush=True)
-        else:
-            print(f"[demo] t = {op.sim_time - t0:6.2f} s  {step.label} ({step.after:.1f} s)", flush=True)
-        events[f"{k}: {step.label.split(' (')[0]}"] = op.sim_time - t0   # listed in full above the plot
-        while True:
-            now = time.monotonic()
-            op.spin()
-            runner.check()
-            if now >= next_report:
-                rtf = (op.sim_time - t0) / max(1e-9, now - t_wall0)
-                print(f"[demo]   sim t = {op.sim_time - t0:6.2f} s   behaviour: {op.state:<22} real-time factor "
-                      f"{rtf:4.2f}", flush=True)
-                next_report = now + 3.0
-            waited = op.sim_time - start
-            if step.until is not None:
-                if op.in_state(step.until) and waited >= step.after:
-                    break
-                if waited > step.timeout:
-                    raise RuntimeError(f"'{step.label}': behaviour still '{op.state}' after {step.timeout:.0f} s")
-            elif waited >= step.after:
-                break
-    return events, t0
 
 
 _INTERRUPTED: list[bool] = []
@@ -231,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
     parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--no-video", action="store_true", help="skip the off-screen MP4")
+    parser.add_argument("--no-gate", action="store_true",
+                        help="let the simulator run free and act as soon as possible (requests then land a few "
+                             "samples apart from run to run); default: hold it while acting, so runs are identical")
     args = parser.parse_args(argv)
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
@@ -246,6 +111,9 @@ def main(argv: list[str] | None = None) -> int:
             overrides.setdefault("sim_bridge", {}).update(parse_terrain_spec(terrain))
         except ValueError as exc:
             parser.error(str(exc))
+    period_ns = gate_period(scenario, overrides) if not args.no_gate else None
+    if period_ns is not None:
+        overrides.setdefault("sim_bridge", {})["lockstep.gated"] = "true"
     specs = [ProcessSpec(n, default_command(n), overrides=overrides.get(n, {})) for n in scenario["nodes"]]
     runner = StackRunner(specs, sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain, ready_timeout=90.0)
     print(f"[demo] scenario '{args.scenario}'{f' on terrain {terrain}' if terrain else ''} on "
@@ -255,8 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         runner.start()
         runner.wait_ready()
         bag = BagProcess(out / "bag", out / "logs" / "record_bag.log")
-        bag.wait_recording(topics=len(scenario["nodes"]))
-        op = Operator()
+        bag.wait_recording(stack_topics(scenario["nodes"]))
+        op = Operator(period_ns, check=runner.check)
         events, origin = run_timeline(op, runner, scenario["steps"])
     except KeyboardInterrupt:
         _INTERRUPTED.append(True)
@@ -283,6 +151,23 @@ def main(argv: list[str] | None = None) -> int:
                   sim_params=overrides.get("sim_bridge", {}))
     print(f"[demo] {'done' if code == 0 else 'FAILED'}", flush=True)
     return code
+
+
+def stack_topics(nodes) -> set[str]:
+    """Every topic the nodes publish (docs/interfaces.md): the recorder has them all before the timeline starts."""
+    from thor_wbc.ros.interfaces import NODES
+    return {t.name for n in nodes if n in NODES for t in NODES[n].publishes}
+
+
+def gate_period(scenario: dict, overrides: dict) -> int | None:
+    """The control period [ns] to hold a gated simulator by, or None where the scenario cannot be
+    gated: no behaviour node (the gate waits for its answers) or a reset (which waits on a running sim)."""
+    if "behavior" not in scenario["nodes"] or any(s.action[:1] == ("reset",) for s in scenario["steps"]):
+        return None
+    from thor_wbc.params import load_params
+    rate = float(overrides.get("sim_bridge", {}).get("control_rate_hz")
+                 or load_params("sim_bridge", PARAMS_DIR / "sim_bridge.yaml")["control_rate_hz"])
+    return round(1e9 / rate)
 
 
 def artefacts(out: Path, events: dict[str, float], origin: float | None, scenario: str, video: bool,

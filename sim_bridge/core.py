@@ -221,9 +221,14 @@ class SimCore:
                                    sensor_stamp_ns)
 
     # ------------------------------------------------------------------ requests
-    def request_push(self, body: str, point: ArrayLike, force: ArrayLike, duration: float) -> Push:
-        """Queue a push starting with the next step (raises ``SimRequestError`` if invalid)."""
-        return self.physics.pushes.request(body, point, force, duration)
+    def request_push(self, body: str, point: ArrayLike, force: ArrayLike, duration: float,
+                     start_ns: int = 0) -> Push:
+        """Queue a push starting with the next step, or with the first physics step at or after the sim
+        time ``start_ns`` (0: now); raises ``SimRequestError`` if invalid or ``start_ns`` is past."""
+        if start_ns and start_ns < self.stamp_ns:
+            raise SimRequestError(f"push start t={start_ns * 1e-9:.4f} s is before the sim time t={self.time:.4f} s")
+        delay = (start_ns - self.stamp_ns) * 1e-9 if start_ns else 0.0
+        return self.physics.pushes.request(body, point, force, duration, delay)
 
     def request_terrain(self, name: str, parameter: float, friction: float = 0.0,
                         direction: float = 0.0, damping_ratio: float = 0.0) -> TerrainRequest:

@@ -28,6 +28,7 @@ class Push:
         force: (3,) force in the world frame [N].
         steps_left: physics steps it still acts.
         impulse: (3,) F * steps * dt [N s].
+        delay_steps: physics steps before it starts (a push scheduled for a later sim time).
     """
 
     body_id: int
@@ -35,6 +36,7 @@ class Push:
     force: NDArray[np.float64]
     steps_left: int
     impulse: NDArray[np.float64]
+    delay_steps: int = 0
 
 
 @dataclass(frozen=True)
@@ -65,8 +67,9 @@ class PushQueue:
         self.active: list[Push] = []
         self._offset = np.zeros(3)
 
-    def request(self, body: str, point: ArrayLike, force: ArrayLike, duration: float) -> Push:
-        """Validate and queue a push; it starts with the next physics step.
+    def request(self, body: str, point: ArrayLike, force: ArrayLike, duration: float, delay: float = 0.0) -> Push:
+        """Validate and queue a push; it starts with the next physics step, or ``delay`` [s] later
+        (rounded up to whole physics steps).
 
         Raises:
             SimRequestError: unknown body, non-finite values, duration <= 0 or above the limit,
@@ -91,7 +94,9 @@ class PushQueue:
             raise SimRequestError(f"point offset {np.linalg.norm(p):.4g} m exceeds the limit {lim.max_offset:g} m")
         dt = self.model.opt.timestep
         steps = max(1, round(duration / dt))
-        push = Push(body_id, p, f, steps, f * steps * dt)
+        if not math.isfinite(delay) or delay < 0.0:
+            raise SimRequestError(f"the push start must not be in the past (delay {delay:g} s)")
+        push = Push(body_id, p, f, steps, f * steps * dt, math.ceil(delay / dt - 1e-6))
         self.active.append(push)
         return push
 
@@ -105,6 +110,9 @@ class PushQueue:
             return
         data.xfrc_applied[:] = 0.0
         for push in self.active:
+            if push.delay_steps > 0:
+                push.delay_steps -= 1
+                continue
             b = push.body_id
             # world point minus body CoM: R p + x_body - c_body
             np.matmul(data.xmat[b].reshape(3, 3), push.point, out=self._offset)

@@ -55,6 +55,9 @@ PARAMS = NodeParams("sim_bridge", ("sim_bridge.yaml", "drives.yaml"), {
                                   "overridden like every other with --params-file or -p", "string"),
     "lockstep.wait_warn_after": ParamDoc("wall time waiting for a command after which a (throttled) warning is "
                                          "logged", "s", ge=0),
+    "lockstep.gated": ParamDoc("step only up to the sim time last received on /sim/run_until (none yet: hold at "
+                               "the first sample); a scripted operator (scripts/demo.py) moves it, so it acts on "
+                               "a held sim and a run takes its requests at the same sample every time", "bool"),
     "lockstep.initial_republish_period": ParamDoc("wall time between republishing the first sample until a command "
                                                   "arrives, so late joiners get it (real time too)", "s", gt=0),
     "realtime.max_catchup_periods": ParamDoc("control periods stepped per timer tick at most when behind the wall "
@@ -83,9 +86,15 @@ class SimBridgeNode(Node):
         self.params = params
         self._pubs = {t.name: self.create_publisher(_msg_class(t.type), t.name, qos(t.qos))
                       for t in SIM_BRIDGE.publishes}
-        cmd_topic = SIM_BRIDGE.subscribes[0]
+        cmd_topic, until_topic = SIM_BRIDGE.subscribes
         self._cmd_sub = self.create_subscription(_msg_class(cmd_topic.type), cmd_topic.name, self._on_command,
                                                  qos(cmd_topic.qos))
+        self._gated = self.mode == "lockstep" and bool(params["lockstep"]["gated"])
+        self._run_until_ns = 0
+        self._held_cmd = None                  # gated: the accepted command waiting for /sim/run_until
+        if self._gated:
+            self.create_subscription(_msg_class(until_topic.type), until_topic.name, self._on_run_until,
+                                     qos(until_topic.qos))
         srv = {s.name: s for s in SIM_BRIDGE.services}
         self.create_service(_msg_class(srv["/sim/push"].type), "/sim/push", self._on_push)
         self.create_service(_msg_class(srv["/sim/set_terrain"].type), "/sim/set_terrain", self._on_terrain)
@@ -247,7 +256,19 @@ class SimBridgeNode(Node):
                 self._log.warning("future", f"command answers a sample not published yet "
                                            f"({st.sec}.{st.nanosec:09d} > t={self.core.time:.4f})")
             return
-        if self._republish is not None:
+        if self._gated and self.core.stamp_ns + self.core.period_ns > self._run_until_ns:
+            self._held_cmd = msg                       # stepped once /sim/run_until allows it
+            return
+        self._step_lockstep(msg)
+
+    def _on_run_until(self, msg) -> None:
+        self._run_until_ns = stamp_to_ns(msg.clock)
+        if self._held_cmd is not None and self.core.stamp_ns + self.core.period_ns <= self._run_until_ns:
+            cmd, self._held_cmd = self._held_cmd, None
+            self._step_lockstep(cmd)
+
+    def _step_lockstep(self, msg) -> None:
+        if self._republish is not None:                # the first step: late joiners are served from now on
             self._republish.cancel()
             self.destroy_timer(self._republish)
             self._republish = None
@@ -261,7 +282,7 @@ class SimBridgeNode(Node):
 
     def _check_waiting(self) -> None:
         waited = time.monotonic() - self._last_publish_wall
-        if self._republish is None and waited > self._warn_after:
+        if self._republish is None and waited > self._warn_after and self._held_cmd is None:
             self._log.warning("waiting", f"lockstep: waiting {waited:.1f} s for the /joint_command answering "
                                         f"t={self.core.time:.4f} s", period=5.0)
 
@@ -288,12 +309,14 @@ class SimBridgeNode(Node):
     def _on_push(self, req, resp):
         p, f = req.point, req.force
         try:
-            push = self.core.request_push(req.body, (p.x, p.y, p.z), (f.x, f.y, f.z), req.duration)
+            push = self.core.request_push(req.body, (p.x, p.y, p.z), (f.x, f.y, f.z), req.duration,
+                                          stamp_to_ns(req.stamp))
         except SimRequestError as exc:
             resp.accepted, resp.reason = False, str(exc)
         else:
             resp.accepted = True
-            resp.reason = (f"push on {req.body} from t={self.core.time:.4f} s for {push.steps_left} physics "
+            start = self.core.time + push.delay_steps * self.core.physics.dt
+            resp.reason = (f"push on {req.body} from t={start:.4f} s for {push.steps_left} physics "
                            f"steps, impulse {np.round(push.impulse, 3).tolist()} N s")
             self._pubs["/sim/pushes"].publish(self._push_marker(req.body, push, resp.reason))
         self.get_logger().info(f"/sim/push: {resp.reason}")
@@ -312,7 +335,7 @@ class SimBridgeNode(Node):
         m = Marker(ns=body, id=self._push_count, type=Marker.ARROW, action=Marker.ADD, text=text,
                    points=[Point(x=float(v[0]), y=float(v[1]), z=float(v[2])) for v in (tail, head)])
         m.header.frame_id = "world"
-        m.header.stamp = sec_to_stamp(self.core.time)
+        m.header.stamp = sec_to_stamp(self.core.time + push.delay_steps * self.core.physics.dt)
         ns = int(round(push.steps_left * self.core.physics.dt * 1e9))
         m.lifetime = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         m.pose.orientation.w = 1.0

@@ -13,3 +13,4 @@ uint32 step_count             # walking: steps in the walk (taken + left)
 float64 distance_left         # walking: stance centre to goal [m]
 float64 yaw_left              # walking: heading to goal [rad]
 uint32 plan_id                # walking: the plan followed
+builtin_interfaces/Time contacts_stamp   # header.stamp of the /behavior/contacts in force after this sample (the estimator's lockstep key)

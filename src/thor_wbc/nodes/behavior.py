@@ -2,8 +2,11 @@
 estimator, the planner and the controller.
 
 Thin shell around :class:`thor_wbc.behavior.Supervisor`: steps every ``/state/robot`` sample,
-publishes the task references and active contacts when they change, answers each sample on
-``/behavior/status``, walks the planner's plans and asks for replans. Topics: the ``behavior`` rows
+publishes the task references when they change and the active contacts when theirs do (at
+most one ``/behavior/contacts`` per sample stamp), answers each sample on ``/behavior/status``
+(naming the contacts in force: ``contacts_stamp``, the estimator's lockstep key), walks the
+planner's plans and asks for replans. A ``/behavior/set`` request with a stamp waits for the
+first sample at or after it, so a scripted run takes it at the same sample every time. Topics: the ``behavior`` rows
 of docs/interfaces.md; lockstep and real-time behaviour: docs/controller.md ("The nodes").
 """
 from __future__ import annotations
@@ -18,6 +21,7 @@ from thor_msgs.msg import (BehaviorStatus, ContactState, DCMTrajectory, Footstep
 from thor_msgs.srv import SetBehavior
 
 from thor_wbc.behavior import BehaviorConfig, BehaviorInput, Supervisor
+from thor_wbc.behavior.supervisor import REQUESTS
 from thor_wbc.behavior.config import PARAM_DOCS as BEHAVIOR_DOCS
 from thor_wbc.references import UPPER_BODY_JOINTS, TaskReferences as TaskReferencesCore
 from thor_wbc.dynamics.model import RobotDynamics
@@ -71,6 +75,9 @@ class BehaviorNode(Node):
         self.dcm_msgs: dict[int, DCMTrajectory] = {}
         self.seen_plans: set[int] = set()
         self.last_label = ""
+        self.contacts_key: tuple | None = None       # content of the last /behavior/contacts sent
+        self.contacts_stamp = ns_to_stamp(0)          # its header.stamp (BehaviorStatus.contacts_stamp)
+        self.scheduled: list[tuple[int, str]] = []   # /behavior/set requests with a stamp, in stamp order
         self.pub_refs = self.create_publisher(TaskReferences, itf.REFERENCES.name, qos(itf.REFERENCES.qos))
         self.pub_contacts = self.create_publisher(ContactState, itf.CONTACTS.name, qos(itf.CONTACTS.qos))
         self.pub_status = self.create_publisher(BehaviorStatus, itf.BEHAVIOR_STATUS.name,
@@ -133,6 +140,7 @@ class BehaviorNode(Node):
             self._log.error("state", f"state sample ignored: {exc}")
             return
         inp = BehaviorInput.from_estimate(est)
+        self._take_scheduled(stamp)
         with self.stats.timed("core"):
             if self.started:
                 self.core.step(inp)
@@ -153,6 +161,7 @@ class BehaviorNode(Node):
         st = self.status_msg
         st.header.stamp = st.sensor_stamp = ns_to_stamp(stamp)
         st.reference_revision = self.revision
+        st.contacts_stamp = self.contacts_stamp
         st.behavior, st.state, st.time_in_state, st.ok, st.message = (
             s.behavior, s.state, float(s.time_in_state), bool(s.ok), s.message)
         if s.state != self.last_label:           # every transition in the log (a fall, a step, safe mode)
@@ -179,7 +188,14 @@ class BehaviorNode(Node):
             else []
         m.contacts.friction_coefficient = state.contacts.friction_coefficient
         self.pub_refs.publish(m)
-        self.pub_contacts.publish(m.contacts)
+        c = m.contacts
+        key = (c.phase, tuple(c.active), tuple((q.x, q.y, q.z) for q in c.positions), c.friction_coefficient)
+        if key != self.contacts_key:
+            if self.contacts_key is not None and stamp_to_ns(c.header.stamp) == stamp_to_ns(self.contacts_stamp):
+                self.get_logger().warning(f"contacts changed twice at t={stamp_to_sec(c.header.stamp):.4f} s: "
+                                          "the estimator may take either")
+            self.contacts_key, self.contacts_stamp = key, c.header.stamp
+            self.pub_contacts.publish(c)
 
     # -- plans -----------------------------------------------------------------------------------
     def _on_footsteps(self, msg: FootstepPlan) -> None:
@@ -236,14 +252,39 @@ class BehaviorNode(Node):
 
     # -- operator --------------------------------------------------------------------------------
     def _on_request(self, req: SetBehavior.Request, res: SetBehavior.Response) -> SetBehavior.Response:
-        result = self.core.request(req.behavior)
-        res.accepted, res.reason = bool(result.accepted), result.reason
-        # one logging call per severity: rclpy refuses a second severity from the same call site
-        if result.accepted:
-            self.get_logger().info(f"request '{req.behavior}': accepted: {result.reason}")
+        at = stamp_to_ns(req.stamp)
+        if at == 0:
+            result = self.core.request(req.behavior)
+            res.accepted, res.reason = bool(result.accepted), result.reason
+            self._log_request(req.behavior, result.accepted, result.reason)
+            return res
+        last = -1 if self.last_stamp is None else self.last_stamp
+        if req.behavior not in REQUESTS:
+            res.accepted, res.reason = False, f"unknown behaviour {req.behavior!r}; known: {list(REQUESTS)}"
+        elif at <= last:
+            res.accepted, res.reason = False, (f"stamp t={at * 1e-9:.4f} s is not after the last stepped sample "
+                                               f"t={last * 1e-9:.4f} s")
         else:
-            self.get_logger().warning(f"request '{req.behavior}': rejected: {result.reason}")
+            self.scheduled.append((at, req.behavior))
+            self.scheduled.sort()
+            res.accepted, res.reason = True, (f"scheduled for the first sample at or after t={at * 1e-9:.4f} s "
+                                              "(checked then; the outcome goes to behavior.log and /behavior/status)")
+        self._log_request(req.behavior, res.accepted, res.reason)
         return res
+
+    def _take_scheduled(self, stamp: int) -> None:
+        """Requests scheduled at or before the sample ``stamp``: taken before it is stepped."""
+        while self.scheduled and self.scheduled[0][0] <= stamp:
+            _, name = self.scheduled.pop(0)
+            result = self.core.request(name)
+            self._log_request(name, result.accepted, f"{result.reason} (scheduled, taken at t={stamp * 1e-9:.4f} s)")
+
+    def _log_request(self, name: str, accepted: bool, reason: str) -> None:
+        # one logging call per severity: rclpy refuses a second severity from the same call site
+        if accepted:
+            self.get_logger().info(f"request '{name}': accepted: {reason}")
+        else:
+            self.get_logger().warning(f"request '{name}': rejected: {reason}")
 
     def _on_hand_target(self, side: str, msg: PoseStamped) -> None:
         """An operator hand target (taken at the last stepped sample; the references go out with the next)."""

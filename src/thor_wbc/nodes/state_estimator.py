@@ -2,8 +2,12 @@
 
 Collects the four sensor messages of each sample (``/joint_states``, ``/imu``, ``/ft/left``,
 ``/ft/right``) and answers every complete sample once, in stamp order, with ``/state/robot`` and
-``/state/odom``. Topics: the ``state_estimator`` rows of docs/interfaces.md; synchronisation,
-waking, real time and parameters: docs/state_estimation.md.
+``/state/odom``. In lockstep (``lockstep_inputs``) sample k is answered with the controller's q̈
+(``/wbc/diagnostics``) and the behaviour's contact set (``/behavior/status`` → ``contacts_stamp``
+→ ``/behavior/contacts``) of the sample answered before it, waiting for them if need be, so the
+answer does not depend on arrival order (:class:`thor_wbc.ros.keyed_inputs.KeyedInputs`); in
+real time the newest that has arrived is taken. Topics: the ``state_estimator`` rows of
+docs/interfaces.md; synchronisation, waking, real time and parameters: docs/state_estimation.md.
 """
 from __future__ import annotations
 
@@ -21,9 +25,10 @@ from thor_wbc.ros.queues import (SKIP_STALE_OPTION, CompletingTopicWake, LoopSta
                                    declare_skip_stale, period_option, take_queued)
 from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp, stamp_to_ns
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
+from thor_wbc.ros.keyed_inputs import KeyedInputs
 from thor_wbc.ros.messages import RobotStateWriter
 from thor_wbc.ros.node_main import run_node
-from thor_wbc.ros.params import declare_node_params
+from thor_wbc.ros.params import declare_node_params, declare_option
 from thor_wbc.ros.qos import qos
 from thor_wbc.ros.throttled_log import ThrottledLog
 
@@ -36,6 +41,13 @@ PARAMS = NodeParams(NAME, ("state_estimator.yaml",), {
     "base_frame": ParamDoc("child_frame_id of /state/odom", "string"),
 }, {
     "skip_stale": SKIP_STALE_OPTION,
+    "lockstep_inputs": (True, ParamDoc("answer sample k with the q̈ (/wbc/diagnostics) and the contact set "
+                                       "(/behavior/status, /behavior/contacts) produced for the sample answered before "
+                                       "it, waiting for them (lockstep: reproducible); false: the newest arrived "
+                                       "(real time)", "bool")),
+    "lockstep_input_timeout": (3.0, ParamDoc("lockstep_inputs: wall time to wait for one of them before it is "
+                                             "taken as it arrives from then on (logged once: a node that does not "
+                                             "publish it)", "s", gt=0.0)),
     "odometry_period": period_option("publish /state/odom only for a sample this much newer than the last one "
                                      "sent (/state/robot: every sample)"),
 })
@@ -57,17 +69,23 @@ class StateEstimatorNode(Node):
         from geometry_msgs.msg import WrenchStamped
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import Imu, JointState
-        from thor_msgs.msg import ContactState, ControllerDiagnostics, RobotState
+        from thor_msgs.msg import BehaviorStatus, ContactState, ControllerDiagnostics, RobotState
 
         params = declare_node_params(self, PARAMS)
         self.estimator = StateEstimator(EstimatorConfig.from_params(params))
         self._sync_queue = int(params["sync_queue"])
         self._skip_stale = declare_skip_stale(self, PARAMS)
         self._odom_gate = declare_period(self, PARAMS, "odometry_period")
+        self._keyed = KeyedInputs(("/wbc/diagnostics", "/behavior/status", "/behavior/contacts"),
+                                  float(declare_option(self, PARAMS, "lockstep_input_timeout")),
+                                  self.get_logger().error) \
+            if declare_option(self, PARAMS, "lockstep_inputs") else None
+        self._ready: list[tuple[int, list]] = []       # complete samples waiting for their keyed inputs
+        self._contacts_applied = -1                    # header.stamp of the contact set in the estimator
 
         types = {"/joint_states": JointState, "/imu": Imu, "/ft/left": WrenchStamped, "/ft/right": WrenchStamped,
                  "/behavior/contacts": ContactState, "/wbc/diagnostics": ControllerDiagnostics,
-                 "/state/robot": RobotState, "/state/odom": Odometry}
+                 "/behavior/status": BehaviorStatus, "/state/robot": RobotState, "/state/odom": Odometry}
         topics = {t.name: t for t in (*STATE_ESTIMATOR.publishes, *STATE_ESTIMATOR.subscribes)}
         if set(topics) != set(types):
             raise RuntimeError(f"contract topics {sorted(topics)} differ from the node's {sorted(types)}")
@@ -82,6 +100,10 @@ class StateEstimatorNode(Node):
                                  qos(topics["/behavior/contacts"].qos))
         self._diag_sub = self.create_subscription(ControllerDiagnostics, "/wbc/diagnostics", self._on_diagnostics,
                                                   qos(topics["/wbc/diagnostics"].qos))
+        self.create_subscription(BehaviorStatus, "/behavior/status", self._on_status,
+                                 qos(topics["/behavior/status"].qos))
+        if self._keyed is not None:
+            self.create_timer(0.2, self._try_ready)    # the keyed inputs' timeout, when nothing else arrives
         services = {s.name for s in STATE_ESTIMATOR.services}
         if services != {"/state_estimator/reset"}:
             raise RuntimeError(f"contract services {sorted(services)} differ from the node's")
@@ -118,21 +140,74 @@ class StateEstimatorNode(Node):
         return resp
 
     def _on_contacts(self, msg) -> None:
+        if self._keyed is None:
+            self._set_contacts(msg)
+            return
+        self._keyed.put("/behavior/contacts", stamp_to_ns(msg.header.stamp), msg)
+        self._try_ready()
+
+    def _set_contacts(self, msg) -> None:
         try:
             self.estimator.set_contacts(list(msg.names), list(msg.active), msg.friction_coefficient)
         except ContactNameError as exc:
             self.get_logger().error(f"/behavior/contacts ignored: {exc}")
 
+    def _on_status(self, msg) -> None:
+        if self._keyed is not None:
+            self._keyed.put("/behavior/status", stamp_to_ns(msg.sensor_stamp), stamp_to_ns(msg.contacts_stamp))
+            self._try_ready()
+
     def _on_diagnostics(self, msg) -> None:
-        queued = take_queued(self._diag_sub)          # only the newest input u matters
+        if self._keyed is not None:
+            for m in (msg, *take_queued(self._diag_sub)):
+                self._keyed.put("/wbc/diagnostics", stamp_to_ns(m.sensor_stamp), m)
+            self._try_ready()
+            return
+        queued = take_queued(self._diag_sub)          # real time: only the newest input u matters
         if queued:
             msg = queued[-1]
+        self._set_acceleration_input(msg)
+
+    def _set_acceleration_input(self, msg) -> None:
         if len(msg.qdd_admissible) == 0:
             return                                   # the QP gave no accelerations this tick: u = 0 after timeout
         try:
             self.estimator.set_acceleration_input(np.asarray(msg.qdd_admissible), stamp_to_ns(msg.sensor_stamp))
         except AccelerationInputError as exc:
             self._log.error("diagnostics", f"/wbc/diagnostics ignored: {exc}")
+
+    def _try_ready(self) -> None:
+        """Answer the complete samples whose keyed inputs (those of the sample answered before) are in."""
+        while self._ready:
+            prev = self._last_published
+            if prev >= 0 and not self._take_keyed(prev):
+                return
+            stamp, entry = self._ready.pop(0)
+            with self.stats.timed("sample"):
+                self._answer(stamp, entry)
+
+    def _take_keyed(self, prev: int) -> bool:
+        """Set the q̈ and contact set produced for sample ``prev``; False while one is still to come."""
+        k = self._keyed
+        ok_diag, diag = k.get("/wbc/diagnostics", prev)
+        ok_status, contacts_stamp = k.get("/behavior/status", prev)
+        if not (ok_diag and ok_status):
+            return False
+        contacts = None
+        if "/behavior/status" in k.given_up:
+            contacts = k.newest("/behavior/contacts")     # no key: the newest contact set
+        elif contacts_stamp != self._contacts_applied:
+            ok, contacts = k.get("/behavior/contacts", contacts_stamp)
+            if not ok:
+                return False
+        if contacts is not None and stamp_to_ns(contacts.header.stamp) != self._contacts_applied:
+            self._set_contacts(contacts)
+            self._contacts_applied = stamp_to_ns(contacts.header.stamp)
+            k.forget_before(self._contacts_applied, ("/behavior/contacts",))
+        if diag is not None:
+            self._set_acceleration_input(diag)
+        k.forget_before(prev, ("/wbc/diagnostics", "/behavior/status"))
+        return True
 
     def _on_sensor(self, slot: int, data: bytes) -> None:
         """A serialised sensor message (raw: a sample is read only when it is answered)."""
@@ -186,6 +261,10 @@ class StateEstimatorNode(Node):
         for old in [s for s in self._pending if s < stamp]:
             self._drop(old, "a newer sample completed first")
         self._last_answered = max(self._last_answered, stamp)
+        if self._keyed is not None:
+            self._ready.append((stamp, entry))
+            self._try_ready()
+            return
         with self.stats.timed("sample"):
             self._answer(stamp, entry)
 

@@ -98,6 +98,9 @@ DRIVE_DIAG = Topic("/drives/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
                    "drive states, faults, CAN bus load and latency")
 JOINT_COMMAND = Topic("/joint_command", "thor_msgs/msg/JointCommand", "stream", CONTROL_RATE,
                       "torque/velocity setpoints for the drives, keyed by the sensor stamp they answer")
+RUN_UNTIL = Topic("/sim/run_until", "rosgraph_msgs/msg/Clock", "latched", "on demand",
+                  "lockstep.gated: the sim steps only up to this sim time (a scripted operator holds the sim "
+                  "while it acts, so every run takes its requests at the same sample)")
 ROBOT_STATE = Topic("/state/robot", "thor_msgs/msg/RobotState", "stream", CONTROL_RATE,
                     "estimated base/joint state, CoM, DCM, momentum (eqs. 28-30); DCM and omega NaN while the "
                     "robot is down (CoM below min_com_height above the support): an invalid estimate")
@@ -121,7 +124,7 @@ BEHAVIOR_STATUS = Topic("/behavior/status", "thor_msgs/msg/BehaviorStatus", "str
                         decimated("behavior", "step_period", 100),
                         "state machine state, last request outcome, walk progress (step i of n, distance left); "
                         "answers every state sample it steps (all in lockstep, once its replan is answered) with "
-                        "its sensor_stamp and the reference revision in force")
+                        "its sensor_stamp, the reference revision and the contacts_stamp in force")
 REFERENCES = Topic("/behavior/references", "thor_msgs/msg/TaskReferences", "latched", "on change",
                    "task references (contacts, DCM, pelvis, swing foot, upper body, hand targets) sampled by time")
 HAND_TARGETS = tuple(
@@ -138,7 +141,7 @@ SIM_BRIDGE = NodeInterface(
     module="sim_bridge.node",
     summary="MuJoCo physics, emulated CAN bus and SEA drives; lockstep or real-time",
     publishes=(CLOCK, JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, TRUTH_ODOM, TRUTH_COM, DRIVE_DIAG, PUSHES),
-    subscribes=(JOINT_COMMAND,),
+    subscribes=(JOINT_COMMAND, RUN_UNTIL),
     services=(
         Service("/sim/push", "thor_msgs/srv/Push", "apply a force for a duration at a point of a body"),
         Service("/sim/set_terrain", "thor_msgs/srv/SetTerrain", "choose the terrain"),
@@ -161,7 +164,7 @@ STATE_ESTIMATOR = NodeInterface(
     module="thor_wbc.nodes.state_estimator",
     summary="pelvis from leg kinematics over the contacts, AHRS orientation, kinematic Kalman filters (eqs. 28-30)",
     publishes=(ROBOT_STATE, STATE_ODOM),
-    subscribes=(JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, CONTACTS, WBC_DIAG),
+    subscribes=(JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, CONTACTS, WBC_DIAG, BEHAVIOR_STATUS),
     services=(Service("/state_estimator/reset", "std_srvs/srv/Trigger",
                       "forget latched contacts and filter states; re-initialise at the start pose (after /sim/reset)"),),
     ready_topic="/state/robot",

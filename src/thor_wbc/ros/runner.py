@@ -83,7 +83,8 @@ def ros_args(name: str, params_files: Sequence[Path], use_sim_time: bool,
 
 REALTIME_OVERRIDES: dict[str, dict[str, str]] = {
     "sim_bridge": {"mode": "realtime", "clock_period": "0.01", "ground_truth_period": "0.01"},
-    "state_estimator": {"skip_stale": "true", "odometry_period": "0.01", "input_timeout": "0.03"},
+    "state_estimator": {"skip_stale": "true", "lockstep_inputs": "false", "odometry_period": "0.01",
+                        "input_timeout": "0.03"},
     "behavior": {"skip_stale": "true", "step_period": "0.01", "hold_for_plan": "false"},
     "wbc_controller": {"skip_stale": "true", "wait_for_behavior": "false", "diagnostics_period": "0.01"},
 }
