@@ -63,9 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     next_discover = 0.0
     while not stop and (end is None or time.monotonic() < end):
         if time.monotonic() >= next_discover:
-            for topic in recorder.discover():
-                print(f"[record] + {topic}", flush=True)
+            recorder.discover()
             next_discover = time.monotonic() + 1.0
+        for topic in recorder.matched():       # "+": subscribed and matched with a publisher
+            print(f"[record] + {topic}", flush=True)
         executor.spin_once(timeout_sec=0.1)
     counts = recorder.close()
     table, lost = loss_report(counts)

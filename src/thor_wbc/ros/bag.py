@@ -28,6 +28,16 @@ RECORD_DEPTH = 400  # reader history; Fast DDS caps samples per instance at 400 
 ACK_TIMEOUT = 2.0   # [s] longest a replay waits for its reliable readers to acknowledge (BagReplayer)
 
 
+def _contract_qos(topic: str) -> str | None:
+    """The QoS name docs/interfaces.md gives ``topic`` (None: not a topic of the stack)."""
+    from thor_wbc.ros.interfaces import NODES
+    for node in NODES.values():
+        for t in (*node.publishes, *node.subscribes):
+            if t.name == topic:
+                return t.qos
+    return None
+
+
 def _qos(transient_local: bool) -> QoSProfile:
     return QoSProfile(depth=RECORD_DEPTH if not transient_local else 1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
@@ -86,6 +96,7 @@ class BagRecorder:
         self.counts: dict[str, TopicCount] = {}
         self._connections = {}
         self._subscriptions = []
+        self._unmatched = {}
         self.use_sim_time = node.get_parameter("use_sim_time").value if node.has_parameter("use_sim_time") else False
         self._clock = node.get_clock()
         self._closed = False
@@ -104,13 +115,24 @@ class BagRecorder:
                 self.exclude.add(name)
                 continue
             infos = self.node.get_publishers_info_by_topic(name)
-            latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            # a latched topic of the contract is latched whether or not its publisher is discovered yet
+            latched = _contract_qos(name) == "latched" or any(
+                i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
             self._connections[name] = self.writer.add_connection(name, type_name, typestore=self.typestore)
             self.counts[name] = TopicCount(type=type_name, publishers=max(1, len(infos)))
-            self._subscriptions.append(self.node.create_subscription(
-                message_class(type_name), name, self._callback(name), _qos(latched), raw=True))
+            sub = self.node.create_subscription(message_class(type_name), name, self._callback(name), _qos(latched),
+                                                raw=True)
+            self._subscriptions.append(sub)
+            self._unmatched[name] = sub
             new.append(name)
         return new
+
+    def matched(self) -> list[str]:
+        """Topics whose subscription has found a publisher since the last call (recording for real)."""
+        out = [name for name, sub in self._unmatched.items() if sub.get_publisher_count() > 0]
+        for name in out:
+            del self._unmatched[name]
+        return out
 
     def _callback(self, name: str):
         connection = self._connections[name]
