@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[2]
 COMMANDS = [["bench.py", "sim", "--help"], ["bench.py", "--list"], ["demo.py", "--help"],
             ["gen_interface_doc.py", "--check"], ["gen_parameter_doc.py", "--check"], ["operator.py", "--help"],
             ["plot_dcm_plan.py", "--help"], ["record_bag.py", "--help"], ["replay_bag.py", "--help"],
-            ["reset_robot.py", "--help"], ["run_stack.py", "--help"], ["check_layers.py"]]
+            ["reset_robot.py", "--help"], ["run_stack.py", "--help"], ["check_layers.py"],
+            ["compare_bags.py", "--help"]]
 
 
 def _plain_env() -> dict[str, str]:
@@ -24,7 +25,7 @@ def _plain_env() -> dict[str, str]:
 
 
 def test_every_script_runs_directly_without_the_environment_sourced():
-    modules = {"stack_env.py", "lock_requirements.py", "demo_scenarios.py"}   # imported by scripts, not run
+    modules = {"stack_env.py", "lock_requirements.py", "demo_scenarios.py", "demo_operator.py"}   # imported by scripts, not run
     scripts = {p.name for p in (ROOT / "scripts").glob("*.py")} - modules
     assert scripts == {c[0] for c in COMMANDS}, "a script without a command here: add one"
 

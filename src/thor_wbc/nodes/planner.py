@@ -113,7 +113,7 @@ class PlannerNode(Node):
             self.get_logger().warning(f"replan request rejected ({reason}): {exc}")
             self._status("rejected", False, f"replan rejected ({reason}): {exc}", msg.header.stamp)
             return
-        self._publish(plan)
+        self._publish(plan, msg.header.stamp)
         self._status("planned", True, f"replanned plan {msg.plan_id} from step {msg.next_step}: plan {plan.plan_id}, "
                                       f"{len(plan.footsteps.steps)} steps left", msg.header.stamp)
 
@@ -131,7 +131,13 @@ class PlannerNode(Node):
 
     # -- helpers ---------------------------------------------------------------------------------
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        """The time a plan from the measured state starts: that state sample's (so a plan depends only
+        on the sample it was made from, not on when it was made: reproducible lockstep runs)."""
+        return self._stamp().sec + self._stamp().nanosec * 1e-9
+
+    def _stamp(self):
+        """Stamp of the plan messages: the newest state sample's (the clock's before the first)."""
+        return self.state.header.stamp if self.state is not None else self.get_clock().now().to_msg()
 
     @staticmethod
     def _goal(msg: PoseStamped) -> Pose2D:
@@ -168,14 +174,15 @@ class PlannerNode(Node):
             feet[side] = FootPose(float(m.translation[0]), float(m.translation[1]), yaw, float(m.translation[2]))
         return MeasuredState(feet["left"], feet["right"], xyz(s.dcm), xyz(s.com))
 
-    def _publish(self, plan) -> None:
-        steps, dcm = plan_to_msgs(plan, self.get_clock().now().to_msg())
+    def _publish(self, plan, stamp=None) -> None:
+        """``stamp``: the replan request's (default: the state sample's the plan was made from)."""
+        steps, dcm = plan_to_msgs(plan, stamp if stamp is not None else self._stamp())
         self.pub_dcm.publish(dcm)             # first: the controller must hold it when the references name it
         self.pub_steps.publish(steps)
 
     def _status(self, state: str, ok: bool, message: str, request_stamp=None) -> None:
         msg = BehaviorStatus(behavior="planner", state=state, ok=ok, message=message)
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = request_stamp if request_stamp is not None else self._stamp()
         if request_stamp is not None:
             msg.sensor_stamp = request_stamp
         self.pub_status.publish(msg)

@@ -187,17 +187,20 @@ class StateEstimatorNode(Node):
                 self._answer(stamp, entry)
 
     def _take_keyed(self, prev: int) -> bool:
-        """Set the q̈ and contact set produced for sample ``prev``; False while one is still to come."""
+        """Set the q̈ and contact set produced for sample ``prev``; False while one is still to come
+        (an input nobody publishes is not waited for: the estimator alone, a stand-in without it)."""
         k = self._keyed
-        ok_diag, diag = k.get("/wbc/diagnostics", prev)
-        ok_status, contacts_stamp = k.get("/behavior/status", prev)
+        ok_diag, diag = k.get("/wbc/diagnostics", prev, lambda: self.count_publishers("/wbc/diagnostics") > 0)
+        ok_status, contacts_stamp = k.get("/behavior/status", prev,
+                                          lambda: self.count_publishers("/behavior/status") > 0)
         if not (ok_diag and ok_status):
             return False
         contacts = None
-        if "/behavior/status" in k.given_up:
+        if contacts_stamp is None or "/behavior/status" in k.given_up:
             contacts = k.newest("/behavior/contacts")     # no key: the newest contact set
         elif contacts_stamp != self._contacts_applied:
-            ok, contacts = k.get("/behavior/contacts", contacts_stamp)
+            ok, contacts = k.get("/behavior/contacts", contacts_stamp,
+                                 lambda: self.count_publishers("/behavior/contacts") > 0)
             if not ok:
                 return False
         if contacts is not None and stamp_to_ns(contacts.header.stamp) != self._contacts_applied:

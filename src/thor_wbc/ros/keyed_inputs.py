@@ -46,17 +46,19 @@ class KeyedInputs:
         """The last value of ``name`` that arrived, whatever its stamp (None: none yet)."""
         return self._newest.get(name)
 
-    def get(self, name: str, stamp_ns: int) -> tuple[bool, Any]:
+    def get(self, name: str, stamp_ns: int, published: Callable[[], bool] = lambda: True) -> tuple[bool, Any]:
         """``(ready, value)`` of ``name`` for the sample ``stamp_ns``.
 
         Ready with the keyed value when it is in; ready with the newest one when the input was given
-        up; otherwise not ready, and after ``timeout`` of waiting the input is given up (reported)
-        and the newest value returned."""
+        up or, while it is missing, ``published()`` says nobody publishes it; otherwise not ready, and
+        after ``timeout`` of waiting the input is given up (reported) and the newest value returned."""
         if name in self.given_up:
             return True, self._newest.get(name)
         if stamp_ns in self._by_stamp[name]:
             self._waiting_since.pop(name, None)
             return True, self._by_stamp[name][stamp_ns]
+        if not published():
+            return True, self._newest.get(name)
         now = self._clock()
         since = self._waiting_since.setdefault(name, now)
         if since == now:
