@@ -1,10 +1,18 @@
 #!/usr/bin/env python3
-"""Replay a rosbag2 bag onto the ROS graph with its original timing.
+"""Replay a rosbag2 bag onto the ROS graph, or through one node and compare what it answers.
 
     scripts/replay_bag.py out/bags/run1                     # all topics, real time
     scripts/replay_bag.py out/bags/run1 --rate 0.5 --topics /joint_states /imu /clock
+    scripts/replay_bag.py out/demo/bag --through state_estimator -o out/replay      # same outputs?
+    scripts/replay_bag.py out/demo/bag --through state_estimator --param kalman.joint.q_acc:=10 -o out/r2
+    scripts/replay_bag.py out/demo/bag --through wbc_controller --swap "python3 my_controller.py" -o out/r3
 
 Recorded /clock is replayed like any topic, so nodes on sim time follow the bag's time.
+``--through NODE`` starts NODE alone (or the ``--swap`` command in its place), feeds it the bag's
+inputs for it sample by sample in lockstep (each sample once the previous one is answered, so the
+result does not depend on the load), records its outputs into OUT/bag and compares them with the
+recorded ones: per topic and field, max and RMS difference and the first divergent stamp
+(OUT/report.txt, OUT/diff.png). Exit code 0 when they are identical (within --tolerance), 1 if not.
 """
 from __future__ import annotations
 
@@ -26,7 +34,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--topics", nargs="+", default=None, help="only these topics")
     parser.add_argument("--wait-subscribers", type=float, default=0.0, metavar="SECONDS",
                         help="before playing, wait up to this long for a subscriber on every topic")
+    parser.add_argument("--through", choices=("state_estimator", "wbc_controller"), default=None,
+                        help="replay through this node alone and compare its outputs with the recorded ones")
+    parser.add_argument("--swap", default=None, metavar="COMMAND", help="with --through: run COMMAND as the node")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="with --through: a parameter override for the node (repeatable)")
+    parser.add_argument("-o", "--output", type=Path, default=None, help="with --through: output folder (new)")
+    parser.add_argument("--tolerance", type=float, default=0.0, help="with --through: largest |A-B| counted as equal")
     args = parser.parse_args(argv)
+    if args.through is not None:
+        return _through(args)
     if not args.bag.exists():
         print(f"[replay] error: no bag at {args.bag}", file=sys.stderr)
         return 2
@@ -57,6 +74,35 @@ def main(argv: list[str] | None = None) -> int:
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
+
+
+def _through(args) -> int:
+    import shlex
+
+    from thor_wbc.ros.replay_through import ReplayError, replay_through
+
+    out = args.output
+    if out is None or out.exists():
+        print(f"[replay] error: --through needs -o OUT, a folder that does not exist yet (got {out})", file=sys.stderr)
+        return 2
+    if not (args.bag / "metadata.yaml").is_file():
+        print(f"[replay] error: no bag at {args.bag}", file=sys.stderr)
+        return 2
+    overrides = {}
+    for item in args.param:
+        name, sep, value = item.partition(":=")
+        if not sep or not name:
+            print(f"[replay] error: --param takes NAME:=VALUE, got {item!r}", file=sys.stderr)
+            return 2
+        overrides[name] = value
+    domain = int(apply_local_ros_defaults()["ROS_DOMAIN_ID"])
+    try:
+        identical = replay_through(args.bag, args.through, out, shlex.split(args.swap) if args.swap else None,
+                                   overrides, args.tolerance, domain)
+    except ReplayError as exc:
+        print(f"[replay] error: {exc}", file=sys.stderr)
+        return 3
+    return 0 if identical else 1
 
 
 if __name__ == "__main__":
