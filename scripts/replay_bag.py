@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
 def _through(args) -> int:
     import shlex
 
-    from thor_wbc.ros.replay_through import ReplayError, replay_through
+    from thor_wbc.ros.replay_through import ReplayError
 
     out = args.output
     if out is None or out.exists():
@@ -103,6 +103,63 @@ def _through(args) -> int:
         print(f"[replay] error: {exc}", file=sys.stderr)
         return 3
     return 0 if identical else 1
+
+
+def replay_through(bag: Path, node_name: str, out: Path, swap, overrides: dict,
+                   tolerance: float, domain_id: int, say=print) -> bool:
+    """Replay ``bag`` through ``node_name`` (or ``swap``) into ``out``; print and write the comparison;
+    True when its outputs equal the recorded ones within ``tolerance``."""
+    import time
+
+    import rclpy
+
+    from thor_wbc.params import PARAMS_DIR
+    from thor_wbc.ros.bag import read_bag
+    from thor_wbc.ros.bag_compare import compare_bags, report_lines
+    from thor_wbc.ros.replay_through import THROUGH, ThroughReplayer, check_overrides, write_bag
+    from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command
+    from thor_wbc.viz.diff_plot import plot_diff
+
+    through = THROUGH[node_name]
+    if swap is None:
+        check_overrides(node_name, overrides)
+    contents = read_bag(bag, (*through.sample, *through.side, *through.outputs))
+    out.mkdir(parents=True)
+    spec = ProcessSpec(node_name, swap or default_command(node_name), swapped=swap is not None, overrides=overrides)
+    runner = StackRunner([spec], sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain_id, say=say)
+    rclpy.init(args=[])
+    node = rclpy.create_node("bag_replay_through")
+    from rclpy.executors import SingleThreadedExecutor
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin() -> None:
+        executor.spin_once(timeout_sec=0.005)
+        runner.check()
+
+    writer, write = write_bag(out / "bag")
+    try:
+        replayer = ThroughReplayer(node, spin, contents, through, write)
+        say(f"[replay] {len(replayer.stamps)} samples of {list(through.sample)} and {len(replayer.side)} side "
+            f"messages through {node_name}{' (swapped: ' + ' '.join(swap) + ')' if swap else ''}")
+        runner.start()
+        replayer.wait_connected()
+        t0 = time.monotonic()
+        answered = replayer.play(lambda i, n: say(f"[replay]   {i}/{n} samples"))
+        say(f"[replay] {answered} samples answered in {time.monotonic() - t0:.1f} s; outputs "
+            + ", ".join(f"{t} {n}" for t, n in replayer.out_counts.items()))
+    finally:
+        writer.close()
+        runner.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    diff = compare_bags(bag, out / "bag", tolerance, list(through.outputs))
+    lines = [f"[replay] A = {bag} (recorded), B = {out / 'bag'} (replayed through {node_name})", *report_lines(diff)]
+    png = plot_diff(diff, out / "diff.png", labels=("recorded", "replayed"))
+    lines.append(f"[replay] plot: {png}" if png else "[replay] no plot: no scalar field differs")
+    (out / "report.txt").write_text("\n".join(lines) + "\n")
+    say("\n".join(lines))
+    return diff.identical
 
 
 if __name__ == "__main__":

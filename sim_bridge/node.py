@@ -92,9 +92,8 @@ class SimBridgeNode(Node):
         self._gated = self.mode == "lockstep" and bool(params["lockstep"]["gated"])
         self._run_until_ns = 0
         self._held_cmd = None                  # gated: the accepted command waiting for /sim/run_until
-        if self._gated:
-            self.create_subscription(_msg_class(until_topic.type), until_topic.name, self._on_run_until,
-                                     qos(until_topic.qos))
+        self.create_subscription(_msg_class(until_topic.type), until_topic.name, self._on_run_until,
+                                 qos(until_topic.qos))                 # the contract's, acted on when gated
         srv = {s.name: s for s in SIM_BRIDGE.services}
         self.create_service(_msg_class(srv["/sim/push"].type), "/sim/push", self._on_push)
         self.create_service(_msg_class(srv["/sim/set_terrain"].type), "/sim/set_terrain", self._on_terrain)
@@ -263,6 +262,9 @@ class SimBridgeNode(Node):
 
     def _on_run_until(self, msg) -> None:
         self._run_until_ns = stamp_to_ns(msg.clock)
+        if not self._gated:
+            self._log.warning("not gated", "/sim/run_until ignored: lockstep.gated is false")
+            return
         if self._held_cmd is not None and self.core.stamp_ns + self.core.period_ns <= self._run_until_ns:
             cmd, self._held_cmd = self._held_cmd, None
             self._step_lockstep(cmd)

@@ -180,11 +180,22 @@ class StateEstimatorNode(Node):
         """Answer the complete samples whose keyed inputs (those of the sample answered before) are in."""
         while self._ready:
             prev = self._last_published
-            if prev >= 0 and not self._take_keyed(prev):
+            if prev < 0:
+                self._take_newest()                     # the first sample: whatever came before it
+            elif not self._take_keyed(prev):
                 return
             stamp, entry = self._ready.pop(0)
             with self.stats.timed("sample"):
                 self._answer(stamp, entry)
+
+    def _take_newest(self) -> None:
+        contacts = self._keyed.newest("/behavior/contacts")
+        if contacts is not None:
+            self._set_contacts(contacts)
+            self._contacts_applied = stamp_to_ns(contacts.header.stamp)
+        diag = self._keyed.newest("/wbc/diagnostics")
+        if diag is not None:
+            self._set_acceleration_input(diag)
 
     def _take_keyed(self, prev: int) -> bool:
         """Set the q̈ and contact set produced for sample ``prev``; False while one is still to come

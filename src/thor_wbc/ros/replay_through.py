@@ -1,7 +1,7 @@
 """Replay a bag through one node in lockstep and record what it answers (``scripts/replay_bag.py --through``).
 
 The node runs alone. For each recorded sample k, in stamp order, the replayer publishes the node's
-side inputs that were produced before k (key stamp < k; ≤ k for the first sample: the controller's
+side inputs that were produced before k (key stamp < k; ≤ k for the controller's first sample: its
 first tick uses the behaviour's answer to it), then ``/clock`` = k and the sample's own messages,
 and waits until the node has answered k before it goes on. So the node sees the inputs of the
 recorded run in the order its lockstep rule takes them, whatever the machine load, and its
@@ -34,6 +34,7 @@ class Through:
     answer: str
     answer_field: str          # "header" or "sensor_stamp": where the answer carries the sample's stamp
     outputs: tuple[str, ...]
+    first_takes_own: bool = False   # the first sample takes the side inputs produced for it (the controller)
 
 
 THROUGH = {
@@ -42,7 +43,7 @@ THROUGH = {
                                "/state/robot", "header", ("/state/robot", "/state/odom")),
     "wbc_controller": Through("wbc_controller", ("/state/robot",),
                               ("/planner/dcm_trajectory", "/behavior/references", "/behavior/status"),
-                              "/joint_command", "sensor_stamp", ("/joint_command", "/wbc/diagnostics")),
+                              "/joint_command", "sensor_stamp", ("/joint_command", "/wbc/diagnostics"), True),
 }
 """The nodes a bag can be replayed through (the behaviour also takes operator service calls,
 which a bag does not hold)."""
@@ -130,7 +131,7 @@ class ThroughReplayer:
         """Feed every sample; return how many were answered."""
         side, i = self.side, 0
         for n, k in enumerate(self.stamps):
-            limit = k if n == 0 else k - 1
+            limit = k if n == 0 and self.through.first_takes_own else k - 1
             while i < len(side) and side[i][0] <= limit:
                 m = side[i][1]
                 self._pubs[m.topic].publish(m.data)
@@ -153,6 +154,18 @@ class ThroughReplayer:
         return len(self.answered)
 
 
+def check_overrides(node_name: str, overrides: dict[str, str]) -> None:
+    """A parameter the node does not have would be ignored silently by rclpy: refuse it instead."""
+    import importlib
+
+    params = importlib.import_module(itf.NODES[node_name].module).PARAMS
+    known = set(params.defaults()) | set(params.options)
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        near = sorted(k for k in known if any(k.split(".")[0] == u.split(".")[0] for u in unknown)) or sorted(known)
+        raise ReplayError(f"{node_name} has no parameter {unknown}; it has e.g. {near[:8]} (docs/parameters.md)")
+
+
 def write_bag(path: Path):
     """A rosbag2 MCAP writer and a ``write(topic, type, stamp, data)`` for :class:`ThroughReplayer`."""
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -170,54 +183,3 @@ def write_bag(path: Path):
         writer.write(conns[topic], stamp, data)
     return writer, write
 
-
-def replay_through(bag: Path, node_name: str, out: Path, swap: list[str] | None, overrides: dict[str, str],
-                   tolerance: float, domain_id: int, say: Callable[[str], None] = print) -> bool:
-    """Replay ``bag`` through ``node_name`` (or ``swap``) into ``out``; print and write the comparison;
-    True when its outputs equal the recorded ones within ``tolerance``."""
-    import rclpy
-
-    from thor_wbc.params import PARAMS_DIR
-    from thor_wbc.ros.bag import read_bag
-    from thor_wbc.ros.bag_compare import compare_bags, report_lines
-    from thor_wbc.ros.runner import ProcessSpec, StackRunner, default_command
-    from thor_wbc.viz.diff_plot import plot_diff
-
-    through = THROUGH[node_name]
-    contents = read_bag(bag, (*through.sample, *through.side, *through.outputs))
-    out.mkdir(parents=True)
-    spec = ProcessSpec(node_name, swap or default_command(node_name), swapped=swap is not None, overrides=overrides)
-    runner = StackRunner([spec], sorted(PARAMS_DIR.glob("*.yaml")), out / "logs", domain_id, say=say)
-    rclpy.init(args=[])
-    node = rclpy.create_node("bag_replay_through")
-    from rclpy.executors import SingleThreadedExecutor
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-
-    def spin() -> None:
-        executor.spin_once(timeout_sec=0.005)
-        runner.check()
-
-    writer, write = write_bag(out / "bag")
-    try:
-        replayer = ThroughReplayer(node, spin, contents, through, write)
-        say(f"[replay] {len(replayer.stamps)} samples of {list(through.sample)} and {len(replayer.side)} side "
-            f"messages through {node_name}{' (swapped: ' + ' '.join(swap) + ')' if swap else ''}")
-        runner.start()
-        replayer.wait_connected()
-        t0 = time.monotonic()
-        answered = replayer.play(lambda i, n: say(f"[replay]   {i}/{n} samples"))
-        say(f"[replay] {answered} samples answered in {time.monotonic() - t0:.1f} s; outputs "
-            + ", ".join(f"{t} {n}" for t, n in replayer.out_counts.items()))
-    finally:
-        writer.close()
-        runner.stop()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    diff = compare_bags(bag, out / "bag", tolerance, list(through.outputs))
-    lines = [f"[replay] A = {bag} (recorded), B = {out / 'bag'} (replayed through {node_name})", *report_lines(diff)]
-    png = plot_diff(diff, out / "diff.png", labels=("recorded", "replayed"))
-    lines.append(f"[replay] plot: {png}" if png else "[replay] no plot: no scalar field differs")
-    (out / "report.txt").write_text("\n".join(lines) + "\n")
-    say("\n".join(lines))
-    return diff.identical
