@@ -103,7 +103,8 @@ class StateEstimatorNode(Node):
         self.create_subscription(BehaviorStatus, "/behavior/status", self._on_status,
                                  qos(topics["/behavior/status"].qos))
         if self._keyed is not None:
-            self.create_timer(0.2, self._try_ready)    # the keyed inputs' timeout, when nothing else arrives
+            from rclpy.clock import Clock, ClockType    # wall time: sim time stands still while it waits
+            self.create_timer(0.2, self._try_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
         services = {s.name for s in STATE_ESTIMATOR.services}
         if services != {"/state_estimator/reset"}:
             raise RuntimeError(f"contract services {sorted(services)} differ from the node's")
