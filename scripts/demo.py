@@ -90,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--terrain", default=None, metavar="NAME[=PARAM][,friction=MU][,direction=DEG][,seed=N][,damping=ZETA]",
                         help="the simulated terrain (default: the scenario's, else flat), e.g. compliant=2e4, "
                              "incline=5,direction=90,friction=0.4 (docs/sim_bridge.md, Terrains)")
+    parser.add_argument("--drive-mode", choices=("ideal", "sea"), default=None,
+                        help="the joint drives (default: the scenario's, else params/sim_bridge.yaml): ideal torque "
+                             "sources, or SEA drives over the emulated CAN bus")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<time>)")
     parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--no-video", action="store_true", help="skip the off-screen MP4")
@@ -111,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
             overrides.setdefault("sim_bridge", {}).update(parse_terrain_spec(terrain))
         except ValueError as exc:
             parser.error(str(exc))
+    if args.drive_mode is not None:
+        overrides.setdefault("sim_bridge", {})["drive_mode"] = args.drive_mode
     period_ns = gate_period(scenario, overrides) if not args.no_gate else None
     if period_ns is not None:
         overrides.setdefault("sim_bridge", {})["lockstep.gated"] = "true"

@@ -80,3 +80,29 @@ def test_sigterm_stops_every_node_cleanly(stack):
     noisy = {n: t for n, t in logs.items() if "Failed to publish log message" in t}
     assert not noisy, noisy
     assert "wbc_controller: answered" in logs["wbc_controller"], logs["wbc_controller"][-500:]
+
+
+BAD_ESTIMATOR = Path(__file__).resolve().parents[1] / "nodes" / "bad_estimator.py"
+
+
+@pytest.mark.parametrize("flag, reason", [
+    ("--no-reset", "state_estimator: does not offer the service /state_estimator/reset"),
+    ("--best-effort", "state_estimator: publishes /state/robot best_effort and volatile; the contract's 'stream' "
+                      "QoS is reliable and volatile"),
+])
+def test_a_stand_in_without_a_service_or_with_another_qos_is_refused_with_the_reason(stack, flag, reason):
+    with pytest.raises(AssertionError) as err:
+        stack("--nodes=sim_bridge,state_estimator", f"--swap=state_estimator={sys.executable} {BAD_ESTIMATOR} {flag}",
+              ready_timeout=25)
+    assert reason in str(err.value), str(err.value)[-3000:]
+
+
+def test_a_stand_in_sending_a_malformed_robot_state_is_named_within_5_s(stack):
+    t0 = time.monotonic()
+    with pytest.raises(AssertionError) as err:
+        stack("--nodes=sim_bridge,state_estimator,behavior",
+              f"--swap=state_estimator={sys.executable} {BAD_ESTIMATOR} --malformed", ready_timeout=60)
+    text = str(err.value)
+    assert "'state_estimator' (swapped:" in text and "sends /state/robot that 'behavior' rejects" in text, text[-3000:]
+    assert "RobotState contacts must name" in text, text[-3000:]
+    assert time.monotonic() - t0 < 45, "the runner took too long to name it"

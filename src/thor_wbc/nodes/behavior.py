@@ -137,7 +137,8 @@ class BehaviorNode(Node):
         try:
             est = self.read.from_cdr(data)
         except MessageError as exc:
-            self._log.error("state", f"state sample ignored: {exc}")
+            self._log.error("state", itf.input_rejected(itf.ROBOT_STATE.name, f"sample t={stamp * 1e-9:.4f} s "
+                                                        f"ignored: {exc}"))
             return
         inp = BehaviorInput.from_estimate(est)
         self._take_scheduled(stamp)

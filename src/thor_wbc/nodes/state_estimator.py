@@ -24,7 +24,7 @@ from thor_wbc.robot import JOINT_NAMES
 from thor_wbc.ros.queues import (SKIP_STALE_OPTION, CompletingTopicWake, LoopStats, declare_period,
                                    declare_skip_stale, period_option, take_queued)
 from thor_wbc.ros.convert import CdrReader, cdr_stamp_ns, ns_to_stamp, stamp_to_ns
-from thor_wbc.ros.interfaces import STATE_ESTIMATOR
+from thor_wbc.ros.interfaces import STATE_ESTIMATOR, input_rejected
 from thor_wbc.ros.keyed_inputs import KeyedInputs
 from thor_wbc.ros.messages import RobotStateWriter
 from thor_wbc.ros.node_main import run_node
@@ -151,7 +151,7 @@ class StateEstimatorNode(Node):
         try:
             self.estimator.set_contacts(list(msg.names), list(msg.active), msg.friction_coefficient)
         except ContactNameError as exc:
-            self.get_logger().error(f"/behavior/contacts ignored: {exc}")
+            self.get_logger().error(input_rejected("/behavior/contacts", str(exc)))
 
     def _on_status(self, msg) -> None:
         if self._keyed is not None:
@@ -175,7 +175,7 @@ class StateEstimatorNode(Node):
         try:
             self.estimator.set_acceleration_input(np.asarray(msg.qdd_admissible), stamp_to_ns(msg.sensor_stamp))
         except AccelerationInputError as exc:
-            self._log.error("diagnostics", f"/wbc/diagnostics ignored: {exc}")
+            self._log.error("diagnostics", input_rejected("/wbc/diagnostics", str(exc)))
 
     def _try_ready(self) -> None:
         """Answer the complete samples whose keyed inputs (those of the sample answered before) are in."""
@@ -337,7 +337,8 @@ class StateEstimatorNode(Node):
             self._fill_input(stamp, *entry)
         except (JointNameError, ValueError, struct.error) as exc:
             self.rejected += 1
-            self._log.error("unreadable", f"sample t={stamp * 1e-9:.4f} s not answered: {exc}")
+            self._log.error("unreadable", input_rejected("/joint_states", f"sample t={stamp * 1e-9:.4f} s not "
+                                                                          f"answered: {exc}"))
             return
         with self.stats.timed("core"):
             e = self.estimator.step(self._input)

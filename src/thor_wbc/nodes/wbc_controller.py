@@ -88,7 +88,7 @@ class WbcControllerNode(Node):
         try:
             refs = references_from_msg(msg)
         except (MessageError, ValueError) as exc:
-            self.get_logger().error(f"references rejected: {exc}")
+            self.get_logger().error(itf.input_rejected(itf.REFERENCES.name, str(exc)))
             return
         if self.wait_for_behavior:
             self.schedule.add_references(refs)
@@ -100,7 +100,7 @@ class WbcControllerNode(Node):
         try:
             self.core.set_dcm_plan(dcm_trajectory_from_msg(msg), msg.plan_id)
         except MessageError as exc:
-            self.get_logger().error(f"DCM trajectory {msg.plan_id} rejected: {exc}")
+            self.get_logger().error(itf.input_rejected(itf.DCM_TRAJECTORY.name, f"plan {msg.plan_id}: {exc}"))
             return
         self._try_ticks()
 
@@ -163,7 +163,9 @@ class WbcControllerNode(Node):
             with self.stats.timed("core"):
                 cmd, diag = self.core.tick(est)
         except (MessageError, ControllerError) as exc:
-            self._log.error("tick", f"tick at {stamp * 1e-9:.4f} s failed: {exc}")
+            why = f"tick at {stamp * 1e-9:.4f} s failed: {exc}"
+            self._log.error("tick", itf.input_rejected(itf.ROBOT_STATE.name, why) if isinstance(exc, MessageError)
+                            else why)
             self.core.command.sensor_stamp_ns = stamp
             cmd, diag = self.core.command, self.core.diagnostics
             cmd.mode = JointCommand.MODE_DAMPING

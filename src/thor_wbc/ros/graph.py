@@ -51,7 +51,7 @@ def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[Contr
                iface.services),
               ("offer the action", "offers the action", get_action_server_names_and_types_by_node(probe, n, ns),
                iface.actions))
-    problems: list[ContractViolation] = []
+    problems: list[ContractViolation] = _qos_problems(probe, iface)
     for verb, verbs, found_types, entries in tables:
         table = dict(found_types)
         for entry in entries:
@@ -60,6 +60,28 @@ def check_contract(probe: "rclpy.node.Node", iface: NodeInterface) -> list[Contr
                 problems.append(ContractViolation(n, f"does not {verb} {entry.name} ({entry.type})"))
             elif entry.type not in types:
                 problems.append(ContractViolation(n, f"{verbs} {entry.name} as {types}, contract says {entry.type}"))
+    return problems
+
+
+def _qos_problems(probe, iface: NodeInterface) -> list[ContractViolation]:
+    """The node's endpoints whose reliability or durability differ from the contract's profile
+    (a best-effort stream can lose samples; a volatile reader of a latched topic misses its value)."""
+    from thor_wbc.ros.qos import qos
+
+    problems = []
+    for kind, entries, infos in (("publishes", iface.publishes, probe.get_publishers_info_by_topic),
+                                 ("subscribes to", iface.subscribes, probe.get_subscriptions_info_by_topic)):
+        for entry in entries:
+            want = qos(entry.qos)
+            for info in infos(entry.name):
+                got = info.qos_profile
+                if info.node_name != iface.name or (got.reliability, got.durability) == (want.reliability,
+                                                                                      want.durability):
+                    continue
+                problems.append(ContractViolation(iface.name, (
+                    f"{kind} {entry.name} {got.reliability.name.lower()} and {got.durability.name.lower()}; the "
+                    f"contract's '{entry.qos}' QoS is {want.reliability.name.lower()} and "
+                    f"{want.durability.name.lower()}")))
     return problems
 
 

@@ -66,6 +66,16 @@ class NodeInterface:
 CONTROL_RATE = "500 Hz (sim_bridge control_rate_hz)"
 
 
+INPUT_REJECTED = "input rejected: "
+"""Marker of a node's log line that refuses a message of another node's (``input_rejected``): the
+runner names the publisher from it (``StackRunner``), so a malformed input never stalls silently."""
+
+
+def input_rejected(topic: str, why: str) -> str:
+    """The log line of a node that refuses a message on ``topic`` because ``why`` (name the field)."""
+    return f"{INPUT_REJECTED}{topic}: {why}"
+
+
 def decimated(node: str, parameter: str, realtime_hz: int) -> str:
     """Rate of an output sent at most every ``parameter`` [s] of ``node``: 0 (every sample) in lockstep,
     ``1 / realtime_hz`` in real time (``runner.REALTIME_OVERRIDES``; a test keeps the two equal)."""

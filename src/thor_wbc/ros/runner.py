@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from thor_wbc.ros.interfaces import NODES, NodeInterface
+from thor_wbc.ros.interfaces import INPUT_REJECTED, NODES, NodeInterface
 from thor_wbc.ros.node_stats import STATS_DIR_ENV, stats_record_path
 
 EXIT_OK = 0
@@ -280,6 +280,9 @@ class StackRunner:
         self.env[STATS_DIR_ENV] = str(self.log_dir.absolute())     # the nodes' stats records, next to their logs
         self._stopping = False
         self.dead: set[str] = set()
+        self._log_offsets: dict[str, int] = {}
+        self._rejections_said: set[tuple[str, str]] = set()
+        self._next_log_scan = 0.0
 
     # -- start ---------------------------------------------------------------------------------
     def start(self) -> None:
@@ -341,11 +344,18 @@ class StackRunner:
                 self._raise_if_dead()
                 if self._stopping:
                     raise RunnerError("interrupted while waiting for the nodes")
+                rejected = self._scan_rejections()
+                if rejected:
+                    raise RunnerError("a node's output is rejected, so the loop cannot start:\n  "
+                                      + "\n  ".join(rejected))
                 return all(n > 0 for n in watch.counts.values())
 
             if not spin_until(executor, all_ready, self.ready_timeout):
                 silent = [t for t, n in watch.counts.items() if n == 0]
-                raise RunnerError(f"not ready after {self.ready_timeout:.0f} s: no message yet on {silent}")
+                problems = [p for s in self.specs for p in check_contract(probe, s.interface)]
+                raise RunnerError(f"not ready after {self.ready_timeout:.0f} s: no message yet on {silent}"
+                                  + ("; topic contract not honoured:\n  " + "\n  ".join(map(str, problems))
+                                     if problems else ""))
             problems = []
             deadline = time.monotonic() + 5.0
             while time.monotonic() < deadline:
@@ -374,8 +384,40 @@ class StackRunner:
                                   f"last lines of {spec.log_path}:\n{tail(spec.log_path)}")
 
     def check(self) -> None:
-        """Raise :class:`NodeDied` if a node has exited (for callers with their own loop)."""
+        """Raise :class:`NodeDied` if a node has exited (for callers with their own loop); report
+        (``say``, once per pair) a node whose output another one rejects."""
         self._raise_if_dead()
+        for line in self._scan_rejections():
+            self.say(f"[runner] warning: {line}")
+
+    def _scan_rejections(self, period: float = 0.5) -> list[str]:
+        """New ``input rejected`` lines (:data:`~thor_wbc.ros.interfaces.INPUT_REJECTED`) in the nodes'
+        logs, each as a sentence naming the node that publishes the topic; each pair once."""
+        now = time.monotonic()
+        if now < self._next_log_scan:
+            return []
+        self._next_log_scan = now + period
+        out = []
+        for spec in self.specs:
+            if spec.log_path is None or not spec.log_path.exists():
+                continue
+            with open(spec.log_path, "rb") as f:
+                f.seek(self._log_offsets.get(spec.name, 0))
+                chunk = f.read()
+            end = chunk.rfind(b"\n") + 1                     # whole lines only
+            self._log_offsets[spec.name] = self._log_offsets.get(spec.name, 0) + end
+            for line in chunk[:end].decode(errors="replace").splitlines():
+                if INPUT_REJECTED not in line:
+                    continue
+                topic, _, why = line.split(INPUT_REJECTED, 1)[1].partition(": ")
+                if (spec.name, topic) in self._rejections_said:
+                    continue
+                self._rejections_said.add((spec.name, topic))
+                senders = [f"'{s.name}'" + (f" (swapped: {' '.join(s.argv)})" if s.swapped else "")
+                           for s in self.specs if s is not spec and any(t.name == topic for t in s.interface.publishes)]
+                out.append(f"{' and '.join(senders) or 'a node outside this run'} sends {topic} that "
+                           f"'{spec.name}' rejects: {why}")
+        return out
 
     def supervise(self, duration: float | None = None, poll: float = 0.1, keep_going: bool = False) -> None:
         """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies.
@@ -386,6 +428,8 @@ class StackRunner:
         deadline = None if duration is None else time.monotonic() + duration
         died: NodeDied | None = None
         while not self._stopping and (deadline is None or time.monotonic() < deadline):
+            for line in self._scan_rejections():
+                self.say(f"[runner] warning: {line}")
             try:
                 self._raise_if_dead()
             except NodeDied as exc:
