@@ -20,6 +20,7 @@ sim_bridge:
       wait_warn_after: 2.0            # [s wall] warn (throttled) when waiting that long for a command
       initial_republish_period: 0.2   # [s wall] republish the first sample until a command arrives (also realtime)
       gated: false                    # step only up to /sim/run_until (scripts/demo.py sets it: reproducible runs)
+      republish_after: 2.0            # [s wall] waiting that long: publish the awaited sample again (a swapped node)
     realtime:
       max_catchup_periods: 5  # control periods stepped per timer tick at most when behind
       time_scale: 1.0         # sim s per wall s, (0, 1]: < 1 runs real time slowed for a slow machine

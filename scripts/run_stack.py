@@ -6,6 +6,7 @@ Examples:
     scripts/run_stack.py --nodes sim_bridge,gravity_comp --duration 10
     scripts/run_stack.py --swap gravity_comp="python3 my_controller.py"
     scripts/run_stack.py --nodes sim_bridge,state_estimator,behavior,wbc_controller --realtime --rate-hz 250
+    scripts/swap_node.py --run out/runs/<time> state_estimator="python3 my_estimator.py"   # while it runs
 
 Every node gets ``--ros-args -r __node:=NAME --params-file ... -p use_sim_time:=true``
 (sim_bridge, the clock source, gets ``use_sim_time:=false``), runs on this run's
@@ -34,6 +35,7 @@ from sim_bridge.terrain import parse_terrain_spec
 from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.interfaces import NODES
+from thor_wbc.ros.swap_channel import SwapChannel
 from thor_wbc.ros.runner import (EXIT_NODE_DIED, EXIT_OK, EXIT_STARTUP_FAILED, NodeDied, ProcessSpec,
                                  RunnerError, StackRunner, cpu_layout, default_command, parse_pins,
                                  timing_overrides)
@@ -62,6 +64,13 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
             raise RunnerError(f"--set expects NODE:PARAM=VALUE, got '{item}'")
         out.setdefault(node, {})[key] = value
     return out
+
+
+def _positive(value: str | None) -> bool:
+    try:
+        return value is not None and float(value) > 0
+    except ValueError:
+        return False               # the node refuses it with the reason
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,6 +128,14 @@ def main(argv: list[str] | None = None) -> int:
                 raise RunnerError(str(exc)) from None
         for node, params in parse_overrides(args.set).items():   # explicit --set wins
             overrides.setdefault(node, {}).update(params)
+        decimated = [f"{n}:{k}" for n, k in (("wbc_controller", "diagnostics_period"), ("behavior", "step_period"))
+                     if _positive(overrides.get(n, {}).get(k))]
+        if decimated and not args.realtime and "state_estimator" in names \
+                and "lockstep_inputs" not in overrides.get("state_estimator", {}):
+            # the estimator would wait for side inputs that are sent only every few samples
+            overrides.setdefault("state_estimator", {})["lockstep_inputs"] = "false"
+            print(f"[runner] {', '.join(decimated)} decimated in lockstep: the estimator takes its side inputs as "
+                  "they arrive (state_estimator:lockstep_inputs=false); runs are not bit-reproducible", flush=True)
         stray = [n for n in overrides if n not in names]
         if stray:
             raise RunnerError(f"--set names nodes not in --nodes: {stray}")
@@ -134,16 +151,20 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, runner.request_stop)
     signal.signal(signal.SIGTERM, runner.request_stop)
     code = EXIT_OK
+    channel = None
     try:
         runner.start()
         runner.wait_ready()
-        print("[runner] running" + (f" for {args.duration:.0f} s" if args.duration else "; Ctrl-C to stop"),
-              flush=True)
-        runner.supervise(args.duration, keep_going=args.keep_going)
+        channel = SwapChannel(log_dir)
+        print("[runner] running" + (f" for {args.duration:.0f} s" if args.duration else "; Ctrl-C to stop")
+              + f"; swap a node while it runs: scripts/swap_node.py --run {log_dir} NAME[=COMMAND]", flush=True)
+        runner.supervise(args.duration, keep_going=args.keep_going, channel=channel)
     except RunnerError as exc:
         print(f"[runner] error: {exc}", file=sys.stderr, flush=True)
         code = EXIT_NODE_DIED if isinstance(exc, NodeDied) else EXIT_STARTUP_FAILED
     finally:
+        if channel is not None:
+            channel.close()
         runner.stop()
         print(f"[runner] stopped all nodes (exit {code})", flush=True)
     return code

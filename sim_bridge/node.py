@@ -58,6 +58,10 @@ PARAMS = NodeParams("sim_bridge", ("sim_bridge.yaml", "drives.yaml"), {
     "lockstep.gated": ParamDoc("step only up to the sim time last received on /sim/run_until (none yet: hold at "
                                "the first sample); a scripted operator (scripts/demo.py) moves it, so it acts on "
                                "a held sim and a run takes its requests at the same sample every time", "bool"),
+    "lockstep.republish_after": ParamDoc("wall time waiting for a command after which the awaited sample is "
+                                         "published again (and then every that long), so that a node swapped or "
+                                         "restarted mid-run gets it; the nodes answer a repeated stamp again",
+                                         "s", gt=0),
     "lockstep.initial_republish_period": ParamDoc("wall time between republishing the first sample until a command "
                                                   "arrives, so late joiners get it (real time too)", "s", gt=0),
     "realtime.max_catchup_periods": ParamDoc("control periods stepped per timer tick at most when behind the wall "
@@ -114,7 +118,9 @@ class SimBridgeNode(Node):
             ls = params["lockstep"]
             self._warn_after = float(ls["wait_warn_after"])
             self._republish = self.create_timer(float(ls["initial_republish_period"]), self._republish_initial)
-            self.create_timer(max(0.1, self._warn_after / 2), self._check_waiting)
+            self._republish_after = float(ls["republish_after"])
+            self._last_step_wall = time.monotonic()
+            self.create_timer(max(0.1, min(self._warn_after, self._republish_after) / 2), self._check_waiting)
         else:
             self._max_catchup = int(params["realtime"]["max_catchup_periods"])
             self._time_scale = float(params["realtime"]["time_scale"])
@@ -270,6 +276,7 @@ class SimBridgeNode(Node):
             self._step_lockstep(cmd)
 
     def _step_lockstep(self, msg) -> None:
+        self._last_step_wall = time.monotonic()
         if self._republish is not None:                # the first step: late joiners are served from now on
             self._republish.cancel()
             self.destroy_timer(self._republish)
@@ -283,8 +290,13 @@ class SimBridgeNode(Node):
         self._publish(self.core.sample)
 
     def _check_waiting(self) -> None:
-        waited = time.monotonic() - self._last_publish_wall
-        if self._republish is None and waited > self._warn_after and self._held_cmd is None:
+        now = time.monotonic()
+        if self._republish is not None or self._held_cmd is not None:
+            return                        # before the first step (its own republish), or held by the gate
+        if now - self._last_publish_wall > self._republish_after:
+            self._publish(self.core.sample)   # a node (re)started mid-run subscribed after it went out
+        waited = now - self._last_step_wall
+        if waited > self._warn_after:
             self._log.warning("waiting", f"lockstep: waiting {waited:.1f} s for the /joint_command answering "
                                         f"t={self.core.time:.4f} s", period=5.0)
 

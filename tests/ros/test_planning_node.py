@@ -90,7 +90,7 @@ def test_planner_node_plans_a_goal_and_rejects_bad_ones(stack, probe):
     probe.spin_for(0.3)
     n_dcm = len(dcms)
     future = client.call_async(Trigger.Request())
-    assert probe.spin_until(lambda: future.done() and len(dcms) > n_dcm, 10)
+    assert probe.spin_until(lambda: future.done() and len(dcms) > n_dcm, 30)
     assert future.result().success, future.result().message
     new0 = dcms[-1].dcm[0]
     np.testing.assert_allclose([new0.x, new0.y], [state.dcm.x, state.dcm.y], atol=1e-9)

@@ -36,6 +36,7 @@ def _replay(bag: Path, node: str, out: Path, domain: int, *extra: str) -> subpro
                           env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
 
 
+@pytest.mark.alone              # its CPU hog and two stacks at once would starve the other worker's tests
 @pytest.mark.slow(minutes=9)
 def test_two_runs_give_identical_bags_and_a_replay_through_a_node_reproduces_it(domain_id, tmp_path):
     hog = subprocess.Popen([sys.executable, "-c", HOG], start_new_session=True)

@@ -13,7 +13,7 @@ COMMANDS = [["bench.py", "sim", "--help"], ["bench.py", "--list"], ["demo.py", "
             ["gen_interface_doc.py", "--check"], ["gen_parameter_doc.py", "--check"], ["operator.py", "--help"],
             ["plot_dcm_plan.py", "--help"], ["record_bag.py", "--help"], ["replay_bag.py", "--help"],
             ["reset_robot.py", "--help"], ["run_stack.py", "--help"], ["check_layers.py"],
-            ["compare_bags.py", "--help"]]
+            ["compare_bags.py", "--help"], ["swap_node.py", "--help"]]
 
 
 def _plain_env() -> dict[str, str]:

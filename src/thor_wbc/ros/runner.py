@@ -288,38 +288,47 @@ class StackRunner:
     def start(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         for spec in self.specs:
-            argv = spec.argv + ros_args(spec.name, self.params_files, use_sim_time=spec.name != "sim_bridge",
-                                        overrides=spec.overrides)
-            spec.log_path = self.log_dir / f"{spec.name}.log"
-            stats_record_path(self.log_dir, spec.name).unlink(missing_ok=True)    # none of an earlier run
-            log = open(spec.log_path, "wb")
-            try:
-                spec.process = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                                env=self.env, start_new_session=True)
-            except OSError as exc:
-                raise RunnerError(f"cannot start node '{spec.name}' ({argv[0]}): {exc}") from exc
-            finally:
-                log.close()
-            if spec.cpus:
-                # set before the interpreter has started any thread: every later one inherits it
-                try:
-                    os.sched_setaffinity(spec.process.pid, spec.cpus)
-                except OSError as exc:
-                    raise RunnerError(f"cannot pin node '{spec.name}' to CPUs {sorted(spec.cpus)}: {exc}") from exc
-            self.say(f"[runner] started {spec.name:<16} pid {spec.process.pid}"
-                     f"{'  cpus ' + ','.join(map(str, sorted(spec.cpus))) if spec.cpus else ''}"
-                     f"{'  (swapped: ' + ' '.join(spec.argv) + ')' if spec.swapped else ''}")
+            self._start(spec)
+        self._write_pids()
+
+    def _write_pids(self) -> None:
         (self.log_dir / "pids.json").write_text(json.dumps(
             {"runner": os.getpid(), "domain_id": self.domain_id,
              "nodes": {s.name: s.process.pid for s in self.specs}}, indent=1))
 
+    def _start(self, spec: ProcessSpec, log_name: str | None = None) -> None:
+        """Start ``spec``'s process with the run's ROS arguments, its output to ``log_name``."""
+        argv = spec.argv + ros_args(spec.name, self.params_files, use_sim_time=spec.name != "sim_bridge",
+                                    overrides=spec.overrides)
+        spec.log_path = self.log_dir / (log_name or f"{spec.name}.log")
+        self._log_offsets.pop(spec.name, None)
+        stats_record_path(self.log_dir, spec.name).unlink(missing_ok=True)    # none of an earlier run
+        log = open(spec.log_path, "wb")
+        try:
+            spec.process = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                            env=self.env, start_new_session=True)
+        except OSError as exc:
+            raise RunnerError(f"cannot start node '{spec.name}' ({argv[0]}): {exc}") from exc
+        finally:
+            log.close()
+        if spec.cpus:
+            # set before the interpreter has started any thread: every later one inherits it
+            try:
+                os.sched_setaffinity(spec.process.pid, spec.cpus)
+            except OSError as exc:
+                raise RunnerError(f"cannot pin node '{spec.name}' to CPUs {sorted(spec.cpus)}: {exc}") from exc
+        self.say(f"[runner] started {spec.name:<16} pid {spec.process.pid}"
+                 f"{'  cpus ' + ','.join(map(str, sorted(spec.cpus))) if spec.cpus else ''}"
+                 f"{'  (swapped: ' + ' '.join(spec.argv) + ')' if spec.swapped else ''}")
+
     # -- readiness -------------------------------------------------------------------------------
-    def wait_ready(self) -> None:
-        """Block until every node is up, publishing and honouring its contract.
+    def wait_ready(self, specs: Sequence[ProcessSpec] | None = None) -> None:
+        """Block until every node (of ``specs``, default all) is up, publishing and honouring its contract.
 
         Raises:
             RunnerError: a node died, or was not ready within ``ready_timeout`` (with reason).
         """
+        specs = self.specs if specs is None else list(specs)
         os.environ["ROS_DOMAIN_ID"] = str(self.domain_id)
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -333,7 +342,7 @@ class StackRunner:
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(probe)
             watched = {}
-            for spec in self.specs:
+            for spec in specs:
                 iface = spec.interface
                 if iface.ready_topic:
                     topic = next(t for t in iface.publishes if t.name == iface.ready_topic)
@@ -352,14 +361,14 @@ class StackRunner:
 
             if not spin_until(executor, all_ready, self.ready_timeout):
                 silent = [t for t, n in watch.counts.items() if n == 0]
-                problems = [p for s in self.specs for p in check_contract(probe, s.interface)]
+                problems = [p for s in specs for p in check_contract(probe, s.interface)]
                 raise RunnerError(f"not ready after {self.ready_timeout:.0f} s: no message yet on {silent}"
                                   + ("; topic contract not honoured:\n  " + "\n  ".join(map(str, problems))
                                      if problems else ""))
             problems = []
             deadline = time.monotonic() + 5.0
             while time.monotonic() < deadline:
-                problems = [p for s in self.specs for p in check_contract(probe, s.interface)]
+                problems = [p for s in specs for p in check_contract(probe, s.interface)]
                 if not problems:
                     break
                 spin_until(executor, lambda: False, 0.2)
@@ -370,9 +379,10 @@ class StackRunner:
             probe.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)
-        self.say(f"[runner] all {len(self.specs)} nodes up and publishing on ROS_DOMAIN_ID={self.domain_id}; "
-                 f"logs in {self.log_dir}")
-        self.say(f"[runner] on the ROS graph: {', '.join(on_graph)}")
+        if len(specs) == len(self.specs):
+            self.say(f"[runner] all {len(self.specs)} nodes up and publishing on ROS_DOMAIN_ID={self.domain_id}; "
+                     f"logs in {self.log_dir}")
+            self.say(f"[runner] on the ROS graph: {', '.join(on_graph)}")
 
     # -- supervision -----------------------------------------------------------------------------
     def _raise_if_dead(self) -> None:
@@ -419,7 +429,20 @@ class StackRunner:
                            f"'{spec.name}' rejects: {why}")
         return out
 
-    def supervise(self, duration: float | None = None, poll: float = 0.1, keep_going: bool = False) -> None:
+    def _serve(self, channel) -> None:
+        """Run the swap requests that came on the control channel (:mod:`thor_wbc.ros.swap_channel`)."""
+        for request, reply in channel.take():
+            name = request.get("swap")
+            self.say(f"[runner] swap requested: {name} = {' '.join(request.get('argv') or ['(its default)'])}")
+            try:
+                reply(True, self.swap(name, request.get("argv")))
+            except RunnerError as exc:       # the run goes on without it; another swap can follow
+                self.say(f"[runner] swap of {name} failed: {exc}")
+                self.dead.update(s.name for s in self.specs if s.name == name)
+                reply(False, str(exc))
+
+    def supervise(self, duration: float | None = None, poll: float = 0.1, keep_going: bool = False,
+                  channel=None) -> None:
         """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies.
 
         With ``keep_going`` a death is reported (``say``) and the others keep running; the
@@ -430,6 +453,8 @@ class StackRunner:
         while not self._stopping and (deadline is None or time.monotonic() < deadline):
             for line in self._scan_rejections():
                 self.say(f"[runner] warning: {line}")
+            if channel is not None:
+                self._serve(channel)
             try:
                 self._raise_if_dead()
             except NodeDied as exc:
@@ -441,6 +466,39 @@ class StackRunner:
             time.sleep(poll)
         if died is not None:
             raise NodeDied(f"node(s) {sorted(self.dead)} died during the run")
+
+    def swap(self, name: str, argv: list[str] | None = None) -> str:
+        """Replace the running node ``name`` by ``argv`` (None: its default command), started with the
+        same ROS arguments and checked against the same contract; return what happened.
+
+        In lockstep the simulator waits meanwhile (no command, no step) and republishes its sample
+        for the new node; in real time the drives go to safe damping when the controller is the one
+        swapped (their command timeout) until commands come again."""
+        spec = next((s for s in self.specs if s.name == name), None)
+        if spec is None:
+            raise RunnerError(f"no node '{name}' in this run (have {[s.name for s in self.specs]})")
+        t0 = time.monotonic()
+        old = spec.process
+        if old is not None and old.poll() is None:
+            _signal_group(old.pid, signal.SIGINT)
+            try:
+                old.wait(timeout=self.stop_timeout)
+            except subprocess.TimeoutExpired:
+                _signal_group(old.pid, signal.SIGKILL)
+                old.wait()
+        t_stopped = time.monotonic()
+        spec.argv, spec.swapped = (argv, True) if argv else (default_command(name), False)
+        self._swaps = getattr(self, "_swaps", 0) + 1
+        self._start(spec, log_name=f"{name}.swap{self._swaps}.log")
+        self._write_pids()
+        self.dead.discard(name)
+        self.wait_ready([spec])
+        gap = time.monotonic() - t_stopped
+        text = (f"swapped {name}: old process stopped in {t_stopped - t0:.2f} s, the new one (pid "
+                f"{spec.process.pid}, {' '.join(spec.argv)}) honours the contract and publishes after a gap of "
+                f"{gap:.2f} s; log {spec.log_path}")
+        self.say(f"[runner] {text}")
+        return text
 
     def request_stop(self, *_: object) -> None:
         self._stopping = True
