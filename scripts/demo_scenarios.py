@@ -61,6 +61,16 @@ SCENARIOS = {
             Step("stand", 1.5),
         ),
     },
+    "walk_short": {
+        "nodes": STACK,
+        "overrides": {"planner": {"footsteps.step_duration": "1.2", "footsteps.final_double_support_duration": "0.45"}},
+        "steps": (
+            Step("stand in double support", 1.0),
+            Step("goal 0.5 m ahead (/goal_pose)", 0.0, ("goal", 0.5, 0.0, 0.0), until="walk/swing_left"),
+            Step("walk", 0.0, until="stand/double_support", timeout=30.0),
+            Step("stand", 0.5),
+        ),
+    },
     "stand_push": {
         "nodes": STACK, "overrides": {},
         "steps": (

@@ -24,8 +24,8 @@ SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 HOG = "import time\nend = time.monotonic() + 900\nwhile time.monotonic() < end:\n    pass\n"
 
 
-def _demo(out: Path, domain: int) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(SCRIPTS / "demo.py"), "--scenario", "stand_push", "--no-video",
+def _demo(out: Path, domain: int, scenario: str = "stand_push") -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, str(SCRIPTS / "demo.py"), "--scenario", scenario, "--no-video",
                              "--drive-mode", "sea", "--out", str(out), "--domain-id", str(domain)], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
@@ -92,3 +92,26 @@ def test_two_runs_give_identical_bags_and_a_replay_through_a_node_reproduces_it(
         assert bad.returncode == 3 and "has no parameter ['kalman.joint.r']" in bad.stderr, bad.stderr
     finally:
         stop_processes([hog])
+
+
+@pytest.mark.alone
+@pytest.mark.slow(minutes=5)
+def test_two_runs_of_a_walk_give_identical_bags_beside_a_cpu_hog(domain_id, tmp_path):
+    """A goal, its plan, a replan at every step (the behaviour holds for it), footsteps and touchdowns."""
+    hog = subprocess.Popen([sys.executable, "-c", HOG], start_new_session=True)
+    runs = []
+    try:
+        runs = [_demo(tmp_path / "a", domain_id, "walk_short"), _demo(tmp_path / "b", domain_id + 100, "walk_short")]
+        for proc in runs:
+            out, _ = proc.communicate(timeout=900)
+            assert proc.returncode == 0, out
+    finally:
+        stop_processes([hog, *runs])
+    res = subprocess.run([sys.executable, str(SCRIPTS / "compare_bags.py"), str(tmp_path / "a" / "bag"),
+                          str(tmp_path / "b" / "bag"), "--json"], capture_output=True, text=True, timeout=600)
+    print(res.stdout)
+    assert res.returncode == 0, res.stdout + res.stderr
+    topics = json.loads(res.stdout.strip().splitlines()[-1])["topics"]
+    assert topics["/planner/footsteps"]["matched"] >= 3, "a goal plan and replans"
+    assert topics["/planner/replan_request"]["matched"] >= 2
+    assert topics["/state/robot"]["matched"] > 2000
