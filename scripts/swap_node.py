@@ -35,6 +35,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("swap", metavar="NAME[=COMMAND]", help="the node, and the command to run in its place")
     parser.add_argument("--run", type=Path, default=None, help="the run's --log-dir (default: the newest running)")
+    parser.add_argument("--overlap", action="store_true",
+                        help="make before break: start and check the new process first, then stop the old one "
+                             "(no gap: for the controller in real time)")
     parser.add_argument("--timeout", type=float, default=180.0, help="wall seconds to wait for the runner's answer")
     args = parser.parse_args(argv)
     from thor_wbc.ros.interfaces import NODES
@@ -49,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         print("[swap] error: no running stack found under out/runs; give --run LOG_DIR", file=sys.stderr)
         return 2
     try:
-        answer = request_swap(run, name, shlex.split(command) if command else None, args.timeout)
+        answer = request_swap(run, name, shlex.split(command) if command else None, args.timeout, args.overlap)
     except SwapChannelError as exc:
         print(f"[swap] error: {exc}", file=sys.stderr)
         return 2

@@ -435,7 +435,7 @@ class StackRunner:
             name = request.get("swap")
             self.say(f"[runner] swap requested: {name} = {' '.join(request.get('argv') or ['(its default)'])}")
             try:
-                reply(True, self.swap(name, request.get("argv")))
+                reply(True, self.swap(name, request.get("argv"), bool(request.get("overlap"))))
             except RunnerError as exc:       # the run goes on without it; another swap can follow
                 self.say(f"[runner] swap of {name} failed: {exc}")
                 self.dead.update(s.name for s in self.specs if s.name == name)
@@ -467,16 +467,20 @@ class StackRunner:
         if died is not None:
             raise NodeDied(f"node(s) {sorted(self.dead)} died during the run")
 
-    def swap(self, name: str, argv: list[str] | None = None) -> str:
+    def swap(self, name: str, argv: list[str] | None = None, overlap: bool = False) -> str:
         """Replace the running node ``name`` by ``argv`` (None: its default command), started with the
         same ROS arguments and checked against the same contract; return what happened.
 
         In lockstep the simulator waits meanwhile (no command, no step) and republishes its sample
         for the new node; in real time the drives go to safe damping when the controller is the one
-        swapped (their command timeout) until commands come again."""
+        swapped (their command timeout) until commands come again. With ``overlap`` the new process
+        is started and checked first and the old one stopped after (make before break: no gap, both
+        answer for a moment)."""
         spec = next((s for s in self.specs if s.name == name), None)
         if spec is None:
             raise RunnerError(f"no node '{name}' in this run (have {[s.name for s in self.specs]})")
+        if overlap:
+            return self._swap_overlapping(spec, argv)
         t0 = time.monotonic()
         old = spec.process
         if old is not None and old.poll() is None:
@@ -497,6 +501,51 @@ class StackRunner:
         text = (f"swapped {name}: old process stopped in {t_stopped - t0:.2f} s, the new one (pid "
                 f"{spec.process.pid}, {' '.join(spec.argv)}) honours the contract and publishes after a gap of "
                 f"{gap:.2f} s; log {spec.log_path}")
+        self.say(f"[runner] {text}")
+        return text
+
+    def _wait_second_publisher(self, spec: ProcessSpec, settle: float = 1.0) -> None:
+        """Until the new process publishes the node's ready topic beside the old one, then ``settle`` s."""
+        os.environ["ROS_DOMAIN_ID"] = str(self.domain_id)
+        import rclpy
+
+        topic = spec.interface.ready_topic
+        context = rclpy.Context()
+        rclpy.init(context=context, args=[])
+        try:
+            probe = rclpy.create_node("stack_runner_swap_probe", context=context, start_parameter_services=False)
+            deadline = time.monotonic() + self.ready_timeout
+            while probe.count_publishers(topic) < 2:
+                self._raise_if_dead()
+                if time.monotonic() > deadline:
+                    raise RunnerError(f"the new {spec.name} did not publish {topic} within {self.ready_timeout:.0f} s")
+                time.sleep(0.1)
+            time.sleep(settle)
+            probe.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+
+    def _swap_overlapping(self, spec: ProcessSpec, argv: list[str] | None) -> str:
+        old, t0 = spec.process, time.monotonic()
+        spec.argv, spec.swapped = (argv, True) if argv else (default_command(spec.name), False)
+        self._swaps = getattr(self, "_swaps", 0) + 1
+        self._start(spec, log_name=f"{spec.name}.swap{self._swaps}.log")
+        try:
+            self._wait_second_publisher(spec)
+            self.wait_ready([spec])
+        finally:
+            t_up = time.monotonic()
+            if old is not None and old.poll() is None:
+                _signal_group(old.pid, signal.SIGINT)
+                try:
+                    old.wait(timeout=self.stop_timeout)
+                except subprocess.TimeoutExpired:
+                    _signal_group(old.pid, signal.SIGKILL)
+                    old.wait()
+            self._write_pids()
+        text = (f"swapped {spec.name} (make before break): the new process (pid {spec.process.pid}, "
+                f"{' '.join(spec.argv)}) honours the contract after {t_up - t0:.2f} s beside the old one, which "
+                f"then stopped in {time.monotonic() - t_up:.2f} s; no gap; log {spec.log_path}")
         self.say(f"[runner] {text}")
         return text
 
