@@ -163,9 +163,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[runner] error: {exc}", file=sys.stderr, flush=True)
         code = EXIT_NODE_DIED if isinstance(exc, NodeDied) else EXIT_STARTUP_FAILED
     finally:
-        if channel is not None:
-            channel.close()
-        runner.stop()
+        try:
+            if channel is not None:
+                channel.close()
+        finally:
+            runner.stop()
         print(f"[runner] stopped all nodes (exit {code})", flush=True)
     return code
 

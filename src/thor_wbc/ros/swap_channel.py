@@ -59,7 +59,11 @@ class SwapChannel:
                 return out
 
     def close(self) -> None:
-        self._listener.close()
+        """Stop listening; never raises (the socket file may be gone already)."""
+        try:
+            self._listener.close()            # unlinks the socket file itself
+        except OSError:
+            pass
         self.path.unlink(missing_ok=True)
 
 
