@@ -10,12 +10,12 @@ joint angles and a pelvis at rest, the way a careless user's node would.
 """
 import sys
 
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
 from thor_wbc.ros.graph import message_class
+from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.qos import qos
 
 
@@ -57,15 +57,7 @@ class BadEstimator(Node):
 
 
 def main() -> None:
-    rclpy.init(args=sys.argv)
-    node = BadEstimator(set(a for a in sys.argv[1:] if a.startswith("--") and a != "--ros-args"))
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(lambda: BadEstimator(set(a for a in sys.argv[1:] if a.startswith("--") and a != "--ros-args")))
 
 
 if __name__ == "__main__":

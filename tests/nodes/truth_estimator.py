@@ -10,16 +10,15 @@ in the contract's order at their current positions) and ``/state/odom`` (twist i
 It uses the robot model for the corners' positions and the mass, not the project's estimator.
 """
 import math
-import sys
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 
 from thor_wbc.dynamics.model import RobotDynamics
 from thor_wbc.robot import CONTACT_NAMES, JOINT_NAMES
 from thor_wbc.ros.graph import message_class
 from thor_wbc.ros.interfaces import STATE_ESTIMATOR
+from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.qos import qos
 
 G = 9.81
@@ -141,15 +140,7 @@ class TruthEstimator(Node):
 
 
 def main() -> None:
-    rclpy.init(args=sys.argv)
-    node = TruthEstimator()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(TruthEstimator)
 
 
 if __name__ == "__main__":

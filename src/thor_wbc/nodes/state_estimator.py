@@ -189,11 +189,14 @@ class StateEstimatorNode(Node):
             with self.stats.timed("sample"):
                 self._answer(stamp, entry)
 
+    def _apply_contacts(self, msg) -> None:
+        self._set_contacts(msg)
+        self._contacts_applied = stamp_to_ns(msg.header.stamp)
+
     def _take_newest(self) -> None:
         contacts = self._keyed.newest("/behavior/contacts")
         if contacts is not None:
-            self._set_contacts(contacts)
-            self._contacts_applied = stamp_to_ns(contacts.header.stamp)
+            self._apply_contacts(contacts)
         diag = self._keyed.newest("/wbc/diagnostics")
         if diag is not None:
             self._set_acceleration_input(diag)
@@ -216,8 +219,7 @@ class StateEstimatorNode(Node):
             if not ok:
                 return False
         if contacts is not None and stamp_to_ns(contacts.header.stamp) != self._contacts_applied:
-            self._set_contacts(contacts)
-            self._contacts_applied = stamp_to_ns(contacts.header.stamp)
+            self._apply_contacts(contacts)
             k.forget_before(self._contacts_applied, ("/behavior/contacts",))
         if diag is not None:
             self._set_acceleration_input(diag)

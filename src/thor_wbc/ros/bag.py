@@ -28,14 +28,11 @@ RECORD_DEPTH = 400  # reader history; Fast DDS caps samples per instance at 400 
 ACK_TIMEOUT = 2.0   # [s] longest a replay waits for its reliable readers to acknowledge (BagReplayer)
 
 
-def _contract_qos(topic: str) -> str | None:
-    """The QoS name docs/interfaces.md gives ``topic`` (None: not a topic of the stack)."""
-    from thor_wbc.ros.interfaces import NODES
-    for node in NODES.values():
-        for t in (*node.publishes, *node.subscribes):
-            if t.name == topic:
-                return t.qos
-    return None
+def _contract_qos(name: str) -> str | None:
+    """The QoS name docs/interfaces.md gives topic ``name`` (None: not a topic of the stack)."""
+    from thor_wbc.ros.interfaces import topic
+    row = topic(name)
+    return None if row is None else row.qos
 
 
 def _qos(transient_local: bool) -> QoSProfile:

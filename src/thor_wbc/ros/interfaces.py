@@ -238,3 +238,12 @@ OPERATOR = NodeInterface(
 NODES: dict[str, NodeInterface] = {n.name: n for n in (SIM_BRIDGE, GRAVITY_COMP, STATE_ESTIMATOR, PLANNER,
                                                        BEHAVIOR, WBC_CONTROLLER, OPERATOR)}
 """Every node of the stack by name (the runner's ``--nodes`` choices)."""
+
+
+def topic(name: str) -> Topic | None:
+    """The contract's row of topic ``name`` (None: not a topic of the stack)."""
+    for node in NODES.values():
+        for t in (*node.publishes, *node.subscribes):
+            if t.name == name:
+                return t
+    return None

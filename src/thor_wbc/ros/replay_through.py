@@ -54,11 +54,10 @@ KEY_FIELD = {"thor_msgs/msg/ControllerDiagnostics": "sensor_stamp", "thor_msgs/m
 
 
 def _contract(topic: str) -> itf.Topic:
-    for node in itf.NODES.values():
-        for t in (*node.publishes, *node.subscribes):
-            if t.name == topic:
-                return t
-    raise ReplayError(f"{topic} is not a topic of docs/interfaces.md")
+    row = itf.topic(topic)
+    if row is None:
+        raise ReplayError(f"{topic} is not a topic of docs/interfaces.md")
+    return row
 
 
 def plan_feed(contents: BagContents, through: Through) -> tuple[list[int], dict[int, list], list[tuple[int, object]]]:

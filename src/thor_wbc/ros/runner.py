@@ -283,6 +283,7 @@ class StackRunner:
         self._log_offsets: dict[str, int] = {}
         self._rejections_said: set[tuple[str, str]] = set()
         self._next_log_scan = 0.0
+        self._swaps = 0                                  # processes started by swap(): their log names
 
     # -- start ---------------------------------------------------------------------------------
     def start(self) -> None:
@@ -482,20 +483,10 @@ class StackRunner:
         if overlap:
             return self._swap_overlapping(spec, argv)
         t0 = time.monotonic()
-        old = spec.process
-        if old is not None and old.poll() is None:
-            _signal_group(old.pid, signal.SIGINT)
-            try:
-                old.wait(timeout=self.stop_timeout)
-            except subprocess.TimeoutExpired:
-                _signal_group(old.pid, signal.SIGKILL)
-                old.wait()
+        self._stop_process(spec.process)
         t_stopped = time.monotonic()
-        spec.argv, spec.swapped = (argv, True) if argv else (default_command(name), False)
-        self._swaps = getattr(self, "_swaps", 0) + 1
-        self._start(spec, log_name=f"{name}.swap{self._swaps}.log")
+        self._start_replacement(spec, argv)
         self._write_pids()
-        self.dead.discard(name)
         self.wait_ready([spec])
         gap = time.monotonic() - t_stopped
         text = (f"swapped {name}: old process stopped in {t_stopped - t0:.2f} s, the new one (pid "
@@ -503,6 +494,25 @@ class StackRunner:
                 f"{gap:.2f} s; log {spec.log_path}")
         self.say(f"[runner] {text}")
         return text
+
+    def _stop_process(self, proc: subprocess.Popen | None) -> None:
+        """SIGINT ``proc``'s group, SIGKILL it after ``stop_timeout``; reap it."""
+        if proc is None or proc.poll() is not None:
+            return
+        _signal_group(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout=self.stop_timeout)
+        except subprocess.TimeoutExpired:
+            _signal_group(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+    def _start_replacement(self, spec: ProcessSpec, argv: list[str] | None) -> None:
+        """Start ``argv`` (None: the node's default command) as ``spec``'s new process, logging to
+        ``NAME.swapN.log``."""
+        spec.argv, spec.swapped = (argv, True) if argv else (default_command(spec.name), False)
+        self._swaps += 1
+        self._start(spec, log_name=f"{spec.name}.swap{self._swaps}.log")
+        self.dead.discard(spec.name)
 
     def _wait_second_publisher(self, spec: ProcessSpec, settle: float = 1.0) -> None:
         """Until the new process publishes the node's ready topic beside the old one, then ``settle`` s."""
@@ -527,21 +537,13 @@ class StackRunner:
 
     def _swap_overlapping(self, spec: ProcessSpec, argv: list[str] | None) -> str:
         old, t0 = spec.process, time.monotonic()
-        spec.argv, spec.swapped = (argv, True) if argv else (default_command(spec.name), False)
-        self._swaps = getattr(self, "_swaps", 0) + 1
-        self._start(spec, log_name=f"{spec.name}.swap{self._swaps}.log")
+        self._start_replacement(spec, argv)
         try:
             self._wait_second_publisher(spec)
             self.wait_ready([spec])
         finally:
             t_up = time.monotonic()
-            if old is not None and old.poll() is None:
-                _signal_group(old.pid, signal.SIGINT)
-                try:
-                    old.wait(timeout=self.stop_timeout)
-                except subprocess.TimeoutExpired:
-                    _signal_group(old.pid, signal.SIGKILL)
-                    old.wait()
+            self._stop_process(old)
             self._write_pids()
         text = (f"swapped {spec.name} (make before break): the new process (pid {spec.process.pid}, "
                 f"{' '.join(spec.argv)}) honours the contract after {t_up - t0:.2f} s beside the old one, which "
