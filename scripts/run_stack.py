@@ -167,8 +167,9 @@ def main(argv: list[str] | None = None) -> int:
             if channel is not None:
                 channel.close()
         finally:
-            runner.stop()
-        print(f"[runner] stopped all nodes (exit {code})", flush=True)
+            unclean = runner.stop()
+        print(f"[runner] stopped all nodes (exit {code})" + (f"; not cleanly: {', '.join(unclean)}" if unclean else ""),
+              flush=True)
     return code
 
 

@@ -75,6 +75,7 @@ def test_sigterm_stops_every_node_cleanly(stack):
     run.proc.send_signal(signal.SIGTERM)
     assert run.wait(timeout=30) == 0, run.text()
     assert not [n for n, p in pids.items() if pid_alive(p)]
+    assert "not cleanly" not in run.text(), run.text()
     logs = {p.stem: p.read_text() for p in run.log_dir.glob("*.log")}
     assert set(pids) <= set(logs), sorted(logs)
     noisy = {n: t for n, t in logs.items() if "Failed to publish log message" in t}

@@ -276,7 +276,8 @@ class StackRunner:
         self.say = say
         self.env = dict(os.environ)
         self.env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=self.env.get(
-            "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"), PYTHONUNBUFFERED="1")
+            "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"), PYTHONUNBUFFERED="1",
+            PYTHONFAULTHANDLER="1")   # a crash in C code leaves the Python stack in the node's log
         self.env[STATS_DIR_ENV] = str(self.log_dir.absolute())     # the nodes' stats records, next to their logs
         self._stopping = False
         self.dead: set[str] = set()
@@ -390,8 +391,7 @@ class StackRunner:
         for spec in self.specs:
             code = spec.process.poll() if spec.process else None
             if code is not None and spec.name not in self.dead:
-                how = f"signal {signal.Signals(-code).name}" if code < 0 else f"code {code}"
-                raise NodeDied(f"node '{spec.name}' (pid {spec.process.pid}) exited with {how}; "
+                raise NodeDied(f"node '{spec.name}' (pid {spec.process.pid}) exited with {describe_exit(code)}; "
                                   f"last lines of {spec.log_path}:\n{tail(spec.log_path)}")
 
     def check(self) -> None:
@@ -554,21 +554,32 @@ class StackRunner:
     def request_stop(self, *_: object) -> None:
         self._stopping = True
 
-    def stop(self) -> None:
-        """SIGINT every process group, SIGKILL what is left after ``stop_timeout``, reap all."""
+    def stop(self) -> dict[str, str]:
+        """SIGINT every process group, SIGKILL what is left after ``stop_timeout``, reap all.
+
+        Returns, and says, the nodes that did not exit cleanly (killed, or a non-zero exit or a
+        signal such as SIGSEGV during their shutdown), with how; a node that died before the
+        stop was already reported by :meth:`supervise`.
+        """
         alive = [s for s in self.specs if s.process and s.process.poll() is None]
         for spec in alive:
             _signal_group(spec.process.pid, signal.SIGINT)
         deadline = time.monotonic() + self.stop_timeout
+        unclean: dict[str, str] = {}
         for spec in alive:
             try:
-                spec.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+                code = spec.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+                if code != 0:
+                    unclean[spec.name] = f"exited with {describe_exit(code)} while stopping"
             except subprocess.TimeoutExpired:
-                self.say(f"[runner] {spec.name} ignored SIGINT for {self.stop_timeout:.0f} s: killing it")
+                unclean[spec.name] = f"ignored SIGINT for {self.stop_timeout:.0f} s: killed"
         for spec in self.specs:
             if spec.process:
                 _signal_group(spec.process.pid, signal.SIGKILL)  # also any grandchildren left behind
                 spec.process.wait()
+        for name, how in unclean.items():
+            self.say(f"[runner] {name} {how} (see {self.log_dir / (name + '.log')})")
+        return unclean
 
 
 def stop_processes(procs: Sequence[subprocess.Popen], timeout: float = 10.0) -> list[int | None]:
@@ -589,6 +600,11 @@ def stop_processes(procs: Sequence[subprocess.Popen], timeout: float = 10.0) -> 
             p.wait()
             codes.append(None)
     return codes
+
+
+def describe_exit(code: int) -> str:
+    """'signal SIGSEGV' for a negative return code, 'code 3' otherwise."""
+    return f"signal {signal.Signals(-code).name}" if code < 0 else f"code {code}"
 
 
 def _signal_group(pgid: int, sig: int) -> None:
