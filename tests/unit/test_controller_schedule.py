@@ -45,4 +45,16 @@ def test_old_answers_are_forgotten_but_the_last_ticks_is_kept():
         s.answer(stamp, 0)
     s.forget_before(14)
     assert s.governing(16, last_tick=14) == 0
-    assert s.governing(14, last_tick=12) is None
+    assert 12 not in s._answered and 14 in s._answered
+
+
+def test_a_sample_the_behaviour_never_saw_is_governed_by_its_next_answer():
+    """A new estimator's first answer went out before the behaviour had matched it: the
+    behaviour answers 10 and 14 but never 12, and the controller, having ticked 12, must not
+    wait for an answer that will not come."""
+    s = ReferenceSchedule()
+    s.answer(10, 0)
+    assert s.governing(14, last_tick=12) is None and not s.missed(12)   # the answer to 12 may still come
+    s.answer(14, 1)
+    assert s.missed(12) and s.governing(14, last_tick=12) == 1
+    assert s.governing(16, last_tick=12) == 1

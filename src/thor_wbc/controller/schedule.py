@@ -37,8 +37,22 @@ class ReferenceSchedule:
 
     def governing(self, stamp: int, last_tick: int) -> int | None:
         """Revision the tick of ``stamp`` uses: the answer to ``last_tick`` (the previous tick),
-        or to ``stamp`` itself for the first tick; None until that answer is in."""
-        return self._answered.get(last_tick if last_tick >= 0 else stamp)
+        or to ``stamp`` itself for the first tick; None until that answer is in.
+
+        A behaviour that answered a later sample but not ``last_tick`` never saw that sample (it
+        joined a newly started estimator's stream one sample late) and never will answer it (its
+        answers come in stamp order): its first answer after ``last_tick`` governs instead.
+        """
+        revision = self._answered.get(last_tick if last_tick >= 0 else stamp)
+        if revision is None and last_tick >= 0:
+            later = [s for s in self._answered if last_tick < s <= stamp]
+            if later:
+                return self._answered[min(later)]
+        return revision
+
+    def missed(self, last_tick: int) -> bool:
+        """True if the behaviour skipped ``last_tick`` (see :meth:`governing`)."""
+        return last_tick >= 0 and last_tick not in self._answered and any(s > last_tick for s in self._answered)
 
     def ready(self, revision: int) -> TaskReferences | None:
         """The references of ``revision`` once they are in (None until then)."""

@@ -149,6 +149,10 @@ class WbcControllerNode(Node):
             if not self._ready(stamp):
                 break
             if self.wait_for_behavior:
+                if self.schedule.missed(self.last_tick):
+                    self.get_logger().warning(f"the behaviour did not answer t={self.last_tick * 1e-9:.4f} s (it missed "
+                                              f"that state sample): the tick of t={stamp * 1e-9:.4f} s takes its next "
+                                              "answer; this run is not reproducible from here")
                 self._apply_references(stamp)
             with self.stats.timed("tick"):
                 self._tick(stamp, self.states.pop(stamp))
