@@ -43,6 +43,10 @@ class NodeDied(RunnerError):
     """A node's process exited while the run was up."""
 
 
+CONTROL_NODES = ("wbc_controller", "gravity_comp")   # the nodes that command the drives
+DAMPING_STAND_S = 0.4        # how long the standing robot stays up in safe damping (tests/ros/test_swap_realtime.py)
+
+
 @dataclass
 class ProcessSpec:
     """One child process of a run.
@@ -492,8 +496,15 @@ class StackRunner:
         text = (f"swapped {name}: old process stopped in {t_stopped - t0:.2f} s, the new one (pid "
                 f"{spec.process.pid}, {' '.join(spec.argv)}) honours the contract and publishes after a gap of "
                 f"{gap:.2f} s; log {spec.log_path}")
+        if name in CONTROL_NODES and self._realtime():
+            text += (f"; in real time the drives were in safe damping for that gap (the robot stands about "
+                     f"{DAMPING_STAND_S} s in damping): swap the controller with --overlap")
         self.say(f"[runner] {text}")
         return text
+
+    def _realtime(self) -> bool:
+        sim = next((s for s in self.specs if s.name == "sim_bridge"), None)
+        return sim is not None and sim.overrides.get("mode") == "realtime"
 
     def _stop_process(self, proc: subprocess.Popen | None) -> None:
         """SIGINT ``proc``'s group, SIGKILL it after ``stop_timeout``; reap it."""

@@ -1,0 +1,68 @@
+"""The controller of a stack standing in real time is swapped (``scripts/swap_node.py``): make
+before break keeps the robot up; break before make leaves the drives in safe damping for the gap,
+and the runner says so (issue 21)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.alone]
+SWAP = Path(__file__).resolve().parents[2] / "scripts" / "swap_node.py"
+
+
+def _sec(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _swap(probe, run, *args: str) -> str:
+    """Run swap_node.py while the probe keeps collecting; its output."""
+    proc = subprocess.Popen([sys.executable, str(SWAP), "--run", str(run.log_dir), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert probe.spin_until(lambda: proc.poll() is not None, 240), "swap_node.py did not return"
+    out = proc.stdout.read()
+    assert proc.returncode == 0, out + run.text()
+    return out
+
+
+@pytest.mark.slow(minutes=2)
+def test_the_controller_swapped_in_real_time_overlapping_keeps_the_robot_up_and_a_gap_is_safe_damping(stack, probe):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PointStamped
+
+    from benchmarks.loop.stages import README_REFERENCE_US, machine_reference_us
+
+    scale = min(1.0, README_REFERENCE_US / machine_reference_us())   # as test_full_stack_stands_in_real_time
+    run = stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller", "--realtime", "--rate-hz=250",
+                f"--time-scale={scale:.3f}")
+    com = probe.collect("/ground_truth/com", PointStamped, depth=5000)
+    drives = probe.collect("/drives/diagnostics", DiagnosticArray, "status", depth=1000)
+    assert probe.spin_until(lambda: com and _sec(com[-1].header.stamp) > 2.0, 60), "the stack did not run 2 s"
+
+    out = _swap(probe, run, "--overlap", "wbc_controller")
+    assert "make before break" in out and "no gap" in out, out
+    t_swapped = _sec(com[-1].header.stamp)
+    assert probe.spin_until(lambda: _sec(com[-1].header.stamp) > t_swapped + 3.0, 60), run.text()
+    z = [m.point.z for m in com]
+    assert min(z) > 0.85, f"the CoM dropped to {min(z):.3f} m across the overlapping swap: the robot fell"
+    assert all(d.status[0].level == b"\x00" or d.status[0].level == 0 for d in drives), \
+        "the drives left normal operation during a make-before-break swap"
+
+    n_before = len(drives)
+    out = _swap(probe, run, "wbc_controller")
+    assert "safe damping for that gap" in out and "--overlap" in out, out
+    levels = [d.status[0].level for d in drives[n_before:]]
+    levels = [lv[0] if isinstance(lv, bytes) else lv for lv in levels]
+    assert max(levels) >= 1, "the drives were not in safe damping while no controller ran"
+    damped = next(d for d in drives[n_before:] if (d.status[0].level[0] if isinstance(d.status[0].level, bytes)
+                                                    else d.status[0].level) >= 1)
+    t_damped = _sec(damped.header.stamp)
+    fell = next((m for m in com if _sec(m.header.stamp) > t_damped and m.point.z < 0.85), None)
+    print(f"overlapping swap: CoM min {min(z):.3f} m; gap swap: damping reported at {t_damped:.2f} s, CoM below "
+          f"0.85 m {'never' if fell is None else f'{_sec(fell.header.stamp) - t_damped:.2f} s later'}; {out.strip()}")
+    # the limit the runner and docs/lockstep.md state: the standing robot stays up about 0.4 s in damping
+    assert fell is not None and _sec(fell.header.stamp) - t_damped < 1.0, "the robot stood on in damping"
+    run.stop()                                         # collects the runner's output
+    assert "safe damping for that gap" in run.text()
