@@ -30,7 +30,8 @@ def render() -> str:
            "Generated from `src/thor_wbc/ros/interfaces.py` by `scripts/gen_interface_doc.py`; "
            "a test fails when this file and the code differ, and the runner checks every running node "
            "against its rows. A node replaced with `run_stack.py --swap NAME=COMMAND` must honour the same rows. "
-           "All stamps are sim time.", "",
+           "All stamps are sim time. Every message field's frame, units and order: [messages.md](messages.md); "
+           "which sample a node answers, and with which inputs: [lockstep.md](lockstep.md).", "",
            "QoS profiles: " + "; ".join(f"`{k}` = {v}" for k, v in QOS_TEXT.items()) + ".", ""]
     for iface in NODES.values():
         out += [f"## `{iface.name}`", "", f"{iface.summary}. Started as `python -m {iface.module}`"

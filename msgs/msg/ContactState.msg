@@ -8,7 +8,7 @@ uint8 PHASE_FLIGHT = 3           # no contact (fault / lifted robot)
 
 std_msgs/Header header           # stamp: sim time; frame_id: "world"
 uint8 phase                      # one of PHASE_*
-string[] names                   # contact-point site names, e.g. "l_toe_outer"
+string[] names                   # the 8 sole-corner sites in thor_wbc.robot.CONTACT_NAMES order (listed in docs/messages.md); other names or another order are rejected
 bool[] active                    # same length as names: used as a QP contact this tick
-geometry_msgs/Point[] positions  # same length: latched contact-point positions, world frame [m]
-float64 friction_coefficient     # Coulomb mu used for the friction pyramid (eq. 11) [-]
+geometry_msgs/Point[] positions  # same length, world frame (the behaviour copies those of the last state estimate); an active point's position is latched when it becomes active and kept while it stays active, an inactive one is its current kinematic position [m]
+float64 friction_coefficient     # Coulomb mu of the friction pyramid (eq. 11); an estimator echoes the value of the /behavior/contacts in force [-]

@@ -10,6 +10,6 @@ builtin_interfaces/Time request_stamp  # that request's header.stamp
 builtin_interfaces/Time start_time     # sim time the first step starts
 geometry_msgs/Pose goal                # goal stance-centre pose the plan reaches, world frame
 geometry_msgs/Pose left_start          # sole-centre poses the plan starts from
-geometry_msgs/Pose right_start
+geometry_msgs/Pose right_start         # as left_start, right sole
 float64 final_double_support_duration  # transfer to the centre of both feet after the last step [s]
 Footstep[] steps                       # in execution order; empty = stand still

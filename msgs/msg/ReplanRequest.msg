@@ -10,6 +10,6 @@ bool target_moved                 # the landing pose of step next_step is `targe
 geometry_msgs/Pose target         # sole-centre landing pose when target_moved
 bool stop                         # end the walk: the step in the air (if any), then a square-up step
 geometry_msgs/Pose left_foot      # measured sole-centre poses (a swing foot: where it is now) [m]
-geometry_msgs/Pose right_foot
+geometry_msgs/Pose right_foot     # as left_foot, right sole [m]
 geometry_msgs/Point dcm           # measured DCM [m]
 geometry_msgs/Point com           # measured CoM [m]

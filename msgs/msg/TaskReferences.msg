@@ -13,14 +13,14 @@ uint32 dcm_plan_id                        # follow_plan: the DCMTrajectory.plan_
 float64[] dcm_times                       # DCM reference xi_r waypoints [s]
 geometry_msgs/Point[] dcm_points          # [m]
 float64[] pelvis_times                    # pelvis orientation waypoints (eq. 22, angular part) [s]
-geometry_msgs/Quaternion[] pelvis_orientations
+geometry_msgs/Quaternion[] pelvis_orientations   # pelvis orientation at each pelvis waypoint, world frame (unit quaternions)
 string swing_side                         # "", "left" or "right": the lifted, tracked foot (eq. 22)
 float64[] swing_times                     # swing-foot sole-centre position waypoints [s]
 geometry_msgs/Point[] swing_positions     # [m]
 geometry_msgs/Vector3[] swing_velocities  # velocity at each swing waypoint [m/s] (empty: at rest at every one;
                                           # else quintic Hermite pieces, zero acceleration at the waypoints)
 float64[] swing_orientation_times         # swing-foot sole orientation waypoints [s]
-geometry_msgs/Quaternion[] swing_orientations
+geometry_msgs/Quaternion[] swing_orientations    # swing sole orientation at each swing waypoint, world frame (unit quaternions)
 string[] joint_names                      # the upper-body joints referenced (eq. 21)
 float64[] joint_times                     # [s]
 float64[] joint_positions                 # len(joint_times) x len(joint_names), row-major [rad]

@@ -127,6 +127,18 @@ def test_interface_doc_is_generated_from_the_table():
     assert res.returncode == 0, res.stderr
 
 
+def test_message_doc_is_generated_from_the_message_files_and_every_field_is_documented():
+    res = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "gen_message_doc.py"), "--check"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    sys.path.insert(0, str(REPO_ROOT / "scripts"))
+    from gen_message_doc import MSGS, parse
+
+    bare = [f"{path.name}: {name}" for path in sorted(MSGS.glob("*/*.*")) for section in parse(path)[1]
+            for _, name, units, comment in section if "=" not in name and not (units or comment)]
+    assert not bare, f"fields without a comment saying what they are: {bare}"
+
+
 @pytest.mark.parametrize("name", sorted(NODES))
 def test_contract_types_and_modules_exist(name):
     from thor_wbc.ros.graph import message_class

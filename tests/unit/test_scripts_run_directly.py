@@ -10,7 +10,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 # the program and arguments that load what the script needs (thor_msgs, rclpy, the benchmarks)
 COMMANDS = [["bench.py", "sim", "--help"], ["bench.py", "--list"], ["demo.py", "--help"],
-            ["gen_interface_doc.py", "--check"], ["gen_parameter_doc.py", "--check"], ["operator.py", "--help"],
+            ["gen_interface_doc.py", "--check"], ["gen_message_doc.py", "--check"], ["gen_parameter_doc.py", "--check"], ["operator.py", "--help"],
             ["plot_dcm_plan.py", "--help"], ["record_bag.py", "--help"], ["replay_bag.py", "--help"],
             ["reset_robot.py", "--help"], ["run_stack.py", "--help"], ["check_layers.py"],
             ["compare_bags.py", "--help"], ["swap_node.py", "--help"]]
