@@ -147,7 +147,9 @@ def main(argv: list[str] | None = None) -> int:
             if bag is not None:
                 lossless, report = bag.stop()
                 print("\n".join(report))
-                print(f"[demo] bag: {out / 'bag'} ({'no loss' if lossless else 'messages LOST, see the table'})")
+                said = next((line.split(" messages, ", 1)[1] for line in reversed(report)
+                             if line.startswith("[record] bag") and " messages, " in line), "no summary")
+                print(f"[demo] bag: {out / 'bag'} ({said if lossless else 'messages LOST, see the table'})")
         finally:
             runner.stop()
             print(f"[demo] node logs: {out / 'logs'}")

@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.parameter import Parameter
 
     from thor_wbc.ros.executor import LeanExecutor
-    from thor_wbc.ros.bag import BagRecorder, loss_report
+    from thor_wbc.ros.bag import BagRecorder, loss_report, loss_summary
 
     rclpy.init(args=[])
     node = rclpy.create_node("bag_recorder")
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     table, lost = loss_report(counts)
     print(table)
     print(f"[record] bag {args.output}: {sum(c.received for c in counts.values())} messages, "
-          f"{'no loss' if lost == 0 else f'{lost} LOST'}", flush=True)
+          f"{loss_summary(counts)}", flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 4 if lost else 0

@@ -28,7 +28,12 @@ def test_demo_brings_nodes_up_on_the_graph_and_records_without_loss(domain_id, t
     graph = next(line for line in out.splitlines() if "on the ROS graph:" in line)
     for node in ("sim_bridge", "state_estimator", "planner", "gravity_comp"):
         assert node in graph, graph
-    assert "(no loss)" in out, out  # proven by the publishers' sequence numbers, per topic
+    # proven by the publishers' sequence numbers, per topic; a topic that cannot show it is named
+    bag_line = next(line for line in out.splitlines() if line.startswith("[demo] bag:"))
+    assert "(no loss" in bag_line and "LOST" not in bag_line, out
+    for line in out.splitlines():
+        if line.startswith(("/state/robot ", "/joint_states ", "/joint_command ", "/clock ")):
+            assert line.split()[-1] == "0", line
     assert (tmp_path / "bag" / "metadata.yaml").exists()
     assert "sim t =" in out, "no progress was shown"
     assert "[demo] the timeline starts at sim time" in out, out   # the origin of the printed times
