@@ -125,6 +125,9 @@ class DrivePath(Protocol):
     def status(self) -> dict[str, object]:
         """Diagnostic key/values; key ``level`` (0 ok, 1 warn, 2 error) and ``message``."""
 
+    def mode_state(self) -> tuple[int, str]:
+        """(level, message) of :meth:`status`, cheap enough to check every control period."""
+
     def reset(self, q: NDArray[np.float64]) -> None:
         """Restart at rest at joint angles ``q`` (n,) [rad], in safe damping until a command."""
 
@@ -185,10 +188,12 @@ class IdealDrives:
     def measured_torque(self) -> NDArray[np.float64]:
         return self._tau
 
-    def status(self) -> dict[str, object]:
+    def mode_state(self) -> tuple[int, str]:
         safe = self._cmd.mode != MODE_IMPEDANCE
-        return {"level": 1 if safe else 0,
-                "message": f"safe damping: {self._safe_reason}" if safe else "ok",
-                "drive_model": "ideal", "mode": MODE_NAMES[self._cmd.mode],
+        return (1, f"safe damping: {self._safe_reason}") if safe else (0, "ok")
+
+    def status(self) -> dict[str, object]:
+        level, message = self.mode_state()
+        return {"level": level, "message": message, "drive_model": "ideal", "mode": MODE_NAMES[self._cmd.mode],
                 "saturated_joints": self.saturated}
 

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sim_bridge.core import PARAM_DOCS as CORE_DOCS, SimCore
+from sim_bridge.drive_events import DriveStateReporter
 from sim_bridge.errors import SimRequestError
 from sim_bridge.lockstep import Verdict
 from sim_bridge.sensor_cdr import SensorCdr
@@ -90,6 +91,8 @@ class SimBridgeNode(Node):
         self.params = params
         self._pubs = {t.name: self.create_publisher(_msg_class(t.type), t.name, qos(t.qos))
                       for t in SIM_BRIDGE.publishes}
+        self._drive_state = DriveStateReporter(lambda: self.core.drives.mode_state(),
+                                               self._pubs["/drives/state"], self.get_logger())
         cmd_topic, until_topic = SIM_BRIDGE.subscribes
         self._cmd_sub = self.create_subscription(_msg_class(cmd_topic.type), cmd_topic.name, self._on_command,
                                                  qos(cmd_topic.qos))
@@ -178,6 +181,7 @@ class SimBridgeNode(Node):
             pub = self._pubs[topic]
             if topic not in held and pub.get_subscription_count():
                 pub.publish(fill(s))
+        self._drive_state.check(c.clock, self.core.time)
         if self.core.tick % self._diag_every == 0:
             self._publish_diagnostics(c.clock)
         self._last_publish_wall = time.monotonic()

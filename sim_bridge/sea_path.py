@@ -83,12 +83,14 @@ class SeaDrives:
     def measured_torque(self) -> NDArray[np.float64]:
         return self.bank.tau_measured
 
+    def mode_state(self) -> tuple[int, str]:
+        safe = self._cmd.mode != MODE_IMPEDANCE
+        return (1, f"safe damping: {self._safe_reason}") if safe else (0, "ok")
+
     def status(self) -> dict[str, object]:
         modes = self.bank.mode
-        safe = self._cmd.mode != MODE_IMPEDANCE
-        return {"level": 1 if safe else 0,
-                "message": f"safe damping: {self._safe_reason}" if safe else "ok",
-                "drive_model": "sea", "mode": MODE_NAMES[self._cmd.mode],
+        level, message = self.mode_state()
+        return {"level": level, "message": message, "drive_model": "sea", "mode": MODE_NAMES[self._cmd.mode],
                 "joints_enabled": int(np.count_nonzero(modes == DriveMode.ENABLED)),
                 "joints_damping": int(np.count_nonzero(modes >= DriveMode.DAMPING))}
 
@@ -255,13 +257,15 @@ class CanSeaDrives:
     def measured_torque(self) -> NDArray[np.float64]:
         return self.host.tau
 
+    def mode_state(self) -> tuple[int, str]:
+        safe = self._cmd.mode != MODE_IMPEDANCE or bool(self._latched)
+        return (2 if self._latched else (1 if safe else 0)), (f"safe damping: {self._safe_reason}" if safe else "ok")
+
     def status(self) -> dict[str, object]:
         e = self.endpoint
-        safe = self._cmd.mode != MODE_IMPEDANCE or bool(self._latched)
+        level, message = self.mode_state()
         st: dict[str, object] = {
-            "level": 2 if self._latched else (1 if safe else 0),
-            "message": f"safe damping: {self._safe_reason}" if safe else "ok",
-            "drive_model": "sea+can", "mode": MODE_NAMES[self._cmd.mode],
+            "level": level, "message": message, "drive_model": "sea+can", "mode": MODE_NAMES[self._cmd.mode],
             "joints_enabled": int(np.count_nonzero(self.bank.mode == DriveMode.ENABLED)),
             "joints_fault": int(np.count_nonzero(self.bank.mode == DriveMode.FAULT)),
             "fault_frames": len(self.host.faults), "rx_lost": e.rx_lost, "tx_lost": e.tx_lost,

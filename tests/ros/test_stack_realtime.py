@@ -30,12 +30,15 @@ def test_killed_controller_in_realtime_puts_the_drives_in_safe_damping(stack, pr
     run = stack("--nodes=sim_bridge,gravity_comp", "--set=sim_bridge:mode=realtime",
                 "--set=sim_bridge:fixed_base=true", "--keep-going")
     diags = probe.collect("/drives/diagnostics", DiagnosticArray, "status", depth=100)
+    states = probe.collect("/drives/state", DiagnosticArray, "latched", depth=100)
     assert probe.spin_until(lambda: len(diags) >= 10, 30), "no drive diagnostics in real-time mode"
+    assert states and _values(states[-1])["level"] == 0, "/drives/state does not say the drives run normally"
     before = _values(diags[-1])
     assert before["level"] == 0, f"drives not in normal operation before the kill: {before}"
     timeouts0 = int(before["command_timeouts"])
 
     pids = run.pids()
+    n_before = len(diags)
     os.kill(pids["gravity_comp"], signal.SIGKILL)
     t_kill = float(before["sim_time"])
     assert probe.spin_until(lambda: _values(diags[-1])["level"] >= 1, 5), _values(diags[-1])
@@ -43,8 +46,14 @@ def test_killed_controller_in_realtime_puts_the_drives_in_safe_damping(stack, pr
     assert int(after["command_timeouts"]) > timeouts0
     # detected within the command timeout (0.05 s) plus one diagnostics period (0.1 s) and slack
     # for the last normal sample we saw before the kill
-    detect = next(float(_values(d)["sim_time"]) for d in diags if _values(d)["level"] >= 1)
+    detect = next(float(_values(d)["sim_time"]) for d in diags[n_before:] if _values(d)["level"] >= 1)
     assert detect - t_kill < 0.05 + 0.1 + 0.3, f"safe damping only {detect - t_kill:.3f} s after the kill"
+    # /drives/state says it in the control period it happens, not at the next 10 Hz diagnostics
+    assert probe.spin_until(lambda: _values(states[-1])["level"] >= 1, 5), [_values(m) for m in states]
+    change = states[-1]
+    assert "timeout" in change.status[0].message, _values(change)
+    t_change = change.header.stamp.sec + change.header.stamp.nanosec * 1e-9
+    assert t_change <= detect + 1e-9 and float(_values(change)["sim_time"]) == pytest.approx(t_change, abs=1e-3)
 
     assert probe.spin_until(lambda: "node 'gravity_comp'" in "".join(run.output) or _readline(run), 10)
     run.proc.send_signal(signal.SIGTERM)

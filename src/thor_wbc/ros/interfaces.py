@@ -106,6 +106,9 @@ PUSHES = Topic("/sim/pushes", "visualization_msgs/msg/Marker", "latched", "on pu
                f"at the start, tail = point - {PUSH_ARROW_M_PER_N * 1000:g} mm/N x force; text = the reply")
 DRIVE_DIAG = Topic("/drives/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", "10 Hz",
                    "drive states, faults, CAN bus load and latency")
+DRIVE_STATE = Topic("/drives/state", "diagnostic_msgs/msg/DiagnosticArray", "latched", "on change",
+                    "the drives' mode as it changes: level 0 ok (impedance), 1 safe damping, 2 latched fault; "
+                    "message = why (e.g. 'safe damping: command timeout'); stamp = the sim time of the change")
 JOINT_COMMAND = Topic("/joint_command", "thor_msgs/msg/JointCommand", "stream", CONTROL_RATE,
                       "torque/velocity setpoints for the drives, keyed by the sensor stamp they answer")
 RUN_UNTIL = Topic("/sim/run_until", "rosgraph_msgs/msg/Clock", "latched", "on demand",
@@ -150,7 +153,8 @@ SIM_BRIDGE = NodeInterface(
     name="sim_bridge",
     module="sim_bridge.node",
     summary="MuJoCo physics, emulated CAN bus and SEA drives; lockstep or real-time",
-    publishes=(CLOCK, JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, TRUTH_ODOM, TRUTH_COM, DRIVE_DIAG, PUSHES),
+    publishes=(CLOCK, JOINT_STATES, IMU, FT_LEFT, FT_RIGHT, TRUTH_ODOM, TRUTH_COM, DRIVE_DIAG, DRIVE_STATE,
+               PUSHES),
     subscribes=(JOINT_COMMAND, RUN_UNTIL),
     services=(
         Service("/sim/push", "thor_msgs/srv/Push", "apply a force for a duration at a point of a body"),

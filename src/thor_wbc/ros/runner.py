@@ -44,6 +44,7 @@ class NodeDied(RunnerError):
 
 
 CONTROL_NODES = ("wbc_controller", "gravity_comp")   # the nodes that command the drives
+DEATH_GRACE_S = 0.3          # after a death, before the others are stopped (> the drives' 0.05 s command timeout)
 DAMPING_STAND_S = 0.4        # how long the standing robot stays up in safe damping (tests/ros/test_swap_realtime.py)
 
 
@@ -450,8 +451,10 @@ class StackRunner:
                   channel=None) -> None:
         """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies.
 
-        With ``keep_going`` a death is reported (``say``) and the others keep running; the
-        dead are listed in :attr:`dead` and :class:`NodeDied` is raised when the run ends.
+        Without ``keep_going`` a death raises after :data:`DEATH_GRACE_S`, so that the drives'
+        safe stop is published and recorded first. With ``keep_going`` a death is reported
+        (``say``) and the others keep running; the dead are listed in :attr:`dead` and
+        :class:`NodeDied` is raised when the run ends.
         """
         deadline = None if duration is None else time.monotonic() + duration
         died: NodeDied | None = None
@@ -464,6 +467,9 @@ class StackRunner:
                 self._raise_if_dead()
             except NodeDied as exc:
                 if not keep_going:
+                    # the drives' safe stop (their command timeout, /drives/state) goes out and into
+                    # a bag before the rest of the stack is torn down
+                    time.sleep(DEATH_GRACE_S)
                     raise
                 died = exc
                 self.dead.update(s.name for s in self.specs if s.process and s.process.poll() is not None)
