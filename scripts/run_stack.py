@@ -36,7 +36,7 @@ from thor_wbc.params import PARAMS_DIR, REPO_ROOT
 from thor_wbc.ros.env import apply_local_ros_defaults
 from thor_wbc.ros.interfaces import NODES
 from thor_wbc.ros.swap_channel import SwapChannel
-from thor_wbc.ros.runner import (EXIT_NODE_DIED, EXIT_OK, EXIT_STARTUP_FAILED, NodeDied, ProcessSpec,
+from thor_wbc.ros.runner import (CONTROL_NODES, EXIT_NODE_DIED, EXIT_OK, EXIT_STARTUP_FAILED, NodeDied, ProcessSpec,
                                  RunnerError, StackRunner, cpu_layout, default_command, parse_pins,
                                  timing_overrides)
 
@@ -107,7 +107,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ready-timeout", type=float, default=60.0)
     parser.add_argument("--keep-going", action="store_true",
                         help="when a node dies, report it and keep the others running (exit 3 at the end)")
+    parser.add_argument("--restart", action="append", default=[], metavar="NODE",
+                        help="start NODE again when it dies (repeatable, or comma-separated); in lockstep the "
+                             "simulator waits meanwhile. Not the controller in real time: its death leaves the "
+                             "drives in safe damping and the robot down in about 0.4 s, and a controller "
+                             "restarted on its own would command a fallen robot")
     args = parser.parse_args(argv)
+    restart = [n for item in args.restart for n in item.split(",") if n]
 
     domain = args.domain_id if args.domain_id is not None else int(
         os.environ.get("ROS_DOMAIN_ID") or random.randint(1, 100))
@@ -136,6 +142,13 @@ def main(argv: list[str] | None = None) -> int:
             overrides.setdefault("state_estimator", {})["lockstep_inputs"] = "false"
             print(f"[runner] {', '.join(decimated)} decimated in lockstep: the estimator takes its side inputs as "
                   "they arrive (state_estimator:lockstep_inputs=false); runs are not bit-reproducible", flush=True)
+        unknown = [n for n in restart if n not in names]
+        if unknown:
+            raise RunnerError(f"--restart names nodes not in --nodes: {unknown}")
+        if args.realtime and any(n in CONTROL_NODES for n in restart):
+            raise RunnerError("--restart of the controller in real time is refused: the drives are in safe damping "
+                              "from its death on; after /sim/reset (scripts/reset_robot.py) bring it back with "
+                              "scripts/swap_node.py NAME")
         stray = [n for n in overrides if n not in names]
         if stray:
             raise RunnerError(f"--set names nodes not in --nodes: {stray}")
@@ -158,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         channel = SwapChannel(log_dir)
         print("[runner] running" + (f" for {args.duration:.0f} s" if args.duration else "; Ctrl-C to stop")
               + f"; swap a node while it runs: scripts/swap_node.py --run {log_dir} NAME[=COMMAND]", flush=True)
-        runner.supervise(args.duration, keep_going=args.keep_going, channel=channel)
+        runner.supervise(args.duration, keep_going=args.keep_going, channel=channel, restart=restart)
     except RunnerError as exc:
         print(f"[runner] error: {exc}", file=sys.stderr, flush=True)
         code = EXIT_NODE_DIED if isinstance(exc, NodeDied) else EXIT_STARTUP_FAILED

@@ -64,7 +64,10 @@ class BehaviorNode(Node):
         posture = dynamics.q_nominal[7:][[JOINT_NAMES.index(j) for j in UPPER_BODY_JOINTS]]
         self.core = Supervisor(BehaviorConfig.from_params(params), posture, dynamics)
         self.read = EstimateFromMsg()
-        self.revision = -1
+        self.revision = -1           # the core's revision last published
+        # added to the core's revisions on the wire: a behaviour (re)started at sim time t numbers
+        # its references from t in ms, above any revision one before it sent (at most one per sample)
+        self.revision_base = 0
         self.started = False
         self.last_stamp: int | None = None          # sensor stamp [ns] of the last stepped sample
         self.last_state: bytes | None = None         # its serialised state (contact positions for references)
@@ -146,6 +149,7 @@ class BehaviorNode(Node):
             if self.started:
                 self.core.step(inp)
             else:
+                self.revision_base = stamp // 1_000_000
                 self.core.start(inp)
                 self.started = True
         for request in self.core.take_replan_requests():
@@ -161,7 +165,7 @@ class BehaviorNode(Node):
         s = self.core.status
         st = self.status_msg
         st.header.stamp = st.sensor_stamp = ns_to_stamp(stamp)
-        st.reference_revision = self.revision
+        st.reference_revision = self.revision + self.revision_base
         st.contacts_stamp = self.contacts_stamp
         st.behavior, st.state, st.time_in_state, st.ok, st.message = (
             s.behavior, s.state, float(s.time_in_state), bool(s.ok), s.message)
@@ -183,6 +187,7 @@ class BehaviorNode(Node):
         self.revision = refs.revision
         state = deserialize_message(self.last_state, RobotState)
         m = references_to_msg(refs, self.refs_msg)
+        m.revision += self.revision_base
         m.header.stamp = state.sensor_stamp
         m.contacts.header.stamp = state.sensor_stamp
         m.contacts.positions = list(state.contacts.positions) if len(state.contacts.positions) == len(CONTACT_NAMES) \

@@ -286,6 +286,7 @@ class StackRunner:
         self.env[STATS_DIR_ENV] = str(self.log_dir.absolute())     # the nodes' stats records, next to their logs
         self._stopping = False
         self.dead: set[str] = set()
+        self.restarts: dict[str, int] = {}
         self._log_offsets: dict[str, int] = {}
         self._rejections_said: set[tuple[str, str]] = set()
         self._next_log_scan = 0.0
@@ -447,11 +448,30 @@ class StackRunner:
                 self.dead.update(s.name for s in self.specs if s.name == name)
                 reply(False, str(exc))
 
+    def _restart_dead(self, restart: Sequence[str]) -> None:
+        """Start again, with the same command and ROS arguments, each node of ``restart`` that died."""
+        for spec in self.specs:
+            code = spec.process.poll() if spec.process else None
+            if code is None or spec.name not in restart or spec.name in self.dead:
+                continue
+            t0 = time.monotonic()
+            self.say(f"[runner] {spec.name} (pid {spec.process.pid}) exited with {describe_exit(code)}; "
+                     f"restarting it (--restart); last lines of {spec.log_path}:\n{tail(spec.log_path)}")
+            self._start_replacement(spec, spec.argv if spec.swapped else None)
+            self._write_pids()
+            self.wait_ready([spec])
+            self.restarts[spec.name] = self.restarts.get(spec.name, 0) + 1
+            self.say(f"[runner] restarted {spec.name} (pid {spec.process.pid}, restart "
+                     f"{self.restarts[spec.name]}): it honours the contract and publishes "
+                     f"{time.monotonic() - t0:.2f} s after its death was seen; log {spec.log_path}")
+
     def supervise(self, duration: float | None = None, poll: float = 0.1, keep_going: bool = False,
-                  channel=None) -> None:
+                  channel=None, restart: Sequence[str] = ()) -> None:
         """Return after ``duration`` s (None: until :meth:`request_stop`); raise when a node dies.
 
-        Without ``keep_going`` a death raises after :data:`DEATH_GRACE_S`, so that the drives'
+        A node named in ``restart`` that dies is started again (same command and ROS arguments,
+        checked against the contract as at start-up), counted in :attr:`restarts`. Without
+        ``keep_going`` any other death raises after :data:`DEATH_GRACE_S`, so that the drives'
         safe stop is published and recorded first. With ``keep_going`` a death is reported
         (``say``) and the others keep running; the dead are listed in :attr:`dead` and
         :class:`NodeDied` is raised when the run ends.
@@ -463,6 +483,8 @@ class StackRunner:
                 self.say(f"[runner] warning: {line}")
             if channel is not None:
                 self._serve(channel)
+            if restart:
+                self._restart_dead(restart)
             try:
                 self._raise_if_dead()
             except NodeDied as exc:
