@@ -271,7 +271,11 @@ class SimBridgeNode(Node):
         self._step_lockstep(msg)
 
     def _on_run_until(self, msg) -> None:
-        self._run_until_ns = stamp_to_ns(msg.clock)
+        until = stamp_to_ns(msg.clock)
+        if until < self._run_until_ns:
+            self._log.warning("run_until back", f"/sim/run_until moved back to t={until * 1e-9:.4f} s: the sim "
+                              f"holds at t={self.core.time:.4f} s (it never runs backwards)")
+        self._run_until_ns = until
         if not self._gated:
             self._log.warning("not gated", "/sim/run_until ignored: lockstep.gated is false")
             return

@@ -293,3 +293,40 @@ def test_gravity_comp_answers_a_republished_sample_again(probe, tmp_path):
         assert commands[1].effort == commands[0].effort, "the same command again, not a new one"
     finally:
         stop(procs)
+
+
+def test_lockstep_gated_runs_only_up_to_run_until(probe, tmp_path):
+    """The gate holds the sim at /sim/run_until; a time that moves back is said and holds it (it
+    never runs backwards); a later one lets it on."""
+    from rosgraph_msgs.msg import Clock
+
+    from thor_wbc.ros.convert import ns_to_stamp
+    from thor_wbc.ros.qos import qos
+
+    clocks = probe.collect("/clock", Clock)
+    gate = probe.node.create_publisher(Clock, "/sim/run_until", qos("latched"))
+
+    def run_until(t: float) -> None:
+        gate.publish(Clock(clock=ns_to_stamp(int(round(t * 1e9)))))
+
+    def now() -> float:
+        return clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9 if clocks else -1.0
+
+    procs = []
+    try:
+        procs.append(start_node("sim_bridge.node", "sim_bridge", "sim_bridge.yaml", tmp_path / "sim.log",
+                                "fixed_base:=true", "lockstep.gated:=true"))
+        procs.append(start_node("thor_wbc.nodes.gravity_comp", "gravity_comp", "gravity_comp.yaml",
+                                tmp_path / "gc.log", "use_sim_time:=true"))
+        run_until(0.2)
+        assert probe.spin_until(lambda: now() >= 0.2, 60), (tmp_path / "sim.log").read_text()
+        probe.spin_for(1.0)
+        assert now() == pytest.approx(0.2, abs=1e-9), f"the gated sim ran on to {now()} s"
+        run_until(0.1)
+        probe.spin_for(1.0)
+        assert now() == pytest.approx(0.2, abs=1e-9), "a run_until in the past moved the sim"
+        assert probe.spin_until(lambda: "moved back" in (tmp_path / "sim.log").read_text(), 10)
+        run_until(0.4)
+        assert probe.spin_until(lambda: now() >= 0.4, 60), "the sim did not go on to the new run_until"
+    finally:
+        stop(procs)
