@@ -16,7 +16,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-BENCHMARKS: tuple[str, ...] = ("bag", "wbc", "dcm", "drive", "can", "sim", "push", "loop", "walk", "terrain")
+BENCHMARKS: tuple[str, ...] = ("bag", "wbc", "dcm", "drive", "can", "sim", "push", "loop", "walk", "terrain",
+                                "faults")
 
 
 @dataclass

@@ -1,0 +1,138 @@
+"""Fault campaign: drive and CAN faults injected into the standing robot, expected and actual outcome.
+
+Each case is a fresh in-process closed loop with SEA drives over the emulated CAN bus
+(:class:`sim_bridge.closed_loop.ClosedLoop`): stand ``--settle`` s (in double or single support),
+inject the fault (:class:`thor_wbc.canbus.drive_endpoint.FaultInjection`) for ``--fault-time``
+s, clear it, watch ``--observe`` s. Reported per case: survived or fell, the time from the
+injection to the drives' safe mode (``mode_state``, what ``/drives/state`` publishes) and what
+the operator is told (its message). The expected outcome of each case is written in
+:data:`CASES` before it runs: ``stands`` (no fall, no safe mode) or ``safe within T`` (safe
+damping at most T s after the injection, reported; the robot may then fall: a standing robot
+stays up about 0.4 s in damping). ``as_expected`` compares the two.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+
+from benchmarks import BenchResult
+from sim_bridge.closed_loop import ClosedLoop
+
+DESCRIPTION = "fault campaign: CAN loss and delay, silent drives, a bus off; expected vs actual outcome"
+
+SAFE_WITHIN = 0.03
+"""Expected bound on the time to safe mode after a drive falls silent [s]: the host's
+``can_feedback_timeout`` (0.02 s) plus one control period of detection and slack."""
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    expected: str                       # "stands" or "safe"
+    loss_rate: float = 0.0
+    delay_s: float = 0.0
+    silent: str = ""                    # "" | "leg" | "arm" | "bus0"
+
+
+CASES = (
+    Case("CAN frame loss 0.1 %", "stands", loss_rate=0.001),
+    Case("CAN frame loss 1 %", "stands", loss_rate=0.01),
+    Case("CAN frame loss 5 %", "stands", loss_rate=0.05),
+    Case("CAN frame loss 20 %", "stands", loss_rate=0.20),
+    Case("CAN delay 0.5 ms", "stands", delay_s=0.0005),
+    Case("CAN delay 1 ms", "stands", delay_s=0.001),
+    Case("CAN delay 2 ms", "stands", delay_s=0.002),
+    # every silent drive latches all drives into damping (sim_bridge.sea_path.CanSeaDrives)
+    Case("a leg drive silent (left knee)", "safe", silent="leg"),
+    Case("an arm drive silent (left elbow)", "safe", silent="arm"),
+    Case("bus 0 off (every drive on it silent)", "safe", silent="bus0"),
+)
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--support", choices=("double", "single", "both"), default="both")
+    parser.add_argument("--cases", default="", help="comma-separated case numbers (1-based; default all)")
+    parser.add_argument("--settle", type=float, default=1.0, help="standing before the fault [s]")
+    parser.add_argument("--fault-time", type=float, default=2.0, help="how long the fault lasts [s]")
+    parser.add_argument("--observe", type=float, default=1.0, help="watched after the fault is cleared [s]")
+
+
+def _silent_nodes(loop: ClosedLoop, which: str) -> set[int]:
+    layout = loop.sim.drives.layout
+    if which == "bus0":
+        return {d.node for d in layout.on_bus(0)}
+    joint = {"leg": "l_knee_pitch", "arm": "l_elbow_pitch"}[which]
+    j = layout.joint_names.index(joint)
+    return {d.node for d in layout.drives if j in d.joints}
+
+
+def trial(args, case: Case, support: str) -> dict:
+    loop = ClosedLoop("sea")
+    try:
+        if support == "single":
+            if not loop.reach_single_support("left", settle=args.settle):
+                raise RuntimeError(f"could not reach single support: {loop.behavior.status}")
+            loop.run(0.3)
+        else:
+            loop.run(args.settle)
+        faults = loop.sim.drives.faults
+        t0 = loop.sim.time
+        faults.loss_rate, faults.delay_s = case.loss_rate, case.delay_s
+        if case.silent:
+            faults.silent_nodes = _silent_nodes(loop, case.silent)
+        safe_at: list[float] = []
+        told: list[str] = []
+
+        def watch(lp: ClosedLoop) -> None:
+            level, message = lp.sim.drives.mode_state()
+            if level and not safe_at:
+                safe_at.append(lp.sim.time)
+                told.append(message)
+
+        loop.run(args.fault_time, stop_on_fall=False, on_tick=watch)
+        faults.loss_rate, faults.delay_s, faults.silent_nodes = 0.0, 0.0, set()
+        st = loop.run(args.observe, stop_on_fall=False, on_tick=watch)
+        to_safe = safe_at[0] - t0 if safe_at else math.nan
+        if case.expected == "stands":
+            ok = not st.fell and not safe_at
+        else:
+            ok = bool(safe_at) and to_safe <= SAFE_WITHIN
+        return {"case": case.name, "support": support, "expected": _expected_text(case),
+                "fell": st.fell, "fall_after": st.fall_time - t0 if st.fell else math.nan,
+                "safe_after": to_safe, "told": told[0] if told else "nothing: drives ok",
+                "as_expected": ok, "min_pelvis_height": st.min_pelvis_height}
+    finally:
+        loop.close()
+
+
+def _expected_text(case: Case) -> str:
+    return "keeps standing, no safe mode" if case.expected == "stands" else \
+        f"safe damping within {SAFE_WITHIN * 1000:.0f} ms, reported"
+
+
+def run(args) -> BenchResult:
+    picked = [int(x) for x in args.cases.split(",") if x.strip()] if args.cases else list(range(1, len(CASES) + 1))
+    bad = [k for k in picked if not 1 <= k <= len(CASES)]
+    if bad:
+        raise SystemExit(f"--cases: no case {bad}; there are {len(CASES)}")
+    supports = ("double", "single") if args.support == "both" else (args.support,)
+    results = []
+    for support in supports:
+        for k in picked:
+            r = trial(args, CASES[k - 1], support)
+            results.append(r)
+            safe = "never" if math.isnan(r["safe_after"]) else f"after {r['safe_after'] * 1000:.0f} ms"
+            print(f"[faults] {support:6s} {r['case']:38s} {'as expected' if r['as_expected'] else 'NOT AS EXPECTED'}: "
+                  f"{'fell' if r['fell'] else 'stood'}, safe mode {safe}", file=sys.stderr, flush=True)
+    rows = [[r["support"], r["case"], r["expected"], "fell" if r["fell"] else "stood",
+             r["safe_after"] * 1000 if not math.isnan(r["safe_after"]) else math.nan, r["told"][:60],
+             "yes" if r["as_expected"] else "NO"] for r in results]
+    n_ok = sum(r["as_expected"] for r in results)
+    return BenchResult(
+        title=f"Fault campaign: SEA drives over CAN, fault for {args.fault_time:g} s, "
+              f"then {args.observe:g} s watched",
+        columns=["support", "fault", "expected", "actual", "safe after [ms]", "operator told", "as expected"],
+        rows=rows,
+        figures={"cases": results, "as_expected": n_ok, "total": len(results)},
+        goals={"every case as expected": (n_ok == len(results), f"{n_ok} of {len(results)}")})
