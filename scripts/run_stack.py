@@ -153,6 +153,10 @@ def main(argv: list[str] | None = None) -> int:
         if stray:
             raise RunnerError(f"--set names nodes not in --nodes: {stray}")
         cpus = cpu_layout(names, args.realtime and not args.no_pin, parse_pins(args.cpus))
+        if args.realtime and not args.no_pin and not cpus and len(os.sched_getaffinity(0)) < 2:
+            print(f"[runner] warning: real time on {len(os.sched_getaffinity(0))} CPU (this process's affinity): "
+                  "no CPU of its own for the controller, every node shares it; expect answered samples "
+                  "well below 100 % (scripts/bench.py loop --modes realtime measures it)", flush=True)
         specs = [ProcessSpec(n, swaps.get(n, default_command(n)), swapped=n in swaps, overrides=overrides.get(n, {}),
                              cpus=cpus.get(n)) for n in names]
         params = args.params or sorted(PARAMS_DIR.glob("*.yaml"))
