@@ -269,6 +269,7 @@ class CanSeaDrives:
             "joints_enabled": int(np.count_nonzero(self.bank.mode == DriveMode.ENABLED)),
             "joints_fault": int(np.count_nonzero(self.bank.mode == DriveMode.FAULT)),
             "fault_frames": len(self.host.faults), "rx_lost": e.rx_lost, "tx_lost": e.tx_lost,
+            "feedback_saturated": e.saturated,
             "decode_errors": e.decode_errors + self.host.decode_errors,
             "stale_drives": ",".join(self.host.stale_drives(self.feedback_timeout)) or "none",
             "bus_load_max": float(self._load.max()),

@@ -92,6 +92,7 @@ class DriveEndpoint:
         self._enabled_at = -np.inf
         self._tx_queue: list[tuple[float, int, can.Message]] = []
         self.rx_frames = self.rx_lost = self.tx_frames = self.tx_lost = self.decode_errors = 0
+        self.saturated = 0          # feedback values sent at full scale (a reading beyond it)
         # supervision and heartbeats run only once a deadline can have passed
         self._oldest_setpoint = -np.inf      # min over drives of last_setpoint
         self._next_heartbeat = -np.inf       # min over drives of next_heartbeat
@@ -259,11 +260,22 @@ class DriveEndpoint:
     def _modes(self, info: DriveInfo) -> tuple[int, ...]:
         return tuple(int(self.bank.mode[k]) for k in info.joints)
 
+    def _saturate(self, values: NDArray, lsb: float) -> NDArray:
+        """A reading beyond a 16-bit field's full scale reads full scale, as a drive's sensor
+        saturates (counted in :attr:`saturated`); a robot falling hard must not stop the bus."""
+        full = ((1 << 15) - 1) * lsb
+        over = np.abs(values) > full
+        if not over.any():
+            return values
+        self.saturated += int(np.count_nonzero(over))
+        return np.clip(values, -full, full)
+
     def _reply(self, st: _DriveState, q: NDArray, qd: NDArray, now: float) -> None:
         j = list(st.info.joints)
         self._send(st.info, p.encode_feedback_state(st.info.node, q[j], qd[j], self.scaling), now)
         if (st.replied + st.info.node) % self.torque_divider == 0:   # staggered across drives
-            self._send(st.info, p.encode_feedback_torque(st.info.node, self.bank.tau_measured[j],
+            self._send(st.info, p.encode_feedback_torque(st.info.node, self._saturate(self.bank.tau_measured[j],
+                                                                                      self.scaling.torque),
                                                          self._modes(st.info), self.scaling), now)
         st.replied += 1
 
@@ -272,10 +284,12 @@ class DriveEndpoint:
         quantised at once (same frames; any value out of range takes the per-frame path,
         which raises :class:`~thor_wbc.canbus.protocol.CanEncodeError` as before)."""
         sc = self.scaling
+        q, qd = self._saturate(q, sc.position), self._saturate(qd, sc.velocity)
+        tau = self._saturate(self.bank.tau_measured, sc.torque)
         try:
             pos = p.quantise_array(q, sc.position, 16, "position")
             vel = p.quantise_array(qd, sc.velocity, 16, "velocity")
-            trq = p.quantise_array(self.bank.tau_measured, sc.torque, 16, "measured torque")
+            trq = p.quantise_array(tau, sc.torque, 16, "measured torque")
         except p.CanEncodeError:
             for node in nodes:
                 self._reply(self.state[node], q, qd, now)
