@@ -6,9 +6,10 @@ inject the fault (:class:`thor_wbc.canbus.drive_endpoint.FaultInjection`) for ``
 s, clear it, watch ``--observe`` s. Reported per case: survived or fell, the time from the
 injection to the drives' safe mode (``mode_state``, what ``/drives/state`` publishes) and what
 the operator is told (its message). The expected outcome of each case is written in
-:data:`CASES` before it runs: ``stands`` (no fall, no safe mode) or ``safe within T`` (safe
-damping at most T s after the injection, reported; the robot may then fall: a standing robot
-stays up about 0.4 s in damping). ``as_expected`` compares the two.
+:data:`CASES` before it runs: ``stands`` (no fall, no safe mode), ``safe`` (safe damping at
+most :data:`SAFE_WITHIN` after the injection, reported; the robot may then fall: a standing
+robot stays up about 0.4 s in damping) or ``stands_or_safe`` (either, but never a fall before
+a reported safe stop). ``as_expected`` compares the two.
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ SAFE_WITHIN = 0.03
 @dataclass(frozen=True)
 class Case:
     name: str
-    expected: str                       # "stands" or "safe"
+    expected: str                       # "stands", "safe" or "stands_or_safe"
     loss_rate: float = 0.0
     delay_s: float = 0.0
     silent: str = ""                    # "" | "leg" | "arm" | "bus0"
@@ -39,7 +40,10 @@ CASES = (
     Case("CAN frame loss 0.1 %", "stands", loss_rate=0.001),
     Case("CAN frame loss 1 %", "stands", loss_rate=0.01),
     Case("CAN frame loss 5 %", "stands", loss_rate=0.05),
-    Case("CAN frame loss 20 %", "stands", loss_rate=0.20),
+    # a round trip fails with p = 1 - 0.8^2 = 0.36: ten in a row (the 20 ms feedback timeout) has
+    # p = 3.6e-5 per drive and period, about once every 4 s over 15 drives at 500 Hz; a longer
+    # timeout would let a truly silent drive go unnoticed longer (the silent cases below)
+    Case("CAN frame loss 20 %", "stands_or_safe", loss_rate=0.20),
     Case("CAN delay 0.5 ms", "stands", delay_s=0.0005),
     Case("CAN delay 1 ms", "stands", delay_s=0.001),
     Case("CAN delay 2 ms", "stands", delay_s=0.002),
@@ -94,10 +98,9 @@ def trial(args, case: Case, support: str) -> dict:
         faults.loss_rate, faults.delay_s, faults.silent_nodes = 0.0, 0.0, set()
         st = loop.run(args.observe, stop_on_fall=False, on_tick=watch)
         to_safe = safe_at[0] - t0 if safe_at else math.nan
-        if case.expected == "stands":
-            ok = not st.fell and not safe_at
-        else:
-            ok = bool(safe_at) and to_safe <= SAFE_WITHIN
+        stood = not st.fell and not safe_at
+        safe = bool(safe_at) and (not st.fell or st.fall_time >= safe_at[0])   # never a fall before it
+        ok = {"stands": stood, "safe": safe and to_safe <= SAFE_WITHIN, "stands_or_safe": stood or safe}[case.expected]
         return {"case": case.name, "support": support, "expected": _expected_text(case),
                 "fell": st.fell, "fall_after": st.fall_time - t0 if st.fell else math.nan,
                 "safe_after": to_safe, "told": told[0] if told else "nothing: drives ok",
@@ -107,8 +110,9 @@ def trial(args, case: Case, support: str) -> dict:
 
 
 def _expected_text(case: Case) -> str:
-    return "keeps standing, no safe mode" if case.expected == "stands" else \
-        f"safe damping within {SAFE_WITHIN * 1000:.0f} ms, reported"
+    return {"stands": "keeps standing, no safe mode",
+            "safe": f"safe damping within {SAFE_WITHIN * 1000:.0f} ms, reported",
+            "stands_or_safe": "keeps standing, or safe damping reported before any fall"}[case.expected]
 
 
 def run(args) -> BenchResult:
