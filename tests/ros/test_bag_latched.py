@@ -12,7 +12,7 @@ import pytest
 
 from thor_wbc.ros.bag import loss_summary
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.alone]   # its CPU hogs would slow the other worker's tests
 PUBLISHER = Path(__file__).resolve().parents[1] / "nodes" / "latched_publisher.py"
 TOPICS = ("/behavior/contacts", "/planner/status", "/planner/footsteps")
 K = 4                 # messages per topic and repetition
