@@ -110,8 +110,8 @@ def _first_landing_on_block(heel_strikes) -> int:
 
 
 # 400 Hz with SEA drives over CAN is the highest rate that keeps up on 2 cores, so it has no
-# margin: 1 of 3 full runs of the suite on 2026-12-25 overran here (25 QP fallbacks, then safe mode)
-# on a VM whose speed varied after the time scale was measured. One rerun, shown as R in the report.
+# margin: a VM whose speed drops after the time scale is measured can make the controller overrun
+# (QP fallbacks, then safe mode). One rerun, shown as R in the report; the margin is issue 22's.
 @pytest.mark.flaky(reruns=1)
 @pytest.mark.alone
 def test_the_papers_gait_walks_10_steps_in_real_time(stack, probe, capsys):
