@@ -368,7 +368,7 @@ class StackRunner:
                 f"{gap:.2f} s; log {spec.log_path}")
         if name in CONTROL_NODES and self._realtime():
             text += (f"; in real time the drives were in safe damping for that gap (the robot stands about "
-                     f"{DAMPING_STAND_S} s in damping): swap the controller with --overlap")
+                     f"{DAMPING_STAND_S} s in damping); --overlap avoids the gap where a CPU is free for a second controller")
         self.say(f"[runner] {text}")
         return text
 
