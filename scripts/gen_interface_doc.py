@@ -13,6 +13,7 @@ ensure_stack_env(__name__)   # run directly: re-executed in the stack's environm
 import argparse
 import sys
 
+from generated_doc import write_or_check
 from thor_wbc.params import REPO_ROOT
 from thor_wbc.ros.interfaces import NODES
 from thor_wbc.ros.qos import STREAM_DEPTH
@@ -53,14 +54,7 @@ def main() -> int:
     parser.add_argument("--check", action="store_true")
     args = parser.parse_args()
     text = render()
-    if args.check:
-        if not DOC.exists() or DOC.read_text() != text:
-            print(f"{DOC} is out of date: run scripts/gen_interface_doc.py", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(text)
-    print(f"wrote {DOC}")
-    return 0
+    return write_or_check(DOC, text, args.check, "gen_interface_doc.py")
 
 
 if __name__ == "__main__":

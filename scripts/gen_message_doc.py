@@ -18,6 +18,7 @@ import re
 import sys
 from pathlib import Path
 
+from generated_doc import write_or_check
 from thor_wbc.params import REPO_ROOT
 from thor_wbc.robot import CONTACT_NAMES, JOINT_NAMES
 from thor_wbc.ros.interfaces import NODES
@@ -126,14 +127,7 @@ def main() -> int:
     parser.add_argument("--check", action="store_true")
     args = parser.parse_args()
     text = render()
-    if args.check:
-        if not DOC.exists() or DOC.read_text() != text:
-            print(f"{DOC} is out of date: run scripts/gen_message_doc.py", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(text)
-    print(f"wrote {DOC}")
-    return 0
+    return write_or_check(DOC, text, args.check, "gen_message_doc.py")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import importlib
 import sys
 from typing import Any
 
+from generated_doc import write_or_check
 from thor_wbc.params import PARAMS_DIR, REPO_ROOT, NodeParams, ParamDocError
 from thor_wbc.ros.interfaces import NODES
 
@@ -97,14 +98,7 @@ def main() -> int:
     except ParamDocError as exc:
         print(exc, file=sys.stderr)
         return 1
-    if args.check:
-        if not DOC.exists() or DOC.read_text() != text:
-            print(f"{DOC} is out of date: run scripts/gen_parameter_doc.py", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(text)
-    print(f"wrote {DOC}")
-    return 0
+    return write_or_check(DOC, text, args.check, "gen_parameter_doc.py")
 
 
 if __name__ == "__main__":

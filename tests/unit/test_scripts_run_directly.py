@@ -25,7 +25,8 @@ def _plain_env() -> dict[str, str]:
 
 
 def test_every_script_runs_directly_without_the_environment_sourced():
-    modules = {"stack_env.py", "lock_requirements.py", "demo_scenarios.py", "demo_operator.py"}   # imported by scripts, not run
+    modules = {"stack_env.py", "lock_requirements.py", "demo_scenarios.py", "demo_operator.py",
+               "generated_doc.py"}   # imported by scripts, not run
     scripts = {p.name for p in (ROOT / "scripts").glob("*.py")} - modules
     assert scripts == {c[0] for c in COMMANDS}, "a script without a command here: add one"
 
