@@ -116,6 +116,8 @@ class SimBridgeNode(Node):
         self._bad_commands = 0
         self._last_publish_wall = time.monotonic()
         self._latest_cmd = None
+        self._answered_ns = -1        # real time: the newest sample a command taken answered
+        self._stale_rt = 0            # real time: commands answering that sample or an older one
         self._republish = None
         if self.mode == "lockstep":
             ls = params["lockstep"]
@@ -226,7 +228,7 @@ class SimBridgeNode(Node):
         st = self.core.status()
         st.update(commands=self._commands, rejected_commands=self._bad_commands)
         if self.mode == "realtime":
-            st["overruns"] = self._overruns
+            st.update(overruns=self._overruns, stale_commands=self._stale_rt)
         status = DiagnosticStatus(level=bytes([int(st.pop("level"))]), name="sim_bridge/drives",
                                   message=str(st.pop("message")), hardware_id=str(st["drive_model"]))
         status.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v))
@@ -252,11 +254,14 @@ class SimBridgeNode(Node):
             if queued:
                 self._commands += len(queued)
                 msg = queued[-1]
+            if stamp_to_ns(msg.sensor_stamp) <= self._answered_ns:
+                self._stale_rt += 1      # a second controller (make-before-break swap) or a late answer
+                return
             cmd = self._decode(msg)
             if cmd is None:
                 self.core.drives.enter_safe_damping("rejected command")
             else:
-                self._latest_cmd = cmd
+                self._latest_cmd, self._answered_ns = cmd, cmd.sensor_stamp_ns
             return
         st = msg.sensor_stamp
         verdict = self.core.gate.offer(stamp_to_ns(st))
@@ -384,6 +389,7 @@ class SimBridgeNode(Node):
         self._publish(sample)
         if self.mode == "realtime":
             self._wall0, self._ticks0 = time.monotonic(), self.core.tick
+            self._answered_ns = -1
         resp.success = True
         resp.message = (f"reset to the standing keyframe at t={self.core.time:.4f} s, terrain "
                         f"{self.core.options.terrain.label()}")

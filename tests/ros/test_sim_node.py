@@ -128,15 +128,20 @@ def test_realtime_mode_runs_on_the_wall_clock_and_damps_without_commands(probe, 
         pub = probe.node.create_publisher(JointCommand, "/joint_command", qos("stream"))
         assert probe.spin_until(lambda: pub.get_subscription_count() > 0, 10)
         n = len(JOINT_NAMES)
-        pub.publish(JointCommand(mode=JointCommand.MODE_DAMPING, joint_names=list(JOINT_NAMES), effort=[0.0] * n,
-                                 velocity=[0.0] * n, position=[0.0] * n, stiffness=[0.0] * n, damping=[0.0] * n))
+        damp = JointCommand(mode=JointCommand.MODE_DAMPING, joint_names=list(JOINT_NAMES), effort=[0.0] * n,
+                            velocity=[0.0] * n, position=[0.0] * n, stiffness=[0.0] * n, damping=[0.0] * n)
+        pub.publish(damp)
         assert probe.spin_until(lambda: clocks[-1].clock.sec + clocks[-1].clock.nanosec > 0, 10)
+        for _ in range(2):     # answers to the sample already answered (a second controller): ignored, counted
+            pub.publish(damp)
+            probe.spin_for(0.05)
         t0 = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
         probe.spin_for(3.0)
         t1 = clocks[-1].clock.sec + clocks[-1].clock.nanosec * 1e-9
         assert 1.5 < t1 - t0 < 3.6, f"real time: {t1 - t0:.2f} s of sim time in 3 s wall"
         st = diags[-1].status[0]
         assert st.level == bytes([1]) and "timeout" in st.message, st.message
+        assert {kv.key: kv.value for kv in st.values}["stale_commands"] == "2", st.values
         assert stop(procs) == [0]
     finally:
         stop(procs)

@@ -1,11 +1,16 @@
-"""The controller of a stack standing in real time is swapped (``scripts/swap_node.py``, break
-before make): the drives are in safe damping for the gap, the robot falls within 1 s of it, and
-the runner says so (issue 21). Make before break (``--overlap``) is not tested here: on 2 cores
-the two controllers share the controller's CPU and the robot can fall."""
+"""The controller of a stack standing in real time goes silent (issue 21): the drives are in safe
+damping for the gap, the robot stands through a gap below the documented limit
+(``runner.DAMPING_STAND_S``: the controller paused for half of it) and falls within 1 s of a
+swap's gap (``scripts/swap_node.py``, break before make), and the runner says so. Make before
+break (``--overlap``) is not tested here: on 2 cores the two controllers share the controller's
+CPU and the robot can fall."""
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -28,8 +33,7 @@ def _swap(probe, run, *args: str) -> str:
     return out
 
 
-@pytest.mark.slow(minutes=2)
-def test_the_controller_swapped_in_real_time_leaves_the_drives_in_safe_damping_for_the_gap(stack, probe):
+def _stand_in_real_time(stack, probe):
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped
 
@@ -39,9 +43,45 @@ def test_the_controller_swapped_in_real_time_leaves_the_drives_in_safe_damping_f
     run = stack("--nodes=sim_bridge,state_estimator,behavior,wbc_controller", "--realtime", "--rate-hz=250",
                 f"--time-scale={scale:.3f}")
     com = probe.collect("/ground_truth/com", PointStamped, depth=5000)
-    drives = probe.collect("/drives/diagnostics", DiagnosticArray, "status", depth=1000)
+    states = probe.collect("/drives/state", DiagnosticArray, "latched", depth=100)
     assert probe.spin_until(lambda: com and _sec(com[-1].header.stamp) > 2.0, 60), "the stack did not run 2 s"
+    return run, com, states, scale
 
+
+@pytest.mark.slow(minutes=2)
+def test_a_controller_gap_below_the_documented_limit_is_safe_damping_and_the_robot_stands(stack, probe):
+    from thor_wbc.ros.runner import DAMPING_STAND_S
+
+    run, com, states, scale = _stand_in_real_time(stack, probe)
+    pid = run.pids()["wbc_controller"]
+    n_before, gap_wall = len(states), 0.5 * DAMPING_STAND_S / scale
+    os.kill(pid, signal.SIGSTOP)                     # the controller silent: no command for the gap
+    try:
+        time.sleep(gap_wall)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    t_resumed = _sec(com[-1].header.stamp)
+    assert probe.spin_until(lambda: _sec(com[-1].header.stamp) > t_resumed + 3.0, 60), run.text()
+    changes = [(st.status[0].level[0], st.status[0].message, float(st.status[0].values[0].value))
+               for st in states[n_before:]]
+    damped = [c for c in changes if c[0] >= 1]
+    resumed = [c for c in changes if c[0] == 0 and damped and c[2] > damped[0][2]]
+    z = min(m.point.z for m in com)
+    print(f"controller paused {gap_wall:.2f} s wall ({0.5 * DAMPING_STAND_S:.2f} s sim): drives {changes}; "
+          f"CoM min {z:.3f} m")
+    assert damped and "timeout" in damped[0][1], f"the drives did not go to safe damping in the gap: {changes}"
+    assert resumed, f"the drives did not come back to normal operation after the gap: {changes}"
+    assert resumed[0][2] - damped[0][2] < DAMPING_STAND_S, f"the damping lasted beyond the limit: {changes}"
+    assert z > 0.85, f"the CoM dropped to {z:.3f} m: the robot fell in a gap below the documented limit"
+
+
+@pytest.mark.slow(minutes=2)
+def test_the_controller_swapped_in_real_time_leaves_the_drives_in_safe_damping_for_the_gap(stack, probe):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    run, com, _, _ = _stand_in_real_time(stack, probe)
+    drives = probe.collect("/drives/diagnostics", DiagnosticArray, "status", depth=1000)
+    assert probe.spin_until(lambda: drives, 10), "no /drives/diagnostics"
     n_before = len(drives)
     out = _swap(probe, run, "wbc_controller")
     assert "safe damping for that gap" in out and "--overlap" in out, out
