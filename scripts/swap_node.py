@@ -7,7 +7,8 @@
 The runner stops the old process, starts the new one with the same ROS arguments (node name,
 params files, sim time, overrides) and checks it against the node's contract before it answers.
 In lockstep the simulator waits meanwhile, so nothing moves; in real time, swapping the
-controller puts the drives into safe damping until commands come again. Exit codes: 0 swapped,
+controller puts the drives into safe damping until commands come again, unless ``--warm``
+keeps the old process running until the new one's first message. Exit codes: 0 swapped,
 1 the runner refused or the new node failed its contract check, 2 bad arguments or no runner.
 """
 from __future__ import annotations
@@ -35,9 +36,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("swap", metavar="NAME[=COMMAND]", help="the node, and the command to run in its place")
     parser.add_argument("--run", type=Path, default=None, help="the run's --log-dir (default: the newest running)")
-    parser.add_argument("--overlap", action="store_true",
-                        help="make before break: start and check the new process first, then stop the old one "
-                             "(no gap: for the controller in real time)")
+    how = parser.add_mutually_exclusive_group()
+    how.add_argument("--warm", dest="mode", action="store_const", const="warm", default="gap",
+                     help="bring the new process up (held) before the old one stops: the gap is only its first "
+                          "answer (the controller in real time)")
+    how.add_argument("--overlap", dest="mode", action="store_const", const="overlap",
+                     help="make before break: both run until the new process is checked (no gap; needs a CPU "
+                          "free for the second process)")
     parser.add_argument("--timeout", type=float, default=180.0, help="wall seconds to wait for the runner's answer")
     args = parser.parse_args(argv)
     from thor_wbc.ros.interfaces import NODES
@@ -52,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         print("[swap] error: no running stack found under out/runs; give --run LOG_DIR", file=sys.stderr)
         return 2
     try:
-        answer = request_swap(run, name, shlex.split(command) if command else None, args.timeout, args.overlap)
+        answer = request_swap(run, name, shlex.split(command) if command else None, args.timeout, args.mode)
     except SwapChannelError as exc:
         print(f"[swap] error: {exc}", file=sys.stderr)
         return 2

@@ -1,9 +1,9 @@
-"""The controller of a stack standing in real time goes silent (issue 21): the drives are in safe
-damping for the gap, the robot stands through a gap below the documented limit
-(``runner.DAMPING_STAND_S``: the controller paused for half of it) and falls within 1 s of a
-swap's gap (``scripts/swap_node.py``, break before make), and the runner says so. Make before
-break (``--overlap``) is not tested here: on 2 cores the two controllers share the controller's
-CPU and the robot can fall."""
+"""The controller of a stack standing in real time goes silent or is swapped (issue 21). A gap
+below the documented limit (``runner.DAMPING_STAND_S``; the controller paused for half of it) is
+safe damping and the robot stands; a warm swap (``swap_node.py --warm``) keeps the gaps below the
+limit and the robot standing; a swap's gap (break before make) is safe damping, the robot falls
+within 1 s, and the runner says so. ``--overlap`` is not tested here: on 2 cores two
+controllers computing side by side for a second can make the robot fall."""
 from __future__ import annotations
 
 import os
@@ -76,6 +76,35 @@ def test_a_controller_gap_below_the_documented_limit_is_safe_damping_and_the_rob
 
 
 @pytest.mark.slow(minutes=2)
+@pytest.mark.flaky(reruns=1)    # 7 of 7 stood, but the start-up's damping reached 0.3 s of the 0.4 s limit once
+def test_the_controller_swapped_warm_in_real_time_has_a_gap_below_the_limit_and_the_robot_stands(stack, probe):
+    from thor_wbc.ros.runner import DAMPING_STAND_S
+
+    run, com, states, _ = _stand_in_real_time(stack, probe)
+    n_before = len(states)
+    out = _swap(probe, run, "--warm", "wbc_controller")
+    assert "swapped wbc_controller (warm)" in out and "honours the contract" in out, out
+    t_swapped = _sec(com[-1].header.stamp)
+    assert probe.spin_until(lambda: _sec(com[-1].header.stamp) > t_swapped + 3.0, 60), run.text()
+    changes = [(st.status[0].level[0], st.status[0].message, float(st.status[0].values[0].value))
+               for st in states[n_before:]]
+    episodes, start = [], None                       # (start, length) of each stretch in damping
+    for level, _, t in changes:
+        if level >= 1 and start is None:
+            start = t
+        elif level == 0 and start is not None:
+            episodes.append((round(start, 3), round(t - start, 3)))
+            start = None
+    z = min(m.point.z for m in com)
+    print(f"warm swap: damping episodes (start, length) {episodes}; CoM min {z:.3f} m; {out.strip()}")
+    assert not changes or changes[-1][0] == 0, f"the drives did not come back to normal operation: {changes}"
+    assert all(length < DAMPING_STAND_S for _, length in episodes), f"a gap beyond the limit: {changes}"
+    assert z > 0.85, f"the CoM dropped to {z:.3f} m across the warm swap: the robot fell"
+    run.stop()
+    assert "swapped wbc_controller (warm)" in run.text()
+
+
+@pytest.mark.slow(minutes=2)
 def test_the_controller_swapped_in_real_time_leaves_the_drives_in_safe_damping_for_the_gap(stack, probe):
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -84,7 +113,7 @@ def test_the_controller_swapped_in_real_time_leaves_the_drives_in_safe_damping_f
     assert probe.spin_until(lambda: drives, 10), "no /drives/diagnostics"
     n_before = len(drives)
     out = _swap(probe, run, "wbc_controller")
-    assert "safe damping for that gap" in out and "--overlap" in out, out
+    assert "safe damping for that gap" in out and "--warm" in out, out
     levels = [d.status[0].level for d in drives[n_before:]]
     levels = [lv[0] if isinstance(lv, bytes) else lv for lv in levels]
     assert max(levels) >= 1, "the drives were not in safe damping while no controller ran"

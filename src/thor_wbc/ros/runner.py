@@ -31,6 +31,7 @@ from thor_wbc.ros.run_config import (REALTIME_CONTROL_CHAIN, REALTIME_OVERRIDES,
                                      check_time_scale, cpu_layout, parse_cpu_list, parse_pins,
                                      timing_overrides)
 from thor_wbc.ros.node_stats import STATS_DIR_ENV, stats_record_path
+from thor_wbc.ros.swap_modes import SWAP_MODES, SwapModes
 
 EXIT_OK = 0
 EXIT_STARTUP_FAILED = 1
@@ -96,7 +97,7 @@ def tail(path: Path | None, lines: int = 20) -> str:
     return "\n".join("    " + line for line in text[-lines:]) or "    (log is empty)"
 
 
-class StackRunner:
+class StackRunner(SwapModes):
     """Supervisor of one run. See the module docstring."""
 
     def __init__(self, specs: Sequence[ProcessSpec], params_files: Sequence[Path], log_dir: Path,
@@ -146,8 +147,9 @@ class StackRunner:
             {"runner": os.getpid(), "domain_id": self.domain_id,
              "nodes": {s.name: s.process.pid for s in self.specs}}, indent=1))
 
-    def _start(self, spec: ProcessSpec, log_name: str | None = None) -> None:
-        """Start ``spec``'s process with the run's ROS arguments, its output to ``log_name``."""
+    def _start(self, spec: ProcessSpec, log_name: str | None = None, nice: int = 0) -> None:
+        """Start ``spec``'s process with the run's ROS arguments, its output to ``log_name``, at the
+        nice value ``nice`` (its threads inherit it)."""
         argv = spec.argv + ros_args(spec.name, self.params_files, use_sim_time=spec.name != "sim_bridge",
                                     overrides=spec.overrides)
         spec.log_path = self.log_dir / (log_name or f"{spec.name}.log")
@@ -161,6 +163,8 @@ class StackRunner:
             raise RunnerError(f"cannot start node '{spec.name}' ({argv[0]}): {exc}") from exc
         finally:
             log.close()
+        if nice:
+            os.setpriority(os.PRIO_PROCESS, spec.process.pid, nice)
         if spec.cpus:
             # set before the interpreter has started any thread: every later one inherits it
             try:
@@ -284,7 +288,7 @@ class StackRunner:
             name = request.get("swap")
             self.say(f"[runner] swap requested: {name} = {' '.join(request.get('argv') or ['(its default)'])}")
             try:
-                reply(True, self.swap(name, request.get("argv"), bool(request.get("overlap"))))
+                reply(True, self.swap(name, request.get("argv"), request.get("mode", "gap")))
             except RunnerError as exc:       # the run goes on without it; another swap can follow
                 self.say(f"[runner] swap of {name} failed: {exc}")
                 self.dead.update(s.name for s in self.specs if s.name == name)
@@ -342,19 +346,23 @@ class StackRunner:
         if died is not None:
             raise NodeDied(f"node(s) {sorted(self.dead)} died during the run")
 
-    def swap(self, name: str, argv: list[str] | None = None, overlap: bool = False) -> str:
+    def swap(self, name: str, argv: list[str] | None = None, mode: str = "gap") -> str:
         """Replace the running node ``name`` by ``argv`` (None: its default command), started with the
         same ROS arguments and checked against the same contract; return what happened.
 
-        In lockstep the simulator waits meanwhile (no command, no step) and republishes its sample
-        for the new node; in real time the drives go to safe damping when the controller is the one
-        swapped (their command timeout) until commands come again. With ``overlap`` the new process
-        is started and checked first and the old one stopped after (make before break: no gap, both
-        answer for a moment)."""
+        ``mode`` (:mod:`thor_wbc.ros.swap_modes`): ``gap`` stops the old process first. In lockstep
+        the simulator waits meanwhile (no command, no step) and republishes its sample for the new
+        node; in real time the drives go to safe damping when the controller is the one swapped
+        (their command timeout) until commands come again. ``warm`` brings the new process up
+        (held) before the old one stops; ``overlap`` runs both until the new one is checked."""
         spec = next((s for s in self.specs if s.name == name), None)
         if spec is None:
             raise RunnerError(f"no node '{name}' in this run (have {[s.name for s in self.specs]})")
-        if overlap:
+        if mode not in SWAP_MODES:
+            raise RunnerError(f"unknown swap mode {mode!r} (have {', '.join(SWAP_MODES)})")
+        if mode == "warm":
+            return self._swap_warm(spec, argv)
+        if mode == "overlap":
             return self._swap_overlapping(spec, argv)
         t0 = time.monotonic()
         self._stop_process(spec.process)
@@ -368,7 +376,7 @@ class StackRunner:
                 f"{gap:.2f} s; log {spec.log_path}")
         if name in CONTROL_NODES and self._realtime():
             text += (f"; in real time the drives were in safe damping for that gap (the robot stands about "
-                     f"{DAMPING_STAND_S} s in damping); --overlap avoids the gap where a CPU is free for a second controller")
+                     f"{DAMPING_STAND_S} s in damping); --warm keeps the gap to the new process's first answer")
         self.say(f"[runner] {text}")
         return text
 
@@ -387,50 +395,13 @@ class StackRunner:
             _signal_group(proc.pid, signal.SIGKILL)
             proc.wait()
 
-    def _start_replacement(self, spec: ProcessSpec, argv: list[str] | None) -> None:
+    def _start_replacement(self, spec: ProcessSpec, argv: list[str] | None, nice: int = 0) -> None:
         """Start ``argv`` (None: the node's default command) as ``spec``'s new process, logging to
-        ``NAME.swapN.log``."""
+        ``NAME.swapN.log``, at the nice value ``nice``."""
         spec.argv, spec.swapped = (argv, True) if argv else (default_command(spec.name), False)
         self._swaps += 1
-        self._start(spec, log_name=f"{spec.name}.swap{self._swaps}.log")
+        self._start(spec, log_name=f"{spec.name}.swap{self._swaps}.log", nice=nice)
         self.dead.discard(spec.name)
-
-    def _wait_second_publisher(self, spec: ProcessSpec, settle: float = 1.0) -> None:
-        """Until the new process publishes the node's ready topic beside the old one, then ``settle`` s."""
-        os.environ["ROS_DOMAIN_ID"] = str(self.domain_id)
-        import rclpy
-
-        topic = spec.interface.ready_topic
-        context = rclpy.Context()
-        rclpy.init(context=context, args=[])
-        try:
-            probe = rclpy.create_node("stack_runner_swap_probe", context=context, start_parameter_services=False)
-            deadline = time.monotonic() + self.ready_timeout
-            while probe.count_publishers(topic) < 2:
-                self._raise_if_dead()
-                if time.monotonic() > deadline:
-                    raise RunnerError(f"the new {spec.name} did not publish {topic} within {self.ready_timeout:.0f} s")
-                time.sleep(0.1)
-            time.sleep(settle)
-            probe.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=context)
-
-    def _swap_overlapping(self, spec: ProcessSpec, argv: list[str] | None) -> str:
-        old, t0 = spec.process, time.monotonic()
-        self._start_replacement(spec, argv)
-        try:
-            self._wait_second_publisher(spec)
-            self.wait_ready([spec])
-        finally:
-            t_up = time.monotonic()
-            self._stop_process(old)
-            self._write_pids()
-        text = (f"swapped {spec.name} (make before break): the new process (pid {spec.process.pid}, "
-                f"{' '.join(spec.argv)}) honours the contract after {t_up - t0:.2f} s beside the old one, which "
-                f"then stopped in {time.monotonic() - t_up:.2f} s; no gap; log {spec.log_path}")
-        self.say(f"[runner] {text}")
-        return text
 
     def request_stop(self, *_: object) -> None:
         self._stopping = True

@@ -68,9 +68,10 @@ class SwapChannel:
 
 
 def request_swap(log_dir: Path, name: str, argv: list[str] | None, timeout: float = 180.0,
-                 overlap: bool = False) -> dict:
-    """Ask the runner of ``log_dir`` to swap node ``name`` for ``argv`` (None: its default command),
-    the new process first with ``overlap``; return its answer ``{"ok": bool, "message": str}``."""
+                 mode: str = "gap") -> dict:
+    """Ask the runner of ``log_dir`` to swap node ``name`` for ``argv`` (None: its default command)
+    the way ``mode`` says (:data:`thor_wbc.ros.swap_modes.SWAP_MODES`); return its answer
+    ``{"ok": bool, "message": str}``."""
     path = Path(log_dir) / SOCKET_NAME
     if not path.exists():
         raise SwapChannelError(f"no runner listens at {path} (is scripts/run_stack.py running with that --log-dir?)")
@@ -79,7 +80,7 @@ def request_swap(log_dir: Path, name: str, argv: list[str] | None, timeout: floa
     except OSError as exc:
         raise SwapChannelError(f"cannot reach the runner at {path}: {exc}") from None
     try:
-        conn.send({"swap": name, "argv": argv, "overlap": overlap})
+        conn.send({"swap": name, "argv": argv, "mode": mode})
         if not conn.poll(timeout):
             raise SwapChannelError(f"the runner did not answer within {timeout:g} s")
         return conn.recv()
