@@ -92,6 +92,7 @@ sim_bridge:
         position_setpoint_rad_per_lsb: 0.000001  # int32 position setpoints
       # Dual-axis drives by name: node id (1..31, lower = higher priority), bus index, axes
       # (joint names; "" = unused axis). Legs first so their frames win arbitration.
+      # limp_on_loss: the robot stands without it (arms, neck): its loss leaves it alone limp.
       drives:
         l_hip: {node: 1,  bus: 0, axes: [l_hip_yaw, l_hip_roll]}
         l_thigh: {node: 2,  bus: 0, axes: [l_hip_pitch, l_knee_pitch]}
@@ -100,12 +101,12 @@ sim_bridge:
         r_thigh: {node: 5,  bus: 1, axes: [r_hip_pitch, r_knee_pitch]}
         r_ankle: {node: 6,  bus: 1, axes: [r_ankle_pitch, r_ankle_roll]}
         waist: {node: 7,  bus: 4, axes: [waist_yaw, waist_pitch]}
-        l_shoulder: {node: 8,  bus: 2, axes: [l_shoulder_pitch, l_shoulder_roll]}
-        l_upper_arm: {node: 9,  bus: 2, axes: [l_shoulder_yaw, l_elbow_pitch]}
-        l_wrist: {node: 10, bus: 2, axes: [l_wrist_yaw, l_wrist_roll]}
-        l_hand: {node: 11, bus: 5, axes: [l_wrist_pitch, ""]}
-        r_shoulder: {node: 12, bus: 3, axes: [r_shoulder_pitch, r_shoulder_roll]}
-        r_upper_arm: {node: 13, bus: 3, axes: [r_shoulder_yaw, r_elbow_pitch]}
-        r_wrist: {node: 14, bus: 3, axes: [r_wrist_yaw, r_wrist_roll]}
-        r_hand: {node: 15, bus: 5, axes: [r_wrist_pitch, ""]}
-        neck: {node: 16, bus: 4, axes: [neck_yaw, neck_pitch]}
+        l_shoulder: {node: 8,  bus: 2, axes: [l_shoulder_pitch, l_shoulder_roll], limp_on_loss: true}
+        l_upper_arm: {node: 9,  bus: 2, axes: [l_shoulder_yaw, l_elbow_pitch], limp_on_loss: true}
+        l_wrist: {node: 10, bus: 2, axes: [l_wrist_yaw, l_wrist_roll], limp_on_loss: true}
+        l_hand: {node: 11, bus: 5, axes: [l_wrist_pitch, ""], limp_on_loss: true}
+        r_shoulder: {node: 12, bus: 3, axes: [r_shoulder_pitch, r_shoulder_roll], limp_on_loss: true}
+        r_upper_arm: {node: 13, bus: 3, axes: [r_shoulder_yaw, r_elbow_pitch], limp_on_loss: true}
+        r_wrist: {node: 14, bus: 3, axes: [r_wrist_yaw, r_wrist_roll], limp_on_loss: true}
+        r_hand: {node: 15, bus: 5, axes: [r_wrist_pitch, ""], limp_on_loss: true}
+        neck: {node: 16, bus: 4, axes: [neck_yaw, neck_pitch], limp_on_loss: true}

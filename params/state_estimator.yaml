@@ -12,6 +12,8 @@ state_estimator:
     contact_force_threshold: 30.0   # sole normal force [N] for a foot to count as loaded (~5 % of weight)
     gate_contacts_by_force: true    # requested contacts are used only while their foot is loaded
     input_timeout: 0.01             # QP accelerations older than this are ignored (u = 0) [s]
+    imu_frozen_samples: 10          # IMU bit-identical this many samples: frozen, estimate invalid (0: off)
+    encoders_frozen_samples: 10     # every encoder bit-identical this many samples: frozen, invalid (0: off)
     sync_queue: 20                  # incomplete sensor stamps kept while waiting for the rest
     world_frame: world              # header.frame_id of /state/robot and /state/odom
     base_frame: pelvis              # child_frame_id of /state/odom

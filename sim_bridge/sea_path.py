@@ -132,7 +132,9 @@ class CanSeaDrives:
 
     Supervision on the host side: a drive whose state feedback is older than
     ``feedback_timeout`` or a FAULT frame from any drive latches every drive into safe damping
-    (COMMAND damping) until :meth:`reset`, and is reported in :meth:`status`.
+    (COMMAND damping) until :meth:`reset`, and is reported in :meth:`status`; when every drive
+    lost so far is ``limp_on_loss`` (arms, neck), only those are put in damping (their joints
+    limp) and the others run on: degraded, reported at level 1 with the drives' names.
 
     Args:
         drive_params: the ``sim_bridge`` section of ``params/drives.yaml`` (``drives``, ``can``).
@@ -180,6 +182,7 @@ class CanSeaDrives:
         self._cmd = JointCommandData.zeros(self.n)
         self._drive_mode = -1
         self._latched = ""
+        self._limp: dict[str, str] = {}      # degraded: drive name → why it was lost
         self._safe_reason = "no command yet"
         self._faults_seen = 0
         self._bits_mark, self._time_mark, self._load = self.bits.copy(), 0.0, np.zeros(self.layout.n_buses)
@@ -198,7 +201,9 @@ class CanSeaDrives:
     # ------------------------------------------------------------------ commands
     def _want_mode(self, mode: DriveMode) -> None:
         if mode != self._drive_mode:
-            self.host.send_command(int(mode))
+            limp = {self.layout.by_name[name].node for name in self._limp}
+            self.host.send_command(int(mode), None if not limp or mode != DriveMode.ENABLED else
+                                   [d.node for d in self.layout.drives if d.node not in limp])
             self._drive_mode = mode
             self._commanded = True
 
@@ -241,8 +246,16 @@ class CanSeaDrives:
             self._time_mark = self._now
         if self._latched or self._drive_mode != DriveMode.ENABLED:
             return
-        stale = self.host.stale_drives(self.feedback_timeout)
+        stale = [name for name in self.host.stale_drives(self.feedback_timeout) if name not in self._limp]
         new_faults = self.host.faults[self._faults_seen:]
+        lost = {name: "no feedback" for name in stale}
+        lost.update({self.layout.by_node[n].name: f"fault {code.name}" for _, n, code, _ in new_faults
+                     if self.layout.by_node[n].name not in self._limp})
+        if lost and all(self.layout.by_name[name].limp_on_loss for name in lost):
+            self._limp.update(lost)
+            self.host.send_command(int(DriveMode.DAMPING), [self.layout.by_name[name].node for name in lost])
+            self._faults_seen = len(self.host.faults)
+            return
         if stale or new_faults:
             why = []
             if stale:
@@ -259,7 +272,12 @@ class CanSeaDrives:
 
     def mode_state(self) -> tuple[int, str]:
         safe = self._cmd.mode != MODE_IMPEDANCE or bool(self._latched)
-        return (2 if self._latched else (1 if safe else 0)), (f"safe damping: {self._safe_reason}" if safe else "ok")
+        if safe:
+            return (2 if self._latched else 1), f"safe damping: {self._safe_reason}"
+        if self._limp:
+            lost = ", ".join(f"{name} ({why})" for name, why in sorted(self._limp.items()))
+            return 1, f"degraded: {lost} limp in damping, the other drives run (until reset)"
+        return 0, "ok"
 
     def status(self) -> dict[str, object]:
         e = self.endpoint
@@ -269,7 +287,7 @@ class CanSeaDrives:
             "joints_enabled": int(np.count_nonzero(self.bank.mode == DriveMode.ENABLED)),
             "joints_fault": int(np.count_nonzero(self.bank.mode == DriveMode.FAULT)),
             "fault_frames": len(self.host.faults), "rx_lost": e.rx_lost, "tx_lost": e.tx_lost,
-            "feedback_saturated": e.saturated,
+            "feedback_saturated": e.saturated, "setpoints_saturated": self.host.setpoints_saturated,
             "decode_errors": e.decode_errors + self.host.decode_errors,
             "stale_drives": ",".join(self.host.stale_drives(self.feedback_timeout)) or "none",
             "bus_load_max": float(self._load.max()),

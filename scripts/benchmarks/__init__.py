@@ -52,7 +52,7 @@ class BenchResult:
     def json_line(self) -> str:
         payload = dict(self.figures)
         payload["goals"] = {k: bool(v[0]) for k, v in self.goals.items()}
-        return json.dumps(payload, default=_jsonable, sort_keys=True)
+        return json.dumps(_finite(payload), default=_jsonable, sort_keys=True, allow_nan=False)
 
 
 def _fmt(value: Any) -> str:
@@ -61,6 +61,19 @@ def _fmt(value: Any) -> str:
             return "nan"
         return f"{value:.4g}"
     return str(value)
+
+
+def _finite(value: Any) -> Any:
+    """``value`` with every NaN or infinity (no JSON number) replaced by None (``null``)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if hasattr(value, "tolist"):
+        return _finite(value.tolist())
+    return value
 
 
 def _jsonable(value: Any) -> Any:

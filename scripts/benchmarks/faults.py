@@ -1,15 +1,17 @@
-"""Fault campaign: drive and CAN faults injected into the standing robot, expected and actual outcome.
+"""Fault campaign: drive, CAN and sensor faults injected into the standing robot, expected and actual outcome.
 
 Each case is a fresh in-process closed loop with SEA drives over the emulated CAN bus
 (:class:`sim_bridge.closed_loop.ClosedLoop`): stand ``--settle`` s (in double or single support),
-inject the fault (:class:`thor_wbc.canbus.drive_endpoint.FaultInjection`) for ``--fault-time``
+inject the fault (:class:`thor_wbc.canbus.drive_endpoint.FaultInjection`, or a sensor stream
+turned NaN or frozen at its last value on the way to the estimator) for ``--fault-time``
 s, clear it, watch ``--observe`` s. Reported per case: survived or fell, the time from the
 injection to the drives' safe mode (``mode_state``, what ``/drives/state`` publishes) and what
 the operator is told (its message). The expected outcome of each case is written in
 :data:`CASES` before it runs: ``stands`` (no fall, no safe mode), ``safe`` (safe damping at
 most :data:`SAFE_WITHIN` after the injection, reported; the robot may then fall: a standing
-robot stays up about 0.4 s in damping) or ``stands_or_safe`` (either, but never a fall before
-a reported safe stop). ``as_expected`` compares the two.
+robot stays up about 0.4 s in damping), ``stands_or_safe`` (either, but never a fall before
+a reported safe stop) or ``degraded`` (the lost drive alone limp, reported within the bound,
+no fall). ``as_expected`` compares the two.
 """
 from __future__ import annotations
 
@@ -20,7 +22,8 @@ from dataclasses import dataclass
 from benchmarks import BenchResult
 from sim_bridge.closed_loop import ClosedLoop
 
-DESCRIPTION = "fault campaign: CAN loss and delay, silent drives, a bus off; expected vs actual outcome"
+DESCRIPTION = ("fault campaign: CAN loss and delay, silent drives, a bus off, NaN and frozen sensor streams; "
+               "expected vs actual outcome")
 
 SAFE_WITHIN = 0.03
 """Expected bound on the time to safe mode after a drive falls silent [s]: the host's
@@ -30,10 +33,17 @@ SAFE_WITHIN = 0.03
 @dataclass(frozen=True)
 class Case:
     name: str
-    expected: str                       # "stands", "safe" or "stands_or_safe"
+    expected: str                       # "stands", "safe", "stands_or_safe" or "degraded"
     loss_rate: float = 0.0
     delay_s: float = 0.0
-    silent: str = ""                    # "" | "leg" | "arm" | "bus0"
+    silent: str = ""                    # "" | "leg" | "arm" | "bus<k>"
+    sensor: str = ""                    # "" | "imu" | "ft_left" | "encoders"
+    sensor_fault: str = ""              # "nan" | "frozen" (the stream holds its last value)
+    safe_within: float = 0.0            # "safe": the bound on the time to safe mode [s] (0: SAFE_WITHIN)
+
+    @property
+    def safe_bound(self) -> float:
+        return self.safe_within or SAFE_WITHIN
 
 
 CASES = (
@@ -47,11 +57,48 @@ CASES = (
     Case("CAN delay 0.5 ms", "stands", delay_s=0.0005),
     Case("CAN delay 1 ms", "stands", delay_s=0.001),
     Case("CAN delay 2 ms", "stands", delay_s=0.002),
-    # every silent drive latches all drives into damping (sim_bridge.sea_path.CanSeaDrives)
+    # a silent leg drive latches all drives into damping; an arm drive (limp_on_loss) goes limp
+    # alone and the rest runs on (sim_bridge.sea_path.CanSeaDrives)
     Case("a leg drive silent (left knee)", "safe", silent="leg"),
-    Case("an arm drive silent (left elbow)", "safe", silent="arm"),
+    Case("an arm drive silent (left elbow)", "degraded", silent="arm"),
     Case("bus 0 off (every drive on it silent)", "safe", silent="bus0"),
+    Case("bus 2 off (the left arm's drives silent)", "degraded", silent="bus2"),
+    # a NaN sample is refused by the estimator: the supervisor stops the robot safely
+    Case("IMU NaN", "safe", sensor="imu", sensor_fault="nan"),
+    Case("left sole F/T NaN", "safe", sensor="ft_left", sensor_fault="nan"),
+    Case("joint encoders NaN", "safe", sensor="encoders", sensor_fault="nan"),
+    # frozen: imu_frozen_samples / encoders_frozen_samples (10 = 20 ms) before the estimate is
+    # invalid (thor_wbc.estimation.frozen), then as NaN
+    Case("IMU frozen", "safe", sensor="imu", sensor_fault="frozen", safe_within=0.06),
+    Case("joint encoders frozen", "safe", sensor="encoders", sensor_fault="frozen", safe_within=0.06),
+    # standing does not balance on the F/T (contact detection only), and it is not checked for frozen
+    Case("left sole F/T frozen", "stands", sensor="ft_left", sensor_fault="frozen"),
 )
+
+SENSOR_FIELDS = {"imu": ("imu_quat", "imu_gyro"), "ft_left": ("ft_left",),
+                 "encoders": ("joint_position", "joint_velocity")}
+
+
+class SensorFault:
+    """Turns one sensor stream NaN or frozen (its value when the fault began) on the way from the
+    simulator to the estimator, while :attr:`active`."""
+
+    def __init__(self, loop: ClosedLoop, case: Case) -> None:
+        self.fields, self.kind, self.active = SENSOR_FIELDS[case.sensor], case.sensor_fault, False
+        self._held: dict[str, object] = {}
+        self._read = loop._sensor_input
+        loop._sensor_input = self
+
+    def __call__(self):
+        si = self._read()
+        if self.active:
+            for name in self.fields:
+                arr = getattr(si, name)
+                if self.kind == "nan":
+                    arr[:] = math.nan
+                else:
+                    arr[:] = self._held.setdefault(name, arr.copy())
+        return si
 
 
 def add_arguments(parser) -> None:
@@ -64,8 +111,8 @@ def add_arguments(parser) -> None:
 
 def _silent_nodes(loop: ClosedLoop, which: str) -> set[int]:
     layout = loop.sim.drives.layout
-    if which == "bus0":
-        return {d.node for d in layout.on_bus(0)}
+    if which.startswith("bus"):
+        return {d.node for d in layout.on_bus(int(which[3:]))}
     joint = {"leg": "l_knee_pitch", "arm": "l_elbow_pitch"}[which]
     j = layout.joint_names.index(joint)
     return {d.node for d in layout.drives if j in d.joints}
@@ -85,6 +132,9 @@ def trial(args, case: Case, support: str) -> dict:
         faults.loss_rate, faults.delay_s = case.loss_rate, case.delay_s
         if case.silent:
             faults.silent_nodes = _silent_nodes(loop, case.silent)
+        sensor = SensorFault(loop, case) if case.sensor else None
+        if sensor:
+            sensor.active = True
         safe_at: list[float] = []
         told: list[str] = []
 
@@ -96,23 +146,37 @@ def trial(args, case: Case, support: str) -> dict:
 
         loop.run(args.fault_time, stop_on_fall=False, on_tick=watch)
         faults.loss_rate, faults.delay_s, faults.silent_nodes = 0.0, 0.0, set()
+        if sensor:
+            sensor.active = False
         st = loop.run(args.observe, stop_on_fall=False, on_tick=watch)
         to_safe = safe_at[0] - t0 if safe_at else math.nan
         stood = not st.fell and not safe_at
         safe = bool(safe_at) and (not st.fell or st.fall_time >= safe_at[0])   # never a fall before it
-        ok = {"stands": stood, "safe": safe and to_safe <= SAFE_WITHIN, "stands_or_safe": stood or safe}[case.expected]
+        degraded = bool(told) and told[0].startswith("degraded") and not st.fell and to_safe <= case.safe_bound
+        ok = {"stands": stood, "safe": safe and to_safe <= case.safe_bound, "stands_or_safe": stood or safe,
+              "degraded": degraded}[case.expected]
         return {"case": case.name, "support": support, "expected": _expected_text(case),
                 "fell": st.fell, "fall_after": st.fall_time - t0 if st.fell else math.nan,
-                "safe_after": to_safe, "told": told[0] if told else "nothing: drives ok",
+                "safe_after": to_safe, "told": _told(told, loop),
                 "as_expected": ok, "min_pelvis_height": st.min_pelvis_height}
     finally:
         loop.close()
 
 
+def _told(drives: list[str], loop: ClosedLoop) -> str:
+    """What the operator sees: the drives' first safe-mode message, and the behaviour's status
+    when it went safe (its reason)."""
+    st = loop.behavior.status
+    text = drives[0] if drives else "nothing: drives ok"
+    return f"{text}; behaviour {st.state}: {st.message}" if st.state == "safe" else text
+
+
 def _expected_text(case: Case) -> str:
     return {"stands": "keeps standing, no safe mode",
-            "safe": f"safe damping within {SAFE_WITHIN * 1000:.0f} ms, reported",
-            "stands_or_safe": "keeps standing, or safe damping reported before any fall"}[case.expected]
+            "safe": f"safe damping within {case.safe_bound * 1000:.0f} ms, reported",
+            "stands_or_safe": "keeps standing, or safe damping reported before any fall",
+            "degraded": f"keeps standing, the lost drive limp, reported within {case.safe_bound * 1000:.0f} ms"
+            }[case.expected]
 
 
 def run(args) -> BenchResult:
@@ -130,7 +194,7 @@ def run(args) -> BenchResult:
             print(f"[faults] {support:6s} {r['case']:38s} {'as expected' if r['as_expected'] else 'NOT AS EXPECTED'}: "
                   f"{'fell' if r['fell'] else 'stood'}, safe mode {safe}", file=sys.stderr, flush=True)
     rows = [[r["support"], r["case"], r["expected"], "fell" if r["fell"] else "stood",
-             r["safe_after"] * 1000 if not math.isnan(r["safe_after"]) else math.nan, r["told"][:60],
+             r["safe_after"] * 1000 if not math.isnan(r["safe_after"]) else math.nan, r["told"][:110],
              "yes" if r["as_expected"] else "NO"] for r in results]
     n_ok = sum(r["as_expected"] for r in results)
     return BenchResult(

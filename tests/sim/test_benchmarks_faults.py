@@ -23,3 +23,23 @@ def test_small_can_loss_keeps_the_robot_standing_with_no_safe_mode():
     case = next(c for c in CASES if c.loss_rate == 0.01)
     r = trial(_args(), case, "double")
     assert r["as_expected"] and not r["fell"] and math.isnan(r["safe_after"]), r
+
+
+def test_a_frozen_imu_is_a_safe_stop_within_its_bound_and_says_why():
+    case = next(c for c in CASES if c.sensor == "imu" and c.sensor_fault == "frozen")
+    r = trial(_args(), case, "double")
+    assert r["as_expected"] and r["safe_after"] <= case.safe_bound, r
+    assert "IMU frozen" in r["told"], r
+
+
+def test_a_frozen_sole_ft_keeps_the_robot_standing():
+    case = next(c for c in CASES if c.sensor == "ft_left" and c.sensor_fault == "frozen")
+    r = trial(_args(), case, "double")
+    assert r["as_expected"] and not r["fell"], r
+
+
+def test_a_silent_arm_drive_leaves_that_arm_limp_and_the_robot_standing():
+    case = next(c for c in CASES if c.silent == "arm")
+    r = trial(_args(), case, "single")
+    assert r["as_expected"] and not r["fell"], r
+    assert r["told"].startswith("degraded: l_upper_arm"), r

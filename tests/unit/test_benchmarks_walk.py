@@ -79,3 +79,14 @@ def test_bad_options_are_refused_before_simulating(argv):
     add_arguments(parser)
     with pytest.raises(SystemExit):
         run(parser.parse_args(argv))
+
+
+def test_json_line_is_strict_json_with_nan_and_infinity_as_null():
+    import math
+
+    from benchmarks import BenchResult
+
+    result = BenchResult(title="t", columns=["a"], rows=[[1.0]],
+                         figures={"x": math.nan, "cases": [{"safe_after": math.inf, "ok": 1.5}]}, goals={})
+    payload = json.loads(result.json_line(), parse_constant=lambda c: pytest.fail(f"{c} is not JSON"))
+    assert payload["x"] is None and payload["cases"] == [{"safe_after": None, "ok": 1.5}]

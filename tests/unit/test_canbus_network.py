@@ -249,8 +249,11 @@ def test_batched_frames_equal_the_per_frame_encoders():
             got = [listen[d.bus].recv(0.0) for _ in range(2)]
             want = [p.encode_setpoint(d.node, tau[j], qd[j], S), p.encode_position_setpoint(d.node, q[j], S)]
             assert [(m.arbitration_id, bytes(m.data)) for m in got] == [(m.arbitration_id, bytes(m.data)) for m in want]
-        with pytest.raises(p.CanEncodeError, match="outside"):
-            rig.host.send_setpoints(np.full(N, 400.0), qd)
+        rig.host.send_setpoints(np.full(N, 400.0), qd)     # beyond full scale: sent at it, counted
+        assert rig.host.setpoints_saturated == N
+        for b in listen:
+            while b.recv(0.0) is not None:
+                pass
         _enable(rig)                        # drive replies: compare with the single-frame encoders
         for b in listen:
             while b.recv(0.0) is not None:
@@ -319,3 +322,11 @@ def test_sim_bus_fast_receive_keeps_python_cans_filters_and_frame_log(caplog):
     finally:
         for bus in (a, b):
             bus.shutdown()
+
+
+def test_a_setpoint_beyond_full_scale_is_sent_at_full_scale_and_counted(rig):
+    _enable(rig)
+    qd = np.zeros(N)
+    qd[3] = -40.0                                          # beyond the velocity field's ±32.767 rad/s
+    frames = rig.host.send_setpoints(np.zeros(N), qd)
+    assert frames > 0 and rig.host.setpoints_saturated == 1

@@ -26,7 +26,9 @@ def dynamics() -> RobotDynamics:
 
 @pytest.fixture(scope="module")
 def config() -> EstimatorConfig:
-    return EstimatorConfig.from_params(load_params("state_estimator"))
+    # the samples here are synthetic and noise-free: their IMU repeats exactly, so not checked for frozen
+    return EstimatorConfig.from_params({**load_params("state_estimator"), "imu_frozen_samples": 0,
+                                        "encoders_frozen_samples": 0})
 
 
 def standing_sample(dyn: RobotDynamics, load: float = 300.0) -> SensorInput:
@@ -283,3 +285,36 @@ def test_with_sim_bridge_sensors(config, dynamics) -> None:
     assert e.phase == PHASE_DOUBLE_SUPPORT
     assert np.all(e.foot_normal_force > config.contact_force_threshold)
     assert e.foot_normal_force.sum() == pytest.approx(dynamics.mass * config.gravity, rel=0.2)
+
+
+def test_an_imu_repeating_bit_for_bit_is_frozen_and_the_estimate_invalid(dynamics) -> None:
+    cfg = EstimatorConfig.from_params({**load_params("state_estimator"), "encoders_frozen_samples": 0})
+    est = StateEstimator(cfg, dynamics)
+    s = standing_sample(dynamics)
+    rng = np.random.default_rng(0)
+    for _ in range(3 * cfg.imu_frozen_samples):            # a live IMU: noise on the rates
+        s.stamp_ns += 2_000_000
+        s.imu_gyro[:] = rng.normal(0.0, 0.005, 3)
+        assert est.step(s).valid
+    for k in range(cfg.imu_frozen_samples):                # then stuck
+        s.stamp_ns += 2_000_000
+        e = est.step(s)
+    assert not e.valid and "IMU frozen" in e.reason, e.reason
+    s.stamp_ns += 2_000_000
+    s.imu_gyro[0] += 1e-4                                  # alive again
+    assert est.step(s).valid
+
+
+def test_joint_encoders_all_repeating_bit_for_bit_are_frozen(dynamics) -> None:
+    cfg = EstimatorConfig.from_params({**load_params("state_estimator"), "imu_frozen_samples": 0})
+    est = StateEstimator(cfg, dynamics)
+    s = standing_sample(dynamics)
+    q0 = s.joint_position.copy()
+    for k in range(3 * cfg.encoders_frozen_samples):       # one joint moving by an LSB is alive
+        s.stamp_ns += 2_000_000
+        s.joint_position[5] = q0[5] + (k % 2) * 2.4e-5
+        assert est.step(s).valid
+    for _ in range(cfg.encoders_frozen_samples):
+        s.stamp_ns += 2_000_000
+        e = est.step(s)
+    assert not e.valid and "joint encoders frozen" in e.reason, e.reason

@@ -53,6 +53,7 @@ class BehaviorInput:
         foot_normal_force: (2,) left, right sole normal force [N] (F/T sensors).
         contact_positions: (8, 3) sole corners of :data:`~thor_wbc.estimation.CONTACT_NAMES` [m].
         pelvis_quat: (4,) x y z w; joint_position: (30,) [rad]; pelvis_position: (3,) [m] (None: not given).
+        reason: why the estimate is not valid ("" when it is).
     """
 
     t: float
@@ -65,13 +66,15 @@ class BehaviorInput:
     joint_position: Vector
     com: Vector | None = None
     pelvis_position: Vector | None = None
+    reason: str = ""
 
     @classmethod
     def from_estimate(cls, est, t: float | None = None) -> "BehaviorInput":
         """View of a :class:`~thor_wbc.estimation.StateEstimate` (arrays are not copied)."""
         return cls(est.stamp_ns * 1e-9 if t is None else float(t), bool(est.valid), est.dcm,
                    float(est.support_height), est.foot_normal_force, est.contact_positions,
-                   est.pelvis_quat, est.joint_position, est.com, est.pelvis_position)
+                   est.pelvis_quat, est.joint_position, est.com, est.pelvis_position,
+                   "" if est.valid else str(getattr(est, "reason", "")))
 
 
 @dataclass(frozen=True)

@@ -148,7 +148,8 @@ class Supervisor:
         if not inp.valid:
             self._invalid += 1
             if self._invalid >= self.config.invalid_estimate_ticks and not self.safe:
-                self._go_safe(f"{self._invalid} consecutive invalid state estimates")
+                self._go_safe(f"{self._invalid} consecutive invalid state estimates"
+                              + (f" (the last: {inp.reason})" if inp.reason else ""))
             return self.refs
         self._invalid = 0
         if self.safe:

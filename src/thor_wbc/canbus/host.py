@@ -47,6 +47,7 @@ class CanHost:
         self.feedback_time: dict[int, float] = {}
         self.faults: list[tuple[float, int, p.FaultCode, int]] = []
         self.decode_errors = 0
+        self.setpoints_saturated = 0     # torque/velocity setpoints beyond the fields' full scale, sent at it
         self._hb_counter = 0
         # feedback frames of known drives by arbitration id, for the fast path of poll()
         self._feedback_ids: dict[int, tuple[p.MessageKind, Any]] = {}
@@ -67,13 +68,15 @@ class CanHost:
         """Send one SETPOINT (and SETPOINT_POSITION if ``q`` is given) to every drive.
 
         All inputs are validated before the first frame leaves, so a bad vector never
-        produces a partial command. Returns the number of frames sent.
+        produces a partial command. A torque or velocity beyond its 16-bit field's full scale is
+        sent at full scale and counted (:attr:`setpoints_saturated`), as a drive limits its
+        command: a controller's wild setpoint must not stop the bus. Returns the number of frames sent.
         """
         tau, qd = self._check("tau", tau), self._check("qd", qd)
         q = None if q is None else self._check("q", q)
         sc = self.scaling
-        t = p.quantise_array(tau, sc.torque, 16, "torque")
-        v = p.quantise_array(qd, sc.velocity, 16, "velocity")
+        t = p.quantise_array(self._saturate(tau, sc.torque), sc.torque, 16, "torque")
+        v = p.quantise_array(self._saturate(qd, sc.velocity), sc.velocity, 16, "velocity")
         x = None if q is None else p.quantise_array(q, sc.position_setpoint, 32, "position setpoint")
         msgs = []
         for d in self.layout.drives:
@@ -86,6 +89,14 @@ class CanHost:
         for bus, m in msgs:
             self.buses[bus].send(m)
         return len(msgs)
+
+    def _saturate(self, x: NDArray, lsb: float) -> NDArray:
+        full = ((1 << 15) - 1) * lsb
+        over = np.abs(x) > full
+        if not over.any():
+            return x
+        self.setpoints_saturated += int(np.count_nonzero(over))
+        return np.clip(x, -full, full)
 
     def send_command(self, mode: int, nodes: Sequence[int] | None = None) -> None:
         """Request ``mode`` (0 disabled, 1 enabled, 2 damping) on all axes of some drives."""

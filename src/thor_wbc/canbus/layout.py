@@ -21,12 +21,14 @@ class LayoutError(ValueError):
 
 @dataclass(frozen=True)
 class DriveInfo:
-    """One dual-axis drive: name, CAN node ID, bus index, joint index per used axis."""
+    """One dual-axis drive: name, CAN node ID, bus index, joint index per used axis, and whether
+    its loss may leave just its joints limp (``limp_on_loss``: an arm, the neck)."""
 
     name: str
     node: int
     bus: int
     joints: tuple[int, ...]
+    limp_on_loss: bool = False
 
     @property
     def n_axes(self) -> int:
@@ -77,7 +79,8 @@ class DriveLayout:
             node = int(d["node"])
             if not 1 <= node <= MAX_NODE:
                 raise LayoutError(f"drive {d['name']}: node {node} outside 1..{MAX_NODE}")
-            infos.append(DriveInfo(str(d["name"]), node, int(d["bus"]), tuple(index[a] for a in axes)))
+            infos.append(DriveInfo(str(d["name"]), node, int(d["bus"]), tuple(index[a] for a in axes),
+                                   bool(d.get("limp_on_loss", False))))
         missing = [n for k, n in enumerate(self.joint_names) if k not in seen]
         if missing:
             raise LayoutError(f"joints without a drive: {missing}")
@@ -86,6 +89,7 @@ class DriveLayout:
             raise LayoutError(f"duplicate node ids in {nodes}")
         self.drives: tuple[DriveInfo, ...] = tuple(infos)
         self.by_node = {i.node: i for i in infos}
+        self.by_name = {i.name: i for i in infos}
         self.n_buses = max(i.bus for i in infos) + 1
         self.joint_bus = np.empty(len(self.joint_names), dtype=int)
         for i in infos:

@@ -28,5 +28,8 @@ PARAM_DOCS: dict[str, ParamDoc] = {
                               ge=1, le=MAX_NODE),
     "drives.*.bus": ParamDoc("index of the bus it is on", "-", ge=0),
     "drives.*.axes": ParamDoc("the joints of its two axes (\"\" = unused axis)", "joint names"),
+    "drives.*.limp_on_loss": ParamDoc("the robot stands without this drive: when it falls silent or faults, the "
+                                      "simulator's host puts it alone in damping (its joints limp) and runs on "
+                                      "(degraded), instead of safe damping for every drive", "bool"),
 }
 """The parameters of group ``can`` (relative names)."""

@@ -60,6 +60,13 @@ class EstimatorConfig:
         "a QP acceleration input u = q̈_a older than this (sensor stamp minus the stamp the QP answered) "
         "is ignored and u = 0 used", "s", ge=0))
     kalman: dict[str, KalmanNoise]
+    imu_frozen_samples: int = field(default=10, metadata=doc(
+        "the IMU's orientation and rates bit-identical for this many consecutive samples: frozen, the "
+        "estimate invalid (a live IMU's noise never repeats); 0 = not checked (a noise-free simulated "
+        "IMU on a fixed base repeats)", "samples", ge=0))
+    encoders_frozen_samples: int = field(default=10, metadata=doc(
+        "every joint encoder bit-identical for this many consecutive samples: frozen, the estimate "
+        "invalid; 0 = not checked (a robot at rest on a fixed base repeats)", "samples", ge=0))
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> "EstimatorConfig":
@@ -95,6 +102,10 @@ class EstimatorConfig:
             timeout = finite("input_timeout")
             if threshold < 0.0 or timeout < 0.0:
                 raise EstimatorConfigError("state_estimator.contact_force_threshold and input_timeout must be >= 0")
+            frozen = {k: int(p.get(k, 10)) for k in ("imu_frozen_samples", "encoders_frozen_samples")}
+            for key, value in frozen.items():
+                if value < 0:
+                    raise EstimatorConfigError(f"state_estimator.{key} must be >= 0, got {value}")
             kalman = {}
             for group in KALMAN_GROUPS:
                 g = p["kalman"][group]
@@ -103,7 +114,7 @@ class EstimatorConfig:
                        min_com_height=positive("min_com_height"), initial_pelvis_xy=xy,  # type: ignore[arg-type]
                        initial_ground_height=finite("initial_ground_height"), joint_velocity_source=source,
                        contact_force_threshold=threshold, gate_contacts_by_force=bool(p["gate_contacts_by_force"]),
-                       input_timeout=timeout, kalman=kalman)
+                       input_timeout=timeout, kalman=kalman, **frozen)
         except KeyError as exc:
             raise EstimatorConfigError(f"state_estimator parameter missing: {exc}") from None
 

@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from thor_wbc.dynamics.conventions import QUAT_NORM_TOLERANCE
 from thor_wbc.dynamics.dcm import dcm_from_com
 from thor_wbc.dynamics.model import RobotDynamics
+from thor_wbc.estimation.frozen import FrozenStream
 from thor_wbc.estimation.config import EstimatorConfig
 from thor_wbc.estimation.contacts import FOOT_OF_CONTACT, ContactLatch, requested_mask
 from thor_wbc.robot import CONTACT_NAMES, support_phase
@@ -170,6 +171,8 @@ class StateEstimator:
         imu = dyn.model.frames[dyn.frame_id(IMU_SITE)]
         if imu.parentJoint != 1:
             raise JointNameError(f"IMU site '{IMU_SITE}' must be on the floating-base (pelvis) body")
+        self._imu_frozen = FrozenStream(7, config.imu_frozen_samples)
+        self._encoders_frozen = FrozenStream(self.n, config.encoders_frozen_samples)
         self._R_pelvis_imu = np.array(imu.placement.rotation)        # ᵖR_imu
         self._R_imu_pelvis = self._R_pelvis_imu.T.copy()
         self._model, self._mass = dyn.model, dyn.mass
@@ -242,18 +245,27 @@ class StateEstimator:
         """Forget the latched contacts and filter states: the next sample re-initialises."""
         self._initialised = False
         self._u_stamp_ns = None
+        self._imu_frozen.reset()
+        self._encoders_frozen.reset()
         self.estimate.valid = False
         self.estimate.reason = "reset"
 
     # ------------------------------------------------------------------ helpers
     def _reject(self, s: SensorInput, quat_norm: float) -> str | None:
-        """Why the sample is unusable (NaN/inf, IMU quaternion norm ``quat_norm`` not 1), or None."""
+        """Why the sample is unusable (NaN/inf, IMU quaternion norm ``quat_norm`` not 1, the IMU
+        frozen: :mod:`thor_wbc.estimation.frozen`), or None."""
         for name in _SENSOR_FIELDS:
             x = getattr(s, name)
             if not is_finite(x):
                 return why_not_finite(name, x)
         if abs(quat_norm - 1.0) > QUAT_NORM_TOLERANCE:
             return f"IMU quaternion norm {quat_norm:.6g} is not 1"
+        if self._imu_frozen.update(s.imu_quat, s.imu_gyro):
+            return (f"IMU frozen: orientation and rates bit-identical for {self._imu_frozen.repeats} samples "
+                    f"(imu_frozen_samples {self._imu_frozen.limit})")
+        if self._encoders_frozen.update(s.joint_position):
+            return (f"joint encoders frozen: every position bit-identical for {self._encoders_frozen.repeats} "
+                    f"samples (encoders_frozen_samples {self._encoders_frozen.limit})")
         return None
 
     def _input(self, stamp_ns: int) -> Vector:

@@ -107,7 +107,8 @@ PUSHES = Topic("/sim/pushes", "visualization_msgs/msg/Marker", "latched", "on pu
 DRIVE_DIAG = Topic("/drives/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", "10 Hz",
                    "drive states, faults, CAN bus load and latency")
 DRIVE_STATE = Topic("/drives/state", "diagnostic_msgs/msg/DiagnosticArray", "latched", "on change",
-                    "the drives' mode as it changes: level 0 ok (impedance), 1 safe damping, 2 latched fault; "
+                    "the drives' mode as it changes: level 0 ok (impedance), 1 safe damping or degraded (a "
+                    "limp_on_loss drive lost and alone in damping, the rest running), 2 latched fault; "
                     "message = why (e.g. 'safe damping: command timeout'); stamp = the sim time of the change")
 JOINT_COMMAND = Topic("/joint_command", "thor_msgs/msg/JointCommand", "stream", CONTROL_RATE,
                       "torque/velocity setpoints for the drives, keyed by the sensor stamp they answer")
