@@ -25,6 +25,11 @@ from sim_bridge.closed_loop import ClosedLoop
 DESCRIPTION = ("fault campaign: CAN loss and delay, silent drives, a bus off, NaN and frozen sensor streams; "
                "expected vs actual outcome")
 
+WALK_GOAL = (1.0, 0.0)
+"""``walking``: the stance-centre goal walked to [m] (default gait, params/behavior.yaml)."""
+WALK_LEAD = 2.0
+"""``walking``: sim seconds walked before the fault [s] (into the first steps)."""
+
 SAFE_WITHIN = 0.03
 """Expected bound on the time to safe mode after a drive falls silent [s]: the host's
 ``can_feedback_timeout`` (0.02 s) plus one control period of detection and slack."""
@@ -102,8 +107,12 @@ class SensorFault:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--support", choices=("double", "single", "both"), default="both")
+    parser.add_argument("--support", choices=("double", "single", "walking", "both", "all"), default="all",
+                        help="standing in double or single support, walking, both standing ones, or all three")
     parser.add_argument("--cases", default="", help="comma-separated case numbers (1-based; default all)")
+    parser.add_argument("--process", choices=("yes", "no", "only"), default="yes",
+                        help="also (yes), not (no) or only (only) the process faults on the whole stack: a node "
+                             "killed and restarted, the simulator stalled (benchmarks.faults_process)")
     parser.add_argument("--settle", type=float, default=1.0, help="standing before the fault [s]")
     parser.add_argument("--fault-time", type=float, default=2.0, help="how long the fault lasts [s]")
     parser.add_argument("--observe", type=float, default=1.0, help="watched after the fault is cleared [s]")
@@ -125,6 +134,12 @@ def trial(args, case: Case, support: str) -> dict:
             if not loop.reach_single_support("left", settle=args.settle):
                 raise RuntimeError(f"could not reach single support: {loop.behavior.status}")
             loop.run(0.3)
+        elif support == "walking":
+            loop.run(args.settle)
+            loop.walk_to(WALK_GOAL[0], WALK_GOAL[1], 0.0)
+            loop.run(WALK_LEAD)                  # the fault comes mid-walk
+            if loop.stats.fell or loop.behavior.status.state == "safe":
+                raise RuntimeError(f"the walk failed before the fault: {loop.behavior.status}")
         else:
             loop.run(args.settle)
         faults = loop.sim.drives.faults
@@ -184,15 +199,22 @@ def run(args) -> BenchResult:
     bad = [k for k in picked if not 1 <= k <= len(CASES)]
     if bad:
         raise SystemExit(f"--cases: no case {bad}; there are {len(CASES)}")
-    supports = ("double", "single") if args.support == "both" else (args.support,)
+    supports = {"both": ("double", "single"), "all": ("double", "single", "walking")}.get(args.support,
+                                                                                        (args.support,))
     results = []
-    for support in supports:
-        for k in picked:
-            r = trial(args, CASES[k - 1], support)
-            results.append(r)
-            safe = "never" if math.isnan(r["safe_after"]) else f"after {r['safe_after'] * 1000:.0f} ms"
-            print(f"[faults] {support:6s} {r['case']:38s} {'as expected' if r['as_expected'] else 'NOT AS EXPECTED'}: "
-                  f"{'fell' if r['fell'] else 'stood'}, safe mode {safe}", file=sys.stderr, flush=True)
+    trials = [] if args.process == "only" else [(s, lambda c=CASES[k - 1], s=s: trial(args, c, s))
+                                                for s in supports for k in picked]
+    if args.process != "no":
+        from benchmarks.faults_process import PROCESS_CASES
+        from benchmarks.faults_process import trial as process_trial
+
+        trials += [("stack", lambda c=c, i=i: process_trial(c, i)) for i, c in enumerate(PROCESS_CASES)]
+    for support, run_trial in trials:
+        r = run_trial()
+        results.append(r)
+        safe = "never" if math.isnan(r["safe_after"]) else f"after {r['safe_after'] * 1000:.0f} ms"
+        print(f"[faults] {support:7s} {r['case']:45s} {'as expected' if r['as_expected'] else 'NOT AS EXPECTED'}: "
+              f"{'fell' if r['fell'] else 'stood'}, safe mode {safe}", file=sys.stderr, flush=True)
     rows = [[r["support"], r["case"], r["expected"], "fell" if r["fell"] else "stood",
              r["safe_after"] * 1000 if not math.isnan(r["safe_after"]) else math.nan, r["told"][:110],
              "yes" if r["as_expected"] else "NO"] for r in results]
