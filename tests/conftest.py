@@ -21,6 +21,9 @@ import pytest
 from thor_wbc.ros.env import apply_local_ros_defaults  # noqa: E402
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# rosidl's field checks (off by default: an int assigned to a float64 field then goes out as its
+# bit pattern, 1 → 5e-324): every test, and every node and script a test starts, runs with them
+os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
 apply_local_ros_defaults(domain_id=1)  # and the stack's Fast DDS profile, for every subprocess too
 sys.path.insert(0, str(Path(__file__).parent))
 # the benchmarks (scripts/benchmarks, not part of the installed package); appended, so that

@@ -28,7 +28,7 @@ DESCRIPTION = ("fault campaign: CAN loss and delay, silent drives, a bus off, Na
 WALK_GOAL = (1.0, 0.0)
 """``walking``: the stance-centre goal walked to [m] (default gait, params/behavior.yaml)."""
 WALK_LEAD = 2.0
-"""``walking``: sim seconds walked before the fault [s] (into the first steps)."""
+"""``walking``: sim seconds walked before the fault [s]: the first step's single support (1.31-3.5 s)."""
 
 SAFE_WITHIN = 0.03
 """Expected bound on the time to safe mode after a drive falls silent [s]: the host's
