@@ -41,6 +41,7 @@ class Case:
     expected: str                       # "stands", "safe", "stands_or_safe" or "degraded"
     loss_rate: float = 0.0
     delay_s: float = 0.0
+    jitter_s: float = 0.0
     silent: str = ""                    # "" | "leg" | "arm" | "bus<k>"
     sensor: str = ""                    # "" | "imu" | "ft_left" | "encoders"
     sensor_fault: str = ""              # "nan" | "frozen" (the stream holds its last value)
@@ -62,6 +63,7 @@ CASES = (
     Case("CAN delay 0.5 ms", "stands", delay_s=0.0005),
     Case("CAN delay 1 ms", "stands", delay_s=0.001),
     Case("CAN delay 2 ms", "stands", delay_s=0.002),
+    Case("CAN delay jitter 0-2 ms", "stands", jitter_s=0.002),
     # a silent leg drive latches all drives into damping; an arm drive (limp_on_loss) goes limp
     # alone and the rest runs on (sim_bridge.sea_path.CanSeaDrives)
     Case("a leg drive silent (left knee)", "safe", silent="leg"),
@@ -144,7 +146,7 @@ def trial(args, case: Case, support: str) -> dict:
             loop.run(args.settle)
         faults = loop.sim.drives.faults
         t0 = loop.sim.time
-        faults.loss_rate, faults.delay_s = case.loss_rate, case.delay_s
+        faults.loss_rate, faults.delay_s, faults.jitter_s = case.loss_rate, case.delay_s, case.jitter_s
         if case.silent:
             faults.silent_nodes = _silent_nodes(loop, case.silent)
         sensor = SensorFault(loop, case) if case.sensor else None
@@ -160,7 +162,7 @@ def trial(args, case: Case, support: str) -> dict:
                 told.append(message)
 
         loop.run(args.fault_time, stop_on_fall=False, on_tick=watch)
-        faults.loss_rate, faults.delay_s, faults.silent_nodes = 0.0, 0.0, set()
+        faults.loss_rate, faults.delay_s, faults.jitter_s, faults.silent_nodes = 0.0, 0.0, 0.0, set()
         if sensor:
             sensor.active = False
         st = loop.run(args.observe, stop_on_fall=False, on_tick=watch)
@@ -171,11 +173,19 @@ def trial(args, case: Case, support: str) -> dict:
         ok = {"stands": stood, "safe": safe and to_safe <= case.safe_bound, "stands_or_safe": stood or safe,
               "degraded": degraded}[case.expected]
         return {"case": case.name, "support": support, "expected": _expected_text(case),
+                "actual": actual_text(st.fell, to_safe, told[0] if told else ""),
                 "fell": st.fell, "fall_after": st.fall_time - t0 if st.fell else math.nan,
                 "safe_after": to_safe, "told": _told(told, loop),
                 "as_expected": ok, "min_pelvis_height": st.min_pelvis_height}
     finally:
         loop.close()
+
+
+def actual_text(fell: bool, to_safe: float, drives_said: str) -> str:
+    """The outcome in words, as the table's "expected" column reads."""
+    mode = ("no safe mode" if math.isnan(to_safe) else
+            f"{'degraded' if drives_said.startswith('degraded') else 'safe damping'} after {to_safe * 1e3:.0f} ms")
+    return f"{'fell' if fell else 'stood'}, {mode}"
 
 
 def _told(drives: list[str], loop: ClosedLoop) -> str:

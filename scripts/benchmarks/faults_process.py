@@ -123,7 +123,10 @@ def trial(case: ProcessCase, index: int, domain: int | None = None) -> dict:
     stood = fell_at is None and safe_at is None and len(after) > 0
     safe = safe_at is not None and (fell_at is None or fell_at >= safe_at[0])
     ok = {"stands": stood, "safe": safe and to_safe <= case.safe_within}[case.expected]
+    from benchmarks.faults import actual_text
+
     return {"case": case.name, "support": "double (stack)", "expected": _expected_text(case),
+            "actual": actual_text(fell_at is not None, to_safe, safe_at[1] if safe_at else ""),
             "fell": fell_at is not None, "fall_after": fell_at - t0 if fell_at is not None else math.nan,
             "safe_after": to_safe, "told": told, "as_expected": ok,
             "min_com_height": min(after) if after else math.nan, "log_dir": str(log_dir)}

@@ -15,8 +15,10 @@ def _args(**kw) -> argparse.Namespace:
 def test_a_silent_leg_drive_is_safe_damping_within_the_bound_and_reported():
     case = next(c for c in CASES if c.silent == "leg")
     r = trial(_args(), case, "double")
-    assert r["as_expected"], r
+    assert r["as_expected"] is True, r
     assert r["safe_after"] <= SAFE_WITHIN and "no feedback from" in r["told"], r
+    # the --json entry of a case: its expected outcome, the actual one and whether they agree
+    assert r["expected"].startswith("safe damping within") and "safe damping after 20 ms" in r["actual"], r
 
 
 def test_small_can_loss_keeps_the_robot_standing_with_no_safe_mode():
@@ -43,3 +45,9 @@ def test_a_silent_arm_drive_leaves_that_arm_limp_and_the_robot_standing():
     r = trial(_args(), case, "single")
     assert r["as_expected"] and not r["fell"], r
     assert r["told"].startswith("degraded: l_upper_arm"), r
+
+
+def test_can_delay_jitter_keeps_the_robot_standing():
+    case = next(c for c in CASES if c.jitter_s > 0)
+    r = trial(_args(), case, "double")
+    assert r["as_expected"] and r["actual"] == "stood, no safe mode", r

@@ -39,12 +39,15 @@ class FaultInjection:
     Attributes:
         loss_rate: probability that any received or transmitted frame is lost.
         delay_s: extra delay before a drive's frames reach the bus (s).
+        jitter_s: a further delay drawn uniformly from [0, jitter_s] per frame (s); a drive's
+            frames keep their order (a frame waits for the one sent before it).
         silent_nodes: node IDs whose transmitter stops (no feedback, heartbeat, fault).
-        seed: random seed of the loss process.
+        seed: random seed of the loss and jitter processes.
     """
 
     loss_rate: float = 0.0
     delay_s: float = 0.0
+    jitter_s: float = 0.0
     silent_nodes: set[int] = field(default_factory=set)
     seed: int = 0
 
@@ -91,6 +94,7 @@ class DriveEndpoint:
         self.last_host_heartbeat = -np.inf
         self._enabled_at = -np.inf
         self._tx_queue: list[tuple[float, int, can.Message]] = []
+        self._last_release: dict[int, float] = {}     # jitter: per drive, the last frame's release
         self.rx_frames = self.rx_lost = self.tx_frames = self.tx_lost = self.decode_errors = 0
         self.saturated = 0          # feedback values sent at full scale (a reading beyond it)
         # supervision and heartbeats run only once a deadline can have passed
@@ -313,7 +317,12 @@ class DriveEndpoint:
         if self.faults.loss_rate > 0.0 and self._rng.random() < self.faults.loss_rate:
             self.tx_lost += 1
             return
-        self._tx_queue.append((now + self.faults.delay_s, info.bus, msg))
+        release = now + self.faults.delay_s
+        if self.faults.jitter_s > 0.0:
+            release = max(release + self._rng.uniform(0.0, self.faults.jitter_s),
+                          self._last_release.get(info.node, -np.inf))
+            self._last_release[info.node] = release
+        self._tx_queue.append((release, info.bus, msg))
 
     def _flush(self, now: float) -> None:
         keep = []
