@@ -267,12 +267,9 @@ class DriveEndpoint:
     def _saturate(self, values: NDArray, lsb: float) -> NDArray:
         """A reading beyond a 16-bit field's full scale reads full scale, as a drive's sensor
         saturates (counted in :attr:`saturated`); a robot falling hard must not stop the bus."""
-        full = ((1 << 15) - 1) * lsb
-        over = np.abs(values) > full
-        if not over.any():
-            return values
-        self.saturated += int(np.count_nonzero(over))
-        return np.clip(values, -full, full)
+        values, over = p.saturate16(values, lsb)
+        self.saturated += over
+        return values
 
     def _reply(self, st: _DriveState, q: NDArray, qd: NDArray, now: float) -> None:
         j = list(st.info.joints)

@@ -91,12 +91,9 @@ class CanHost:
         return len(msgs)
 
     def _saturate(self, x: NDArray, lsb: float) -> NDArray:
-        full = ((1 << 15) - 1) * lsb
-        over = np.abs(x) > full
-        if not over.any():
-            return x
-        self.setpoints_saturated += int(np.count_nonzero(over))
-        return np.clip(x, -full, full)
+        x, over = p.saturate16(x, lsb)
+        self.setpoints_saturated += over
+        return x
 
     def send_command(self, mode: int, nodes: Sequence[int] | None = None) -> None:
         """Request ``mode`` (0 disabled, 1 enabled, 2 damping) on all axes of some drives."""

@@ -32,6 +32,7 @@ from typing import Any, Sequence
 
 import can
 import numpy as np
+from numpy.typing import NDArray
 
 from thor_wbc.params import doc
 
@@ -119,6 +120,17 @@ def _quantise(values: Sequence[float], lsb: float, bits: int, what: str) -> list
             raise CanEncodeError(f"{what}: {v} outside ±{lim * lsb:g}")
         out.append(k)
     return out
+
+
+def saturate16(values: NDArray, lsb: float) -> tuple[NDArray, int]:
+    """``values`` clipped to a signed 16-bit field's full scale (``±32767 lsb``), and how many were
+    beyond it: a reading or setpoint out of range is sent at full scale, as a drive's sensor
+    saturates and its command is limited, instead of stopping the bus."""
+    full = ((1 << 15) - 1) * lsb
+    over = np.abs(values) > full
+    if not over.any():
+        return values, 0
+    return np.clip(values, -full, full), int(np.count_nonzero(over))
 
 
 def quantise_array(values: np.ndarray, lsb: float, bits: int, what: str) -> list[int]:
