@@ -21,8 +21,11 @@ PERIOD_NS = 2_000_000
 @pytest.fixture(params=[False])
 def node_and_probe(tmp_path: Path, request):
     log = tmp_path / "state_estimator.log"
+    # the samples here are synthetic and noise-free: the same IMU and encoder values again and
+    # again, which the frozen-stream checks would (rightly) refuse after 10 samples
     proc = start_node(STATE_ESTIMATOR.module, "state_estimator", "state_estimator.yaml", log, DOMAIN_ID,
-                      "use_sim_time:=false", f"skip_stale:={'true' if request.param else 'false'}")
+                      "use_sim_time:=false", f"skip_stale:={'true' if request.param else 'false'}",
+                      "imu_frozen_samples:=0", "encoders_frozen_samples:=0")
     probe = None
     try:
         probe = Probe(DOMAIN_ID)
