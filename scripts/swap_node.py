@@ -38,8 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run", type=Path, default=None, help="the run's --log-dir (default: the newest running)")
     how = parser.add_mutually_exclusive_group()
     how.add_argument("--warm", dest="mode", action="store_const", const="warm", default="gap",
-                     help="bring the new process up (held) before the old one stops: the gap is only its first "
-                          "answer (the controller in real time)")
+                     help="run the new process beside the old one until its first message, then stop the old one "
+                          "(the controller in real time, without a gap)")
     how.add_argument("--overlap", dest="mode", action="store_const", const="overlap",
                      help="make before break: both run until the new process is checked (no gap; needs a CPU "
                           "free for the second process)")

@@ -7,7 +7,6 @@ parameters: docs/sim_bridge.md.
 """
 from __future__ import annotations
 
-import importlib
 import time
 from typing import TYPE_CHECKING
 
@@ -24,6 +23,7 @@ from thor_wbc.canbus.parameters import PARAM_DOCS as CAN_DOCS
 from thor_wbc.drives.parameters import PARAM_DOCS as DRIVE_DOCS
 from thor_wbc.params import NodeParams, ParamDoc, prefixed
 from thor_wbc.ros.convert import sec_to_stamp, stamp_to_ns
+from thor_wbc.ros.graph import message_class
 from thor_wbc.ros.interfaces import PUSH_ARROW_M_PER_N, SIM_BRIDGE
 from thor_wbc.ros.node_main import run_node
 from thor_wbc.ros.params import declare_node_params
@@ -35,11 +35,6 @@ from thor_wbc.ros.throttled_log import ThrottledLog  # noqa: E402
 if TYPE_CHECKING:
     from geometry_msgs.msg import PointStamped
     from nav_msgs.msg import Odometry
-
-
-def _msg_class(type_name: str):
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 PARAMS = NodeParams("sim_bridge", ("sim_bridge.yaml", "drives.yaml"), {
@@ -89,22 +84,22 @@ class SimBridgeNode(Node):
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got '{self.mode}'")
         self.params = params
-        self._pubs = {t.name: self.create_publisher(_msg_class(t.type), t.name, qos(t.qos))
+        self._pubs = {t.name: self.create_publisher(message_class(t.type), t.name, qos(t.qos))
                       for t in SIM_BRIDGE.publishes}
         self._drive_state = DriveStateReporter(lambda: self.core.drives.mode_state(),
                                                self._pubs["/drives/state"], self.get_logger())
         cmd_topic, until_topic = SIM_BRIDGE.subscribes
-        self._cmd_sub = self.create_subscription(_msg_class(cmd_topic.type), cmd_topic.name, self._on_command,
+        self._cmd_sub = self.create_subscription(message_class(cmd_topic.type), cmd_topic.name, self._on_command,
                                                  qos(cmd_topic.qos))
         self._gated = self.mode == "lockstep" and bool(params["lockstep"]["gated"])
         self._run_until_ns = 0
         self._held_cmd = None                  # gated: the accepted command waiting for /sim/run_until
-        self.create_subscription(_msg_class(until_topic.type), until_topic.name, self._on_run_until,
+        self.create_subscription(message_class(until_topic.type), until_topic.name, self._on_run_until,
                                  qos(until_topic.qos))                 # the contract's, acted on when gated
         srv = {s.name: s for s in SIM_BRIDGE.services}
-        self.create_service(_msg_class(srv["/sim/push"].type), "/sim/push", self._on_push)
-        self.create_service(_msg_class(srv["/sim/set_terrain"].type), "/sim/set_terrain", self._on_terrain)
-        self.create_service(_msg_class(srv["/sim/reset"].type), "/sim/reset", self._on_reset)
+        self.create_service(message_class(srv["/sim/push"].type), "/sim/push", self._on_push)
+        self.create_service(message_class(srv["/sim/set_terrain"].type), "/sim/set_terrain", self._on_terrain)
+        self.create_service(message_class(srv["/sim/reset"].type), "/sim/reset", self._on_reset)
         self._make_messages()
         self._diag_every = max(1, round(float(params["diagnostics_period"]) / self.core.period))
         self._decimated: list[tuple[PeriodGate, tuple[str, ...]]] = []   # a gate and the topics it lets through

@@ -8,6 +8,7 @@ sim time after it: the ground-truth CoM (a fall: below ``FALL_COM_Z``), the driv
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -17,6 +18,8 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+from benchmarks.faults import actual_text
 
 REPO = Path(__file__).resolve().parents[2]
 SETTLE, WATCH, STALL_S = 2.0, 3.0, 1.0
@@ -123,8 +126,6 @@ def trial(case: ProcessCase, index: int, domain: int | None = None) -> dict:
     stood = fell_at is None and safe_at is None and len(after) > 0
     safe = safe_at is not None and (fell_at is None or fell_at >= safe_at[0])
     ok = {"stands": stood, "safe": safe and to_safe <= case.safe_within}[case.expected]
-    from benchmarks.faults import actual_text
-
     return {"case": case.name, "support": "double (stack)", "expected": _expected_text(case),
             "actual": actual_text(fell_at is not None, to_safe, safe_at[1] if safe_at else ""),
             "fell": fell_at is not None, "fall_after": fell_at - t0 if fell_at is not None else math.nan,
@@ -133,6 +134,4 @@ def trial(case: ProcessCase, index: int, domain: int | None = None) -> dict:
 
 
 def _pids(log_dir: Path) -> dict[str, int]:
-    import json
-
     return json.loads((log_dir / "pids.json").read_text())["nodes"]

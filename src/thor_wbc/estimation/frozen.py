@@ -1,9 +1,7 @@
 """A sensor stream that repeats itself bit for bit: frozen (a stuck driver, a dead bus).
 
 A live IMU's rates carry noise, and of 30 encoders on series-elastic joints some always move by
-an LSB, so consecutive samples never repeat exactly (standing in the simulator, with 18-bit
-encoders and no encoder noise, the whole joint vector repeated for at most 2 samples, single
-joints for seconds). A stream whose values have not changed for ``limit`` samples is taken as
+an LSB, so consecutive samples never repeat exactly (measured: docs/experiments/faults.md). A stream whose values have not changed for ``limit`` samples is taken as
 frozen, and the estimate built on it as invalid: the supervisor then stops the robot safely
 instead of balancing on a stale orientation or stale joint angles. The sole F/T is not checked
 this way (a foot in the air can read a constant zero).

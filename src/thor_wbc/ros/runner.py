@@ -353,8 +353,9 @@ class StackRunner(SwapModes):
         ``mode`` (:mod:`thor_wbc.ros.swap_modes`): ``gap`` stops the old process first. In lockstep
         the simulator waits meanwhile (no command, no step) and republishes its sample for the new
         node; in real time the drives go to safe damping when the controller is the one swapped
-        (their command timeout) until commands come again. ``warm`` brings the new process up
-        (held) before the old one stops; ``overlap`` runs both until the new one is checked."""
+        (their command timeout) until commands come again. ``warm`` runs the new process beside
+        the old one until its first message, then stops the old one; ``overlap`` runs both until
+        the new one is checked."""
         spec = next((s for s in self.specs if s.name == name), None)
         if spec is None:
             raise RunnerError(f"no node '{name}' in this run (have {[s.name for s in self.specs]})")

@@ -39,15 +39,6 @@ class _WriterWatch:
             self.old_max = max(self.old_max, seq)
 
 
-def _msg_class(type_name: str):
-    import importlib
-
-    pkg, _, cls = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), cls)
-
-
-
-
 class SwapModes:
     """The ``warm`` and ``overlap`` swaps of :class:`~thor_wbc.ros.runner.StackRunner` (a mixin: it
     uses the runner's ``_start_replacement``, ``_stop_process``, ``wait_ready`` and ``say``)."""
@@ -65,7 +56,7 @@ class SwapModes:
     def _swap_warm(self, spec, argv: list[str] | None) -> str:
         from rclpy.executors import SingleThreadedExecutor
 
-        from thor_wbc.ros.graph import spin_until
+        from thor_wbc.ros.graph import message_class, spin_until
         from thor_wbc.ros.interfaces import topic
         from thor_wbc.ros.qos import qos
         from thor_wbc.ros.run_config import RunnerError
@@ -78,7 +69,7 @@ class SwapModes:
         rclpy, context, probe = self._graph_probe()
         try:
             seen = _WriterWatch()
-            probe.create_subscription(_msg_class(ready.type), name, seen.on_message, qos(ready.qos))
+            probe.create_subscription(message_class(ready.type), name, seen.on_message, qos(ready.qos))
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(probe)
             if not spin_until(executor, lambda: seen.old_max > OLD_WRITER_SEQ, self.ready_timeout):
